@@ -1,0 +1,30 @@
+"""motionconv: convert skeletal motion between formats through one neutral model.
+
+    >>> import motionconv
+    >>> motion = motionconv.read("capture.jsonl")      # doctest: +SKIP
+    >>> motionconv.write(motion, "capture.bvh")         # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from .api import convert, formats, read, write
+from .errors import (
+    ModelError,
+    MotionConvError,
+    MotionConvWarning,
+    OptionError,
+    ReadError,
+    UnknownFormatError,
+    WriteError,
+)
+from .hookspecs import hookimpl
+from .model import Motion, Skeleton
+from .registry import FormatSpec, Option
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FormatSpec", "ModelError", "Motion", "MotionConvError", "MotionConvWarning", "Option",
+    "OptionError", "ReadError", "Skeleton", "UnknownFormatError", "WriteError", "convert",
+    "formats", "hookimpl", "read", "write",
+]

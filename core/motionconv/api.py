@@ -1,0 +1,71 @@
+"""The library API: read, write, convert, formats."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+from .errors import MotionConvError, ReadError, WriteError
+from .fileio import atomic_path, check_output
+from .model import Motion
+from .plugins import registry
+from .registry import FormatSpec
+
+
+def formats() -> list[FormatSpec]:
+    """Every registered format, sorted by name."""
+    return registry().all()
+
+
+def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> Motion:
+    """Read a motion file into the neutral model (metres, +Y up)."""
+    path = Path(path)
+    if not path.exists():
+        raise ReadError(path, "no such file")
+    if path.is_dir():
+        raise ReadError(path, "is a folder, not a file")
+    spec = registry().for_reading(path, format)
+    opts = spec.check_options(options, "read")
+    try:
+        motion = spec.load_reader()(path, **opts)
+    except MotionConvError:
+        raise
+    except (OSError, UnicodeError, EOFError) as exc:
+        raise ReadError(path, f"cannot read: {exc}") from exc
+    motion.meta.setdefault("source_format", spec.name)
+    motion.meta.setdefault("source_path", str(path))
+    return motion
+
+
+def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
+          force: bool = True, inputs: tuple[os.PathLike | str, ...] = (),
+          **options: Any) -> Path:
+    """Write a motion atomically; with ``force=False`` an existing file is kept."""
+    path = Path(path)
+    spec = registry().for_writing(path, format)
+    opts = spec.check_options(options, "write")
+    check_output(path, force=force, inputs=tuple(Path(p) for p in inputs))
+    writer = spec.load_writer()
+    try:
+        with atomic_path(path) as tmp:
+            writer(motion, tmp, **opts)
+    except MotionConvError:
+        raise
+    except OSError as exc:
+        raise WriteError(path, f"cannot write: {exc}") from exc
+    return path
+
+
+def convert(src: os.PathLike | str, dst: os.PathLike | str, *, from_format: str | None = None,
+            to_format: str | None = None, read_options: dict[str, Any] | None = None,
+            write_options: dict[str, Any] | None = None, force: bool = False) -> Motion:
+    """Read ``src`` and write ``dst``; returns the motion that was written."""
+    dst_path = Path(dst)
+    # Fail on the output before reading a possibly long input.
+    spec = registry().for_writing(dst_path, to_format)
+    spec.check_options(write_options or {}, "write")
+    check_output(dst_path, force=force, inputs=(Path(src),))
+    motion = read(src, from_format, **(read_options or {}))
+    write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **(write_options or {}))
+    return motion

@@ -1,0 +1,301 @@
+"""The ``motionconv`` command line, and the helper behind each plugin's console script.
+
+Exit codes: 0 success, 1 a one-line error naming the file, 2 usage. Warnings go to
+stderr; ``--debug`` shows tracebacks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import traceback
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from .errors import MotionConvError, MotionConvWarning, OptionError
+
+PROG = "motionconv"
+
+
+def _parse_pairs(pairs: Sequence[str] | None, flag: str) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise OptionError(f"{flag} expects key=value, got {pair!r}")
+        out[key.strip().replace("-", "_")] = value
+    return out
+
+
+def _show_warning(message: Any, category: type, filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    label = "warning" if issubclass(category, MotionConvWarning) else category.__name__
+    print(f"{PROG}: {label}: {message}", file=sys.stderr)
+
+
+def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
+    """Run a command: MotionConvError -> one line and exit 1; no traceback unless debug."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", MotionConvWarning)
+        warnings.showwarning = _show_warning
+        try:
+            return func()
+        except MotionConvError as exc:
+            if debug:
+                traceback.print_exc()
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print(f"{prog}: interrupted", file=sys.stderr)
+            return 130
+        except Exception as exc:  # a bug: still one line, traceback with --debug
+            if debug:
+                traceback.print_exc()
+            print(f"{prog}: internal error: {type(exc).__name__}: {exc} "
+                  f"(run with --debug for the traceback)", file=sys.stderr)
+            return 1
+
+
+def _cmd_convert(args: argparse.Namespace) -> int:
+    from .api import convert
+
+    motion = convert(args.input, args.output, from_format=args.from_format,
+                     to_format=args.to_format,
+                     read_options=_parse_pairs(args.read_option, "-r"),
+                     write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
+    if not args.quiet:
+        print(f"{args.output}: {motion.skeleton.joint_count} joints, {motion.frame_count} "
+              f"frames at {motion.fps:g} fps", file=sys.stderr)
+    return 0
+
+
+def describe(motion: Any, fmt: str) -> dict[str, Any]:
+    """What ``info`` shows, as plain data."""
+    sk = motion.skeleton
+    meta = {k: v for k, v in motion.meta.items() if k not in ("bvh_channels", "source_path")}
+    return {
+        "format": fmt,
+        "joints": sk.joint_count,
+        "frames": motion.frame_count,
+        "fps": motion.fps,
+        "duration_s": motion.duration,
+        "units": motion.meta.get("units", "m"),
+        "tips": int(sk.tip_parents.size),
+        "tree": [{"name": n, "parent": None if p < 0 else sk.names[p]}
+                 for n, p in zip(sk.names, sk.parents)],
+        "meta": meta,
+    }
+
+
+def _tree_lines(motion: Any) -> list[str]:
+    sk = motion.skeleton
+    depth = sk.depth()
+    return ["  " + "  " * int(d) + name for name, d in zip(sk.names, depth)]
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    from .api import read
+
+    motion = read(args.file, args.from_format, **_parse_pairs(args.read_option, "-r"))
+    data = describe(motion, motion.meta.get("source_format", "?"))
+    if args.json:
+        print(json.dumps(data, indent=2, default=str))
+        return 0
+    print(f"file:      {args.file}")
+    for key in ("format", "joints", "frames", "fps", "duration_s", "units", "tips"):
+        value = data[key]
+        print(f"{key + ':':<10} {value:g}" if isinstance(value, float) else
+              f"{key + ':':<10} {value}")
+    for key, value in data["meta"].items():
+        if key not in ("source_format", "units"):
+            print(f"{key + ':':<10} {value}")
+    print("tree:")
+    print("\n".join(_tree_lines(motion)))
+    return 0
+
+
+def _option_rows(options: Sequence[Any]) -> list[dict[str, Any]]:
+    return [{"name": o.name, "type": o.type.__name__, "default": o.default,
+             "choices": list(o.choices) if o.choices else None, "help": o.help}
+            for o in options]
+
+
+def _cmd_formats(args: argparse.Namespace) -> int:
+    from .api import formats
+
+    rows = [{"name": f.name, "extensions": list(f.extensions), "read": f.can_read,
+             "write": f.can_write, "description": f.description, "plugin": f.plugin,
+             "read_options": _option_rows(f.read_options),
+             "write_options": _option_rows(f.write_options),
+             "cannot_hold": list(f.cannot_hold)} for f in formats()]
+    if args.json:
+        print(json.dumps(rows, indent=2, default=str))
+        return 0
+    for row in rows:
+        mode = ("r" if row["read"] else "-") + ("w" if row["write"] else "-")
+        print(f"{row['name']:<8} {mode}  {' '.join(row['extensions']):<28} {row['description']}")
+        for label, key in (("-r", "read_options"), ("-w", "write_options")):
+            for opt in row[key]:
+                choices = f" ({'|'.join(map(str, opt['choices']))})" if opt["choices"] else ""
+                print(f"           {label} {opt['name']}={opt['default']}{choices}: {opt['help']}")
+    return 0
+
+
+def _cmd_plugins(args: argparse.Namespace) -> int:
+    from .plugins import host
+
+    failed = 0
+    for info in host().plugins:
+        if info.error:
+            failed += 1
+            print(f"{info.name:<10} {info.source:<12} FAILED: {info.error}")
+        else:
+            print(f"{info.name:<10} {info.source:<12} {info.module}: {', '.join(info.formats)}")
+    if failed:
+        print(f"{failed} plugin(s) failed to load and were skipped", file=sys.stderr)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description="Convert skeletal motion between "
+                                     "formats (ARKit body captures, BVH, ...).")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    parser.add_argument("--version", action="version", version="%(prog)s 0.1.0")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    conv = sub.add_parser("convert", help="convert IN to OUT")
+    conv.add_argument("input", metavar="IN")
+    conv.add_argument("output", metavar="OUT")
+    conv.add_argument("--from", dest="from_format", metavar="F", help="input format name")
+    conv.add_argument("--to", dest="to_format", metavar="F", help="output format name")
+    conv.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
+                      help="reader option (repeatable; see `motionconv formats`)")
+    conv.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
+                      help="writer option (repeatable)")
+    conv.add_argument("--force", action="store_true", help="replace an existing OUT")
+    conv.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+    conv.set_defaults(func=_cmd_convert)
+
+    info = sub.add_parser("info", help="describe a motion file")
+    info.add_argument("file", metavar="FILE")
+    info.add_argument("--from", dest="from_format", metavar="F")
+    info.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(func=_cmd_info)
+
+    fmts = sub.add_parser("formats", help="list formats and their options")
+    fmts.add_argument("--json", action="store_true")
+    fmts.set_defaults(func=_cmd_formats)
+
+    plg = sub.add_parser("plugins", help="list plugins, including those that failed to load")
+    plg.set_defaults(func=_cmd_plugins)
+    return parser
+
+
+def _add_plugin_commands(sub: Any) -> None:
+    from .plugins import host
+
+    try:
+        host().manager.hook.motionconv_add_commands(subparsers=sub)
+    except Exception as exc:
+        print(f"{PROG}: warning: a plugin failed to add its commands: {exc}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    # Plugin subcommands need the plugins loaded; plain --help stays fast without them.
+    if argv and argv[0] not in ("-h", "--help", "--version", "convert", "info", "formats",
+                                "plugins", "--debug"):
+        sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        _add_plugin_commands(sub_action)
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return 2
+    return run(lambda: args.func(args), args.debug)
+
+
+# -- console scripts of plugins ------------------------------------------------------
+
+
+def add_option_flags(parser: argparse.ArgumentParser, options: Sequence[Any],
+                     dest_prefix: str) -> None:
+    """Expose format options as ``--name-with-dashes`` flags."""
+    for opt in options:
+        flag = "--" + opt.name.replace("_", "-")
+        kwargs: dict[str, Any] = {"dest": dest_prefix + opt.name, "default": None,
+                                  "help": f"{opt.help} (default: {opt.default})"}
+        if opt.choices:
+            kwargs["choices"] = [str(c) for c in opt.choices]
+        if opt.type is bool:
+            kwargs["action"] = argparse.BooleanOptionalAction
+            kwargs["help"] = f"{opt.help} (default: {'on' if opt.default else 'off'})"
+        else:
+            kwargs["metavar"] = opt.type.__name__.upper()
+        parser.add_argument(flag, **kwargs)
+
+
+def collect_flags(args: argparse.Namespace, prefix: str) -> dict[str, Any]:
+    return {k[len(prefix):]: v for k, v in vars(args).items()
+            if k.startswith(prefix) and v is not None}
+
+
+def convert_script(prog: str, description: str, to_format: str,
+                   from_format: str | None = None,
+                   read_defaults: dict[str, Any] | None = None) -> Callable[..., int]:
+    """Build a console script ``prog IN OUT [options]``: a thin wrapper over convert.
+
+    The input format's reader options (when ``from_format`` is fixed) and the output
+    format's writer options become flags; ``-r``/``-w key=value`` pass anything else.
+    """
+
+    def main(argv: Sequence[str] | None = None) -> int:
+        from .api import convert
+        from .plugins import registry
+
+        parser = argparse.ArgumentParser(prog=prog, description=description)
+        parser.add_argument("input", metavar="IN")
+        parser.add_argument("output", metavar="OUT")
+        parser.add_argument("--force", action="store_true", help="replace an existing OUT")
+        parser.add_argument("--debug", action="store_true", help="show tracebacks")
+        parser.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+        parser.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
+                            help="reader option of the input format")
+        parser.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
+                            help="writer option")
+        reg = registry()
+        write_spec = reg.get(to_format)
+        read_spec = reg.get(from_format) if from_format else None
+        if read_spec is not None:
+            add_option_flags(parser.add_argument_group(f"{read_spec.name} input"),
+                             read_spec.read_options, "r_")
+        read_names = {o.name for o in read_spec.read_options} if read_spec else set()
+        add_option_flags(parser.add_argument_group(f"{write_spec.name} output"),
+                         [o for o in write_spec.write_options if o.name not in read_names],
+                         "w_")
+        args = parser.parse_args(argv)
+
+        def job() -> int:
+            read_opts = dict(read_defaults or {})
+            read_opts.update(_parse_pairs(args.read_option, "-r"))
+            read_opts.update(collect_flags(args, "r_"))
+            write_opts = _parse_pairs(args.write_option, "-w")
+            write_opts.update(collect_flags(args, "w_"))
+            motion = convert(args.input, args.output, from_format=from_format,
+                             to_format=to_format, read_options=read_opts,
+                             write_options=write_opts, force=args.force)
+            if not args.quiet:
+                print(f"{args.output}: {motion.skeleton.joint_count} joints, "
+                      f"{motion.frame_count} frames at {motion.fps:g} fps", file=sys.stderr)
+            return 0
+
+        return run(job, args.debug, prog)
+
+    return main
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

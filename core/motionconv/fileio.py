@@ -1,0 +1,46 @@
+"""Atomic output: write to a temporary file in the target folder, then rename."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from .errors import WriteError
+
+
+def check_output(path: Path, *, force: bool, inputs: tuple[Path, ...] = ()) -> None:
+    """Refuse a missing folder, an existing output without ``force``, or an input."""
+    if not path.parent.exists():
+        raise WriteError(path, f"the folder {path.parent} does not exist")
+    if path.is_dir():
+        raise WriteError(path, "is a folder, not a file")
+    for source in inputs:
+        with contextlib.suppress(OSError):
+            if source.exists() and path.exists() and os.path.samefile(source, path):
+                raise WriteError(path, "is the input file; refusing to overwrite it")
+        if source.resolve() == path.resolve():
+            raise WriteError(path, "is the input file; refusing to overwrite it")
+    if path.exists() and not force:
+        raise WriteError(path, "already exists (use --force to replace it)")
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (same extension); rename it on success.
+
+    On any failure the temporary file is removed, so no partial output is left.
+    """
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
+                                    dir=path.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise

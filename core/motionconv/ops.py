@@ -1,0 +1,269 @@
+"""Operations on a Motion: forward kinematics, rest rebasing, joint subsets, units,
+axes and resampling. Each is vectorised over all frames; loops run over skeleton
+depth levels at most, never over frames.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import rotations as rot
+from .errors import ModelError
+from .model import Motion, Skeleton
+
+UNIT_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+
+
+def _depth_levels(parents: np.ndarray) -> list[np.ndarray]:
+    """Joint indices grouped by depth, roots first (parents precede children)."""
+    depth = np.zeros(len(parents), dtype=np.int64)
+    for j, p in enumerate(parents):
+        if p >= 0:
+            depth[j] = depth[p] + 1
+    order = np.argsort(depth, kind="stable")
+    bounds = np.flatnonzero(np.diff(depth[order])) + 1
+    return np.split(order, bounds)
+
+
+def compose_world(parents: np.ndarray, local_rot: np.ndarray,
+                  local_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations and positions from local ones (joint axis is -2 / -2)."""
+    world_rot = np.empty_like(local_rot)
+    world_pos = np.empty_like(local_pos)
+    for level in _depth_levels(parents):
+        par = parents[level]
+        if par[0] < 0:  # the depth-0 level holds exactly the roots
+            world_rot[..., level, :] = local_rot[..., level, :]
+            world_pos[..., level, :] = local_pos[..., level, :]
+            continue
+        pr = world_rot[..., par, :]
+        world_pos[..., level, :] = world_pos[..., par, :] + rot.quat_apply(
+            pr, local_pos[..., level, :])
+        world_rot[..., level, :] = rot.quat_multiply(pr, local_rot[..., level, :])
+    return world_rot, world_pos
+
+
+def local_from_world(parents: np.ndarray, world_rot: np.ndarray,
+                     world_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Local rotations and translations from world ones: inverse(parent) x joint."""
+    parents = np.asarray(parents)
+    has_parent = parents >= 0
+    safe = np.where(has_parent, parents, 0)
+    parent_rot = np.where(has_parent[:, None], world_rot[..., safe, :],
+                          rot.identity_quaternions())
+    parent_pos = np.where(has_parent[:, None], world_pos[..., safe, :], 0.0)
+    inv = rot.quat_conjugate(parent_rot)
+    local_rot = rot.normalize(rot.quat_multiply(inv, world_rot))
+    local_pos = rot.quat_apply(inv, world_pos - parent_pos)
+    return local_rot, local_pos
+
+
+def rest_world(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations (J, 4) and positions (J, 3) of the rest pose."""
+    return compose_world(skeleton.parents, skeleton.rest_rotations, skeleton.rest_translations)
+
+
+def forward_kinematics(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (F, J, 3) and rotations (F, J, 4) of every joint at every frame."""
+    world_rot, world_pos = compose_world(motion.skeleton.parents, motion.rotations,
+                                         motion.translations)
+    return world_pos, world_rot
+
+
+def tip_world_positions(motion: Motion, world_pos: np.ndarray,
+                        world_rot: np.ndarray) -> np.ndarray:
+    """World positions (F, K, 3) of the skeleton's tips (End Sites)."""
+    sk = motion.skeleton
+    return world_pos[:, sk.tip_parents] + rot.quat_apply(world_rot[:, sk.tip_parents],
+                                                         sk.tip_offsets)
+
+
+def skeleton_height(skeleton: Skeleton) -> float:
+    """The largest extent of the rest pose (joints and tips), in the model's units."""
+    wr, wp = rest_world(skeleton)
+    points = wp
+    if skeleton.tip_parents.size:
+        tips = wp[skeleton.tip_parents] + rot.quat_apply(wr[skeleton.tip_parents],
+                                                        skeleton.tip_offsets)
+        points = np.concatenate([wp, tips])
+    return float(np.max(np.ptp(points, axis=0)))
+
+
+def has_identity_rest(skeleton: Skeleton, tolerance: float = 1e-9) -> bool:
+    """True when every rest rotation is the identity (what BVH can express)."""
+    return bool(np.all(1.0 - np.abs(skeleton.rest_rotations[:, 3]) < tolerance))
+
+
+def rebase_rest(motion: Motion) -> Motion:
+    """Re-express the motion on a rest pose whose orientations are identity in world axes.
+
+    For joint j with parent p and rest world rotations W0: ``Q_j = W0_p L_j W0_j^T``;
+    translations (and tips) are rotated into the parent's (joint's) rest world axes.
+    Every world position is unchanged; only the joints' frames turn.
+    """
+    sk = motion.skeleton
+    w0, _ = rest_world(sk)
+    has_parent = sk.parents >= 0
+    w0_parent = np.where(has_parent[:, None], w0[np.where(has_parent, sk.parents, 0)],
+                         rot.identity_quaternions())
+    new_rot = rot.quat_multiply(rot.quat_multiply(w0_parent, motion.rotations),
+                                rot.quat_conjugate(w0))
+    new_rot = rot.make_quaternions_continuous(rot.normalize(new_rot))
+    new_trans = rot.quat_apply(w0_parent, motion.translations)
+    rest_t = rot.quat_apply(w0_parent, sk.rest_translations)
+    tips = rot.quat_apply(w0[sk.tip_parents], sk.tip_offsets) if sk.tip_parents.size \
+        else sk.tip_offsets
+    skeleton = sk.replace(rest_translations=rest_t,
+                          rest_rotations=rot.identity_quaternions((sk.joint_count,)),
+                          tip_offsets=tips)
+    return motion.replace(skeleton=skeleton, rotations=new_rot, translations=new_trans)
+
+
+def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
+           tips_for_dropped: bool = True) -> Motion:
+    """Keep only some joints; dropped joints' transforms fold into their kept descendants.
+
+    Every kept joint keeps its world position and rotation at every frame. A kept joint
+    that loses all its descendants gets a tip (End Site) at its farthest dropped
+    descendant's rest position, so the bone still points along the removed chain.
+    """
+    sk = motion.skeleton
+    idx = np.array([sk.index(k) if isinstance(k, str) else int(k) for k in keep], dtype=np.int64)
+    idx = np.unique(idx)
+    if idx.size == 0:
+        raise ModelError("a joint subset must keep at least one joint")
+    kept = np.zeros(sk.joint_count, dtype=bool)
+    kept[idx] = True
+    # Nearest kept ancestor of every joint (-1 if none); parents precede children.
+    nearest = np.full(sk.joint_count, -1, dtype=np.int64)
+    for j, p in enumerate(sk.parents):
+        if p >= 0:
+            nearest[j] = p if kept[p] else nearest[p]
+    remap = np.full(sk.joint_count, -1, dtype=np.int64)
+    remap[idx] = np.arange(idx.size)
+    new_parents = np.where(nearest[idx] >= 0, remap[np.maximum(nearest[idx], 0)], -1)
+
+    world_pos, world_rot = forward_kinematics(motion)
+    loc_rot, loc_pos = local_from_world(new_parents, world_rot[:, idx], world_pos[:, idx])
+    rest_wr, rest_wp = rest_world(sk)
+    rest_rot, rest_pos = local_from_world(new_parents, rest_wr[idx], rest_wp[idx])
+
+    tip_parents = [int(remap[p]) for p in sk.tip_parents if kept[p]]
+    tip_offsets = [o for p, o in zip(sk.tip_parents, sk.tip_offsets) if kept[p]]
+    if tips_for_dropped:
+        tips_world = rest_wp[sk.tip_parents] + rot.quat_apply(rest_wr[sk.tip_parents],
+                                                             sk.tip_offsets)
+        has_kept_child = np.zeros(sk.joint_count, dtype=bool)
+        has_kept_child[nearest[idx][nearest[idx] >= 0]] = True
+        has_own_tip = np.zeros(sk.joint_count, dtype=bool)
+        has_own_tip[sk.tip_parents] = True
+        for j in idx:
+            if has_kept_child[j] or has_own_tip[j]:
+                continue
+            points = np.concatenate([rest_wp[~kept & (nearest == j)],
+                                     tips_world[~kept[sk.tip_parents]
+                                                & (nearest[sk.tip_parents] == j)]])
+            if not len(points):
+                continue
+            far = points[np.argmax(np.linalg.norm(points - rest_wp[j], axis=1))]
+            tip_parents.append(int(remap[j]))
+            tip_offsets.append(rot.quat_apply(rot.quat_conjugate(rest_wr[j]), far - rest_wp[j]))
+    skeleton = Skeleton(
+        names=tuple(sk.names[i] for i in idx), parents=new_parents,
+        rest_translations=rest_pos, rest_rotations=rest_rot,
+        tip_parents=np.array(tip_parents, dtype=np.int64),
+        tip_offsets=np.array(tip_offsets, dtype=np.float64).reshape(-1, 3))
+    meta = dict(motion.meta)
+    if "bvh_channels" in meta:
+        meta["bvh_channels"] = [meta["bvh_channels"][i] for i in idx]
+    return motion.replace(
+        skeleton=skeleton, rotations=loc_rot, translations=loc_pos,
+        scales=None if motion.scales is None else motion.scales[:, idx],
+        valid=None if motion.valid is None else motion.valid[:, idx], meta=meta)
+
+
+def scale_units(motion: Motion, factor: float) -> Motion:
+    """Multiply every length (translations, rest pose, tips) by ``factor``."""
+    sk = motion.skeleton
+    skeleton = sk.replace(rest_translations=sk.rest_translations * factor,
+                          tip_offsets=sk.tip_offsets * factor)
+    return motion.replace(skeleton=skeleton, translations=motion.translations * factor)
+
+
+_UP_AXIS_CHANGE = {
+    # Rotation taking coordinates of the first convention into the second.
+    ("Z", "Y"): rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), -np.pi / 2),
+    ("Y", "Z"): rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), np.pi / 2),
+}
+
+
+def convert_up_axis(motion: Motion, source: str, target: str) -> Motion:
+    """Change of basis between Y-up and Z-up (right-handed both): ``C L C^T`` per joint.
+
+    World positions become ``C p``; rest orientations that were identity stay identity.
+    """
+    source, target = source.upper(), target.upper()
+    if source == target:
+        return motion
+    try:
+        c = _UP_AXIS_CHANGE[(source, target)]
+    except KeyError:
+        raise ModelError(f"up axis must be Y or Z, got {source!r} -> {target!r}") from None
+    ci = rot.quat_conjugate(c)
+
+    def conj(q: np.ndarray) -> np.ndarray:
+        return rot.normalize(rot.quat_multiply(rot.quat_multiply(c, q), ci))
+
+    sk = motion.skeleton
+    skeleton = sk.replace(rest_translations=rot.quat_apply(c, sk.rest_translations),
+                          rest_rotations=conj(sk.rest_rotations),
+                          tip_offsets=rot.quat_apply(c, sk.tip_offsets))
+    return motion.replace(skeleton=skeleton, rotations=conj(motion.rotations),
+                          translations=rot.quat_apply(c, motion.translations))
+
+
+def sample_at(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (slerp) and translations (linear) at arbitrary times, clamped to the ends."""
+    source = motion.frame_times()
+    times = np.asarray(times, dtype=np.float64)
+    if motion.frame_count == 1:
+        return (np.repeat(motion.rotations, len(times), axis=0),
+                np.repeat(motion.translations, len(times), axis=0))
+    hi = np.clip(np.searchsorted(source, times, side="right"), 1, len(source) - 1)
+    lo = hi - 1
+    span = source[hi] - source[lo]
+    t = np.clip((times - source[lo]) / span, 0.0, 1.0)
+    rots = rot.make_quaternions_continuous(motion.rotations)
+    new_rot = rot.slerp(rots[lo], rots[hi], t[:, None])
+    trans = motion.translations
+    new_trans = trans[lo] + (trans[hi] - trans[lo]) * t[:, None, None]
+    return new_rot, new_trans
+
+
+def resample(motion: Motion, fps: float, start: float | None = None) -> Motion:
+    """Resample onto the exact grid ``start + k / fps`` covering the motion's time span."""
+    if not np.isfinite(fps) or fps <= 0:
+        raise ModelError(f"resample fps must be positive, got {fps!r}")
+    source = motion.frame_times()
+    if motion.frame_count == 0:
+        return motion.replace(fps=fps, times=None)
+    start = float(source[0]) if start is None else float(start)
+    count = int(np.floor((source[-1] - start) * fps + 1e-6)) + 1
+    grid = start + np.arange(max(count, 1)) / fps
+    new_rot, new_trans = sample_at(motion, grid)
+    valid = None
+    if motion.valid is not None:
+        nearest = np.clip(np.rint(np.interp(grid, source, np.arange(len(source)))), 0,
+                          len(source) - 1).astype(np.int64)
+        valid = motion.valid[nearest]
+    scales = None
+    if motion.scales is not None:
+        idx = np.interp(grid, source, np.arange(len(source)))
+        lo = np.floor(idx).astype(np.int64)
+        hi = np.minimum(lo + 1, len(source) - 1)
+        w = (idx - lo)[:, None, None]
+        scales = motion.scales[lo] * (1 - w) + motion.scales[hi] * w
+    meta = dict(motion.meta)
+    meta["time_offset"] = start
+    return motion.replace(fps=float(fps), rotations=new_rot, translations=new_trans,
+                          times=None, valid=valid, scales=scales, meta=meta)

@@ -1,0 +1,195 @@
+"""Format registry: FormatSpec, options, and lookup by name, extension or content."""
+
+from __future__ import annotations
+
+import gzip
+import importlib
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import OptionError, UnknownFormatError
+
+SNIFF_BYTES = 8192
+_TRUE = {"1", "true", "yes", "on"}
+_FALSE = {"0", "false", "no", "off"}
+
+
+@dataclass(frozen=True)
+class Option:
+    """One reader or writer option: its name, type, default, choices and help text."""
+
+    name: str
+    type: type = str
+    default: Any = None
+    help: str = ""
+    choices: tuple[Any, ...] | None = None
+
+    def coerce(self, value: Any, fmt: str) -> Any:
+        """Convert a CLI string (or check a Python value) to this option's type."""
+        if value is None:
+            return None
+        try:
+            if self.type is bool:
+                if isinstance(value, str):
+                    low = value.strip().lower()
+                    if low not in _TRUE | _FALSE:
+                        raise ValueError(value)
+                    value = low in _TRUE
+                else:
+                    value = bool(value)
+            elif isinstance(value, str) or not isinstance(value, self.type):
+                value = self.type(value)
+        except (TypeError, ValueError):
+            raise OptionError(f"{fmt} option {self.name!r} expects {self.type.__name__}, "
+                              f"got {value!r}") from None
+        if self.choices is not None and value not in self.choices:
+            raise OptionError(f"{fmt} option {self.name!r} must be one of "
+                              f"{', '.join(map(str, self.choices))}; got {value!r}")
+        return value
+
+
+def _resolve(target: str | Callable | None) -> Callable | None:
+    if target is None or callable(target):
+        return target
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+@dataclass
+class FormatSpec:
+    """What a plugin registers: a format's name, extensions, sniffer, reader and writer.
+
+    ``reader`` and ``writer`` may be ``"module:function"`` strings, imported only when
+    the format is used, so heavy libraries load lazily. ``sniff(head: bytes) -> bool``
+    looks at the first bytes of a file (gzip already undone). ``cannot_hold`` lists what
+    the format loses (for example ``"per-joint scale"``) so a conversion can warn.
+    """
+
+    name: str
+    extensions: tuple[str, ...]
+    description: str = ""
+    reader: str | Callable | None = None
+    writer: str | Callable | None = None
+    sniff: Callable[[bytes], bool] | None = None
+    read_options: tuple[Option, ...] = ()
+    write_options: tuple[Option, ...] = ()
+    cannot_hold: tuple[str, ...] = ()
+    plugin: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        self.extensions = tuple(e.lower() if e.startswith(".") else "." + e.lower()
+                                for e in self.extensions)
+
+    @property
+    def can_read(self) -> bool:
+        return self.reader is not None
+
+    @property
+    def can_write(self) -> bool:
+        return self.writer is not None
+
+    def load_reader(self) -> Callable:
+        return _resolve(self.reader)
+
+    def load_writer(self) -> Callable:
+        return _resolve(self.writer)
+
+    def check_options(self, given: dict[str, Any], mode: str) -> dict[str, Any]:
+        """Defaults filled in, values coerced; unknown names are an OptionError."""
+        specs = {o.name: o for o in (self.read_options if mode == "read" else self.write_options)}
+        unknown = sorted(set(given) - set(specs))
+        if unknown:
+            known = ", ".join(sorted(specs)) or "none"
+            raise OptionError(f"unknown {self.name} {mode} option {unknown[0]!r} "
+                              f"(known: {known})")
+        out = {name: spec.default for name, spec in specs.items()}
+        for name, value in given.items():
+            out[name] = specs[name].coerce(value, self.name)
+        return out
+
+    def matches_extension(self, path: os.PathLike | str) -> int:
+        """Length of the longest registered extension the path ends with (0 if none)."""
+        name = Path(path).name.lower()
+        return max((len(e) for e in self.extensions if name.endswith(e)), default=0)
+
+
+def read_head(path: os.PathLike | str, size: int = SNIFF_BYTES) -> bytes:
+    """The first bytes of a file, decompressed when it is gzip; b'' when unreadable."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(size)
+        if head[:2] == b"\x1f\x8b":
+            with gzip.open(path, "rb") as fh:
+                head = fh.read(size)
+    except (OSError, EOFError):
+        return b""
+    return head
+
+
+class Registry:
+    """All formats the loaded plugins registered, with lookups."""
+
+    def __init__(self) -> None:
+        self._formats: dict[str, FormatSpec] = {}
+
+    def register(self, spec: FormatSpec) -> None:
+        if spec.name in self._formats:
+            raise ValueError(f"format {spec.name!r} is registered twice")
+        self._formats[spec.name] = spec
+
+    def all(self) -> list[FormatSpec]:
+        return [self._formats[n] for n in sorted(self._formats)]
+
+    def names(self) -> list[str]:
+        return sorted(self._formats)
+
+    def get(self, name: str) -> FormatSpec:
+        try:
+            return self._formats[name.lower()]
+        except KeyError:
+            raise UnknownFormatError(f"unknown format {name!r}", self.names()) from None
+
+    def for_reading(self, path: os.PathLike | str, name: str | None = None) -> FormatSpec:
+        """The format to read ``path`` with: explicit name, else content, else extension."""
+        if name:
+            return self._require(self.get(name), "read", path)
+        readers = [f for f in self.all() if f.can_read]
+        head = read_head(path)
+        sniffed = [f for f in readers if f.sniff is not None and head and _safe_sniff(f, head)]
+        if sniffed:
+            sniffed.sort(key=lambda f: -f.matches_extension(path))
+            return sniffed[0]
+        by_ext = sorted((f for f in readers if f.matches_extension(path)),
+                        key=lambda f: -f.matches_extension(path))
+        by_ext = [f for f in by_ext if f.sniff is None]
+        if by_ext:
+            return by_ext[0]
+        raise UnknownFormatError(f"{path}: cannot tell which format this file is; "
+                                 f"name it with --from", [f.name for f in readers])
+
+    def for_writing(self, path: os.PathLike | str, name: str | None = None) -> FormatSpec:
+        """The format to write ``path`` in: explicit name, else extension."""
+        if name:
+            return self._require(self.get(name), "write", path)
+        writers = sorted((f for f in self.all() if f.can_write and f.matches_extension(path)),
+                         key=lambda f: -f.matches_extension(path))
+        if writers:
+            return writers[0]
+        raise UnknownFormatError(f"{path}: no writer for this extension; name one with --to",
+                                 [f.name for f in self.all() if f.can_write])
+
+    def _require(self, spec: FormatSpec, mode: str, path: os.PathLike | str) -> FormatSpec:
+        if (mode == "read" and not spec.can_read) or (mode == "write" and not spec.can_write):
+            able = [f.name for f in self.all() if (f.can_read if mode == "read" else f.can_write)]
+            raise UnknownFormatError(f"{path}: format {spec.name!r} cannot {mode}", able)
+        return spec
+
+
+def _safe_sniff(spec: FormatSpec, head: bytes) -> bool:
+    try:
+        return bool(spec.sniff(head))
+    except Exception:  # a broken sniffer must not stop the others
+        return False

@@ -1,0 +1,247 @@
+"""Vectorised rotation maths: quaternions (x, y, z, w), 3x3 matrices, Euler angles.
+
+Every function takes arrays of any leading shape ``(...)`` and works on all of them
+at once. Euler orders are strings of three distinct axes such as ``"ZXY"``, meaning the
+matrix ``Rz(a0) @ Rx(a1) @ Ry(a2)`` (intrinsic rotations, as BVH channel lists are
+written); angles are in radians unless a function says otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+_AXIS = {"X": 0, "Y": 1, "Z": 2}
+
+
+def identity_quaternions(shape: tuple[int, ...] = ()) -> np.ndarray:
+    """Unit quaternions (0, 0, 0, 1) of the given leading shape."""
+    q = np.zeros((*shape, 4))
+    q[..., 3] = 1.0
+    return q
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """Scale quaternions to unit length."""
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """The inverse of unit quaternions."""
+    out = np.array(q, dtype=np.float64, copy=True)
+    out[..., :3] *= -1.0
+    return out
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` (apply b first, then a)."""
+    ax, ay, az, aw = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
+    bx, by, bz, bw = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)
+
+
+def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
+    q = np.asarray(q, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    u = q[..., :3]
+    w = q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) to rotation matrices (..., 3, 3)."""
+    x, y, z, w = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    m = np.stack([
+        1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
+        2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
+        2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
+    ], axis=-1)
+    return m.reshape(*m.shape[:-1], 3, 3)
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) to unit quaternions (w >= 0), stable at every angle.
+
+    Uses the largest of the four diagonal combinations for each matrix (Shepperd's
+    method), so no branch divides by a small number.
+    """
+    m = np.asarray(m, dtype=np.float64)
+    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    trace = m00 + m11 + m22
+    cand = np.stack([trace, m00, m11, m22], axis=-1)
+    pick = np.argmax(cand, axis=-1)
+    q = np.empty((*m.shape[:-2], 4))
+    # Each case computes the quaternion from one well-conditioned pivot.
+    s = np.sqrt(np.maximum(1.0 + trace, 1e-300)) * 2
+    case_w = np.stack([(m[..., 2, 1] - m[..., 1, 2]) / s, (m[..., 0, 2] - m[..., 2, 0]) / s,
+                       (m[..., 1, 0] - m[..., 0, 1]) / s, 0.25 * s], axis=-1)
+    s = np.sqrt(np.maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2
+    case_x = np.stack([0.25 * s, (m[..., 0, 1] + m[..., 1, 0]) / s,
+                       (m[..., 0, 2] + m[..., 2, 0]) / s, (m[..., 2, 1] - m[..., 1, 2]) / s], axis=-1)
+    s = np.sqrt(np.maximum(1.0 - m00 + m11 - m22, 1e-300)) * 2
+    case_y = np.stack([(m[..., 0, 1] + m[..., 1, 0]) / s, 0.25 * s,
+                       (m[..., 1, 2] + m[..., 2, 1]) / s, (m[..., 0, 2] - m[..., 2, 0]) / s], axis=-1)
+    s = np.sqrt(np.maximum(1.0 - m00 - m11 + m22, 1e-300)) * 2
+    case_z = np.stack([(m[..., 0, 2] + m[..., 2, 0]) / s, (m[..., 1, 2] + m[..., 2, 1]) / s,
+                       0.25 * s, (m[..., 1, 0] - m[..., 0, 1]) / s], axis=-1)
+    for index, case in enumerate((case_w, case_x, case_y, case_z)):
+        sel = pick == index
+        q[sel] = case[sel]
+    q = normalize(q)
+    return np.where(q[..., 3:4] < 0, -q, q)
+
+
+def axis_angle_to_quat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions for rotations by ``angle`` (radians) about unit ``axis`` vectors."""
+    axis = np.asarray(axis, dtype=np.float64)
+    half = 0.5 * np.asarray(angle, dtype=np.float64)[..., None]
+    return np.concatenate([axis * np.sin(half), np.cos(half)], axis=-1)
+
+
+def _check_order(order: str) -> str:
+    order = order.upper()
+    if len(order) != 3 or set(order) != {"X", "Y", "Z"}:
+        raise ValueError(f"rotation order must be one of {', '.join(EULER_ORDERS)}, not {order!r}")
+    return order
+
+
+def axis_rotation_matrices(axis: str, angle: np.ndarray) -> np.ndarray:
+    """Matrices (..., 3, 3) of rotations by ``angle`` radians about one named axis."""
+    angle = np.asarray(angle, dtype=np.float64)
+    c, s = np.cos(angle), np.sin(angle)
+    one, zero = np.ones_like(angle), np.zeros_like(angle)
+    if axis == "X":
+        rows = [one, zero, zero, zero, c, -s, zero, s, c]
+    elif axis == "Y":
+        rows = [c, zero, s, zero, one, zero, -s, zero, c]
+    else:
+        rows = [c, -s, zero, s, c, zero, zero, zero, one]
+    return np.stack(rows, axis=-1).reshape(*angle.shape, 3, 3)
+
+
+def euler_to_matrix(angles: np.ndarray, order: str) -> np.ndarray:
+    """Euler angles (..., 3), radians, listed in ``order``, to matrices (..., 3, 3)."""
+    order = _check_order(order)
+    angles = np.asarray(angles, dtype=np.float64)
+    m = axis_rotation_matrices(order[0], angles[..., 0])
+    m = m @ axis_rotation_matrices(order[1], angles[..., 1])
+    return m @ axis_rotation_matrices(order[2], angles[..., 2])
+
+
+def euler_to_quat(angles: np.ndarray, order: str) -> np.ndarray:
+    """Euler angles (..., 3), radians, listed in ``order``, to unit quaternions."""
+    order = _check_order(order)
+    angles = np.asarray(angles, dtype=np.float64)
+    q = None
+    for k, axis_name in enumerate(order):
+        axis = np.zeros(3)
+        axis[_AXIS[axis_name]] = 1.0
+        qk = axis_angle_to_quat(axis, angles[..., k])
+        q = qk if q is None else quat_multiply(q, qk)
+    return q
+
+
+_GIMBAL_EPS = 1e-9
+
+
+def matrix_to_euler(m: np.ndarray, order: str) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) to Euler angles (..., 3) in ``order``, radians.
+
+    The middle angle lies in [-pi/2, pi/2]. At gimbal lock (middle angle at +-90 degrees)
+    the first and last angles are not separable: the last is set to 0 and the first
+    carries the whole rotation about the shared axis, so the matrix is reproduced exactly.
+    """
+    order = _check_order(order)
+    i, j, k = (_AXIS[a] for a in order)
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0  # cyclic orders XYZ, YZX, ZXY
+    m = np.asarray(m, dtype=np.float64)
+    r_ik = np.clip(sign * m[..., i, k], -1.0, 1.0)
+    cos_b = np.hypot(m[..., i, i], m[..., i, j])
+    b = np.arctan2(r_ik, cos_b)
+    a = np.arctan2(-sign * m[..., j, k], m[..., k, k])
+    c = np.arctan2(-sign * m[..., i, j], m[..., i, i])
+    locked = cos_b < _GIMBAL_EPS
+    if np.any(locked):
+        a_locked = np.arctan2(sign * m[..., k, j], m[..., j, j])
+        a = np.where(locked, a_locked, a)
+        c = np.where(locked, 0.0, c)
+    return np.stack([a, b, c], axis=-1)
+
+
+def quat_to_euler(q: np.ndarray, order: str) -> np.ndarray:
+    """Unit quaternions to Euler angles (radians) in ``order``; see matrix_to_euler."""
+    return matrix_to_euler(quat_to_matrix(q), order)
+
+
+def _wrap(angle: np.ndarray) -> np.ndarray:
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def make_euler_continuous(angles: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Choose, frame by frame, the Euler solution closest to the previous frame.
+
+    Every Tait-Bryan rotation has two solutions, ``(a, b, c)`` and
+    ``(a + pi, pi - b, c + pi)``, each up to full turns. Along ``axis`` (frames) this
+    picks the branch that continues the previous frame (a flip decided from pairwise
+    distances and accumulated with a cumulative sum, so no Python loop over frames)
+    and then unwraps full turns, so consecutive frames never jump by a turn.
+    """
+    angles = np.moveaxis(np.asarray(angles, dtype=np.float64), axis, 0)
+    if angles.shape[0] < 2:
+        return np.moveaxis(angles.copy(), 0, axis)
+    alt = np.stack([angles[..., 0] + np.pi, np.pi - angles[..., 1], angles[..., 2] + np.pi],
+                   axis=-1)
+    prev = angles[:-1]
+    same = np.sum(np.abs(_wrap(angles[1:] - prev)), axis=-1)
+    flip = np.sum(np.abs(_wrap(alt[1:] - prev)), axis=-1) < same - 1e-12
+    branch = np.concatenate([np.zeros((1, *flip.shape[1:]), dtype=np.int64),
+                             np.cumsum(flip, axis=0)], axis=0) % 2
+    chosen = np.where(branch[..., None] == 1, alt, angles)
+    # Start on the principal (middle angle within +-90 degrees) range, then unwrap.
+    chosen = np.unwrap(_wrap(chosen), axis=0)
+    return np.moveaxis(chosen, 0, axis)
+
+
+def make_quaternions_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Flip signs along ``axis`` so consecutive quaternions lie in the same hemisphere."""
+    q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
+    if q.shape[0] < 2:
+        return np.moveaxis(q.copy(), 0, axis)
+    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    flips = np.concatenate([np.zeros((1, *dots.shape[1:]), dtype=np.int64),
+                            np.cumsum(dots < 0, axis=0)], axis=0) % 2
+    out = np.where(flips[..., None] == 1, -q, q)
+    return np.moveaxis(out, 0, axis)
+
+
+def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Spherical interpolation between unit quaternions along the shorter arc."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    dot = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(dot < 0, -b, b)
+    dot = np.abs(dot)
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-8
+    safe = np.where(near, 1.0, sin_theta)
+    wa = np.where(near, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(near, t, np.sin(t * theta) / safe)
+    return normalize(wa * a + wb * b)
+
+
+def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle (radians) of the rotation taking ``b`` to ``a``."""
+    dot = np.abs(np.sum(np.asarray(a) * np.asarray(b), axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))

@@ -1,0 +1,46 @@
+"""BVH (Biovision Hierarchy) reader and writer for motionconv."""
+
+from __future__ import annotations
+
+from motionconv import FormatSpec, Option, hookimpl
+
+UNITS = ("auto", "m", "cm", "mm", "in")
+
+READ_OPTIONS = (
+    Option("units", str, "auto", "length unit of the file; auto guesses from the rest "
+           "skeleton's height", UNITS),
+    Option("position_channels", str, "auto", "position channel values include the OFFSET "
+           "(absolute) or are added to it (additive); auto decides from frame 0",
+           ("auto", "absolute", "additive")),
+    Option("nan", str, "error", "non-finite values: error naming frame and channel, or "
+           "interpolate from neighbouring frames", ("error", "interpolate")),
+    Option("fps", float, None, "frame rate to use instead of the file's Frame Time "
+           "(needed when it is 0)"),
+)
+
+WRITE_OPTIONS = (
+    Option("units", str, "auto", "length unit to write; auto: the source BVH's units, "
+           "else metres", UNITS),
+    Option("rotation_order", str, None, "Euler order for every joint (e.g. ZXY); default: "
+           "each joint's order from a BVH source, else XYZ",
+           ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")),
+    Option("positions", str, "auto", "position channels: auto (a BVH source's layout, "
+           "else root + joints whose translation moves), root, or moving",
+           ("auto", "root", "moving")),
+    Option("precision", int, 6, "decimals written for every number"),
+)
+
+
+def sniff(head: bytes) -> bool:
+    """A BVH file starts (after a BOM and white space) with HIERARCHY."""
+    return head.lstrip(b"\xef\xbb\xbf \t\r\n")[:9].upper() == b"HIERARCHY"
+
+
+@hookimpl
+def motionconv_register_formats(register) -> None:
+    register(FormatSpec(
+        name="bvh", extensions=(".bvh",), description="Biovision Hierarchy motion capture",
+        reader="motionconv_bvh.reader:read_bvh", writer="motionconv_bvh.writer:write_bvh",
+        sniff=None, read_options=READ_OPTIONS, write_options=WRITE_OPTIONS,
+        cannot_hold=("non-identity rest orientations (rebased)", "per-joint scale"),
+    ))

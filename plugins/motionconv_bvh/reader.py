@@ -1,0 +1,235 @@
+"""Read a BVH file into the neutral model (metres, +Y up, identity rest rotations)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from motionconv import rotations as rot
+from motionconv.errors import ReadError, warn
+from motionconv.model import Motion, Skeleton
+from motionconv.ops import UNIT_METRES
+
+from .hierarchy import POSITION, ROTATION, Hierarchy, parse_hierarchy
+from .motion_data import parse_frame_time, parse_motion, snap_frame_rate
+
+_MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.IGNORECASE | re.MULTILINE)
+_TYPICAL_HEIGHT_M = 1.7
+
+
+def decode(path: Path, raw: bytes) -> str:
+    """Text of a BVH file: BOM removed, UTF-8 (else Latin-1, with a warning), LF lines."""
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raw = raw[3:]
+    if b"\x00" in raw[:4096]:
+        raise ReadError(path, "not a BVH file (binary data); expected text starting with "
+                        "HIERARCHY", line=1)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")
+        warn("not UTF-8; read as Latin-1 (joint names may differ)", path)
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    return text
+
+
+def guess_units(height: float) -> str:
+    """The unit that makes the rest skeleton closest to a person's height (log scale)."""
+    if height <= 0:
+        return "m"
+    return min(UNIT_METRES, key=lambda u: abs(np.log(height * UNIT_METRES[u] / _TYPICAL_HEIGHT_M)))
+
+
+def _unique_names(path: Path, names: list[str]) -> tuple[list[str], dict[str, str]]:
+    """Make duplicate joint names unique (``name~2``), remembering the originals."""
+    seen: dict[str, int] = {}
+    out: list[str] = []
+    renamed: dict[str, str] = {}
+    taken = set(names)
+    for name in names:
+        if name not in seen:
+            seen[name] = 1
+            out.append(name)
+            continue
+        n = seen[name]
+        while True:
+            n += 1
+            candidate = f"{name}~{n}"
+            if candidate not in taken:
+                break
+        seen[name] = n
+        taken.add(candidate)
+        out.append(candidate)
+        renamed[candidate] = name
+    if renamed:
+        warn(f"{len(renamed)} duplicate joint name(s) made unique, e.g. "
+             f"{next(iter(renamed.values()))!r} -> {next(iter(renamed))!r}; BVH output "
+             f"restores the originals", path)
+    return out, renamed
+
+
+def _rest_height(h: Hierarchy) -> float:
+    """Extent of the rest joints in file units (rest rotations are identity).
+
+    End Sites are left out: writers add them to bare leaves, and the guess must not
+    change when a file is written and read again.
+    """
+    pos = np.zeros((len(h.joints), 3))
+    for j, (node, p) in enumerate(zip(h.joints, h.parents)):
+        pos[j] = np.asarray(node.offset) + (pos[p] if p >= 0 else 0.0)
+    return float(np.max(np.ptp(pos, axis=0)))
+
+
+def _interpolate_nan(path: Path, values: np.ndarray, labels: list[str]) -> np.ndarray:
+    """Fill non-finite samples linearly from the same channel's finite neighbours."""
+    bad = ~np.isfinite(values)
+    frames = np.arange(values.shape[0])
+    out = values.copy()
+    for c in np.flatnonzero(bad.any(axis=0)):
+        good = ~bad[:, c]
+        if good.any():
+            out[:, c] = np.interp(frames, frames[good], values[good, c])
+        else:
+            out[:, c] = 0.0
+            warn(f"channel {labels[c]} has no finite value in any frame; set to 0", path)
+    warn(f"interpolated {int(bad.sum())} non-finite value(s) in {int(bad.any(axis=0).sum())} "
+         f"channel(s)", path)
+    return out
+
+
+def read_bvh(path: Path, *, units: str = "auto", position_channels: str = "auto",
+             nan: str = "error", fps: float | None = None) -> Motion:
+    """Read ``path``; see the plugin's option help for what each option does."""
+    path = Path(path)
+    text = decode(path, path.read_bytes())
+    stripped = text.lstrip()
+    if not stripped:
+        raise ReadError(path, "empty file; expected a BVH HIERARCHY", line=1)
+    if not stripped[:9].upper().startswith(("HIERARCHY", "ROOT")):
+        first = stripped.split("\n", 1)[0][:40]
+        raise ReadError(path, f"not a BVH file: expected HIERARCHY, got {first!r}",
+                        line=text[:len(text) - len(stripped)].count("\n") + 1)
+    m = _MOTION_LINE.search(text)
+    if m is None:
+        raise ReadError(path, "no MOTION section after the hierarchy",
+                        line=text.count("\n") + 1)
+    hier_text = text[:m.start()]
+    motion_line = hier_text.count("\n") + 1
+    hierarchy = parse_hierarchy(path, hier_text.split("\n"))
+
+    # Column layout: one entry per channel column, in file order.
+    layouts: list[list[str]] = []
+    pos_cols: list[tuple[int, int, int]] = []  # (joint, axis, column)
+    rot_groups: dict[str, list[tuple[int, list[int]]]] = {}
+    unknown: list[str] = []
+    labels: list[str] = []
+    column = 0
+    for j, node in enumerate(hierarchy.joints):
+        layouts.append(list(node.channels))
+        axes: list[str] = []
+        cols: list[int] = []
+        for name in node.channels:
+            key = name.upper()
+            labels.append(f"{node.name}.{name}")
+            if key in POSITION:
+                pos_cols.append((j, POSITION[key], column))
+            elif key in ROTATION:
+                axes.append(ROTATION[key])
+                cols.append(column)
+            else:
+                unknown.append(f"{node.name}.{name}")
+            column += 1
+        if axes:
+            rot_groups.setdefault("".join(axes), []).append((j, cols))
+    if unknown:
+        warn(f"ignored {len(unknown)} channel(s) of unknown kind, e.g. {unknown[0]!r} "
+             f"(their columns are skipped)", path)
+
+    block = parse_motion(path, text[m.end() + 1:], motion_line + 1, column)
+    values = block.values
+    frame_time_line = motion_line + 2
+    if fps is not None:
+        if not np.isfinite(fps) or fps <= 0:
+            raise ReadError(path, f"option fps must be positive, got {fps}")
+        rate = float(fps)
+    else:
+        frame_time = parse_frame_time(path, block.frame_time_text, frame_time_line)
+        rate = snap_frame_rate(frame_time, block.frame_time_text)
+
+    bad = ~np.isfinite(values)
+    if bad.any():
+        if nan == "error":
+            frame, col = (int(i) for i in np.argwhere(bad)[0])
+            raise ReadError(path, f"non-finite value {values[frame, col]} in frame {frame}, "
+                            f"channel {labels[col]} (reader option nan=interpolate fills it "
+                            f"from neighbouring frames)",
+                            line=block.line_of_value(frame * values.shape[1] + col))
+        values = _interpolate_nan(path, values, labels)
+
+    names, renamed = _unique_names(path, [n.name for n in hierarchy.joints])
+    offsets = np.array([n.offset for n in hierarchy.joints], dtype=np.float64)
+    frames = values.shape[0]
+    count = len(names)
+
+    # Rotations: one vectorised product per distinct axis sequence.
+    rotations = np.broadcast_to(rot.identity_quaternions(), (frames, count, 4)).copy()
+    for axes, members in rot_groups.items():
+        joints = np.array([jj for jj, _ in members])
+        cols = np.array([cc for _, cc in members])  # (n, len(axes))
+        angles = np.radians(values[:, cols])  # (F, n, k)
+        q = None
+        for k, axis in enumerate(axes):
+            unit = np.zeros(3)
+            unit["XYZ".index(axis)] = 1.0
+            qk = rot.axis_angle_to_quat(unit, angles[..., k])
+            q = qk if q is None else rot.quat_multiply(q, qk)
+        rotations[:, joints] = rot.normalize(q)
+
+    # Translations: the OFFSET, with position channels absolute or added to it.
+    translations = np.broadcast_to(offsets, (frames, count, 3)).copy()
+    mode = position_channels
+    if pos_cols:
+        pj, pa, pc = (np.array(x) for x in zip(*pos_cols))
+        if mode == "auto":
+            mode = _decide_position_mode(values, offsets, pj, pa, pc)
+        translations[:, pj, pa] = values[:, pc] + (offsets[pj, pa] if mode == "additive" else 0)
+    elif mode == "auto":
+        mode = "absolute"
+
+    tips_parent = np.array([e.parent for e in hierarchy.end_sites], dtype=np.int64)
+    tips = np.array([e.offset for e in hierarchy.end_sites], dtype=np.float64).reshape(-1, 3)
+
+    height = _rest_height(hierarchy)
+    unit = guess_units(height) if units == "auto" else units
+    scale = UNIT_METRES[unit]
+    skeleton = Skeleton(names=tuple(names), parents=np.array(hierarchy.parents, dtype=np.int64),
+                        rest_translations=offsets * scale,
+                        rest_rotations=rot.identity_quaternions((count,)),
+                        tip_parents=tips_parent, tip_offsets=tips * scale)
+    meta = {
+        "source_format": "bvh",
+        "units": unit,
+        "units_detected": f"auto (rest height {height:.4g} file units)" if units == "auto"
+        else "given",
+        "position_channels": mode if pos_cols else f"{mode} (no position channels)",
+        "frame_time": block.frame_time_text,
+        "bvh_channels": {name: layout for name, layout in zip(names, layouts)},
+    }
+    if renamed:
+        meta["original_names"] = renamed
+    return Motion(skeleton=skeleton, fps=rate, rotations=rotations,
+                  translations=translations * scale, meta=meta)
+
+
+def _decide_position_mode(values: np.ndarray, offsets: np.ndarray, pj: np.ndarray,
+                          pa: np.ndarray, pc: np.ndarray) -> str:
+    """Absolute if frame 0's position channels sit nearer the OFFSETs than zero."""
+    if values.shape[0] == 0:
+        return "absolute"
+    first = values[0, pc]
+    near_offset = np.abs(first - offsets[pj, pa]).sum()
+    near_zero = np.abs(first).sum()
+    return "additive" if near_zero < near_offset else "absolute"

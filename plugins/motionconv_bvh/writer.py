@@ -1,0 +1,238 @@
+"""Write the neutral model as BVH.
+
+BVH needs rest orientations that are identity; a skeleton whose rest rotations are not
+is rebased first (world positions unchanged). Position channels are written absolute
+(they include the OFFSET), as Blender's importer and most tools read them. Euler angles
+are continuous across frames, and the frame time carries enough digits that the frame
+rate reads back exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from motionconv import ops
+from motionconv import rotations as rot
+from motionconv.errors import WriteError, warn
+from motionconv.model import Motion
+
+_FULL_POSITION = ["Xposition", "Yposition", "Zposition"]
+_ROWS_PER_CHUNK = 2000
+_PARTIAL_TOLERANCE = 1e-7  # radians: a 1- or 2-axis joint must not lose rotation
+
+
+def frame_time_text(fps: float) -> str:
+    """Shortest decimal frame time that reads back (1 / float(text)) as exactly ``fps``."""
+    t = 1.0 / fps
+    candidates = [t]
+    for direction in (np.inf, -np.inf):
+        c = t
+        for _ in range(4):
+            c = float(np.nextafter(c, direction))
+            candidates.append(c)
+    for c in candidates:
+        if 1.0 / c == fps:
+            return repr(c)
+    return repr(t)
+
+
+def _rotation_channels(order: str) -> list[str]:
+    return [f"{axis}rotation" for axis in order]
+
+
+def _source_layouts(motion: Motion) -> dict[str, list[str]] | None:
+    if motion.meta.get("source_format") != "bvh":
+        return None
+    layouts = motion.meta.get("bvh_channels")
+    return layouts if isinstance(layouts, dict) else None
+
+
+def _translation_moves(motion: Motion, tolerance: float) -> np.ndarray:
+    """(J,) True where a joint's local translation leaves its rest offset."""
+    if motion.frame_count == 0:
+        return np.zeros(motion.skeleton.joint_count, dtype=bool)
+    dev = np.abs(motion.translations - motion.skeleton.rest_translations[None])
+    return dev.max(axis=(0, 2)) > tolerance
+
+
+def plan_channels(motion: Motion, rotation_order: str | None, positions: str) -> list[list[str]]:
+    """The channel list of every joint: the source layout (repaired where it cannot hold
+    the motion), else position channels where needed plus three rotation channels."""
+    sk = motion.skeleton
+    height = max(ops.skeleton_height(sk), 1e-9)
+    moves = _translation_moves(motion, 1e-9 * height + 1e-12)
+    layouts = _source_layouts(motion) if positions == "auto" and rotation_order is None else None
+    order = (rotation_order or "XYZ").upper()
+    plans: list[list[str]] = []
+    lost: list[str] = []
+    for j, name in enumerate(sk.names):
+        is_root = sk.parents[j] < 0
+        layout = layouts.get(name) if layouts else None
+        if layout is not None:
+            plans.append(_repair_layout(motion, j, layout, moves[j]))
+            continue
+        wants_position = is_root or (positions in ("auto", "moving") and moves[j])
+        if not wants_position and moves[j]:
+            lost.append(name)
+        plans.append((_FULL_POSITION if wants_position else []) + _rotation_channels(order))
+    if lost:
+        warn(f"positions=root: the translation of {len(lost)} non-root joint(s) moves and "
+             f"is not written (e.g. {lost[0]!r}); use positions=moving to keep it")
+    return plans
+
+
+def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool) -> list[str]:
+    """Keep a BVH joint's own channel list when it can hold the motion, else extend it."""
+    known = [c for c in layout if c.upper() in ("XPOSITION", "YPOSITION", "ZPOSITION",
+                                                  "XROTATION", "YROTATION", "ZROTATION")]
+    canonical = [c[0].upper() + c[1:].lower() for c in known]
+    rot_axes = "".join(c[0] for c in canonical if c.endswith("rotation"))
+    pos_axes = {c[0] for c in canonical if c.endswith("position")}
+    name = motion.skeleton.names[j]
+    out = canonical
+    if len(pos_axes) < 3 and moves:
+        missing_axes = [i for i, a in enumerate("XYZ") if a not in pos_axes]
+        dev = np.abs(motion.translations[:, j] - motion.skeleton.rest_translations[j])
+        if dev[:, missing_axes].max(initial=0.0) > 1e-12:
+            warn(f"joint {name!r}: its translation moves; writing 3 position channels")
+            out = _FULL_POSITION + [c for c in out if c.endswith("rotation")]
+    if len(set(rot_axes)) != len(rot_axes):
+        rot_axes = ""
+    if len(rot_axes) < 3:
+        full = rot_axes + "".join(a for a in "XYZ" if a not in rot_axes)
+        q = motion.rotations[:, j]
+        if motion.frame_count:
+            angles = rot.quat_to_euler(q, full)
+            residual = rot.quat_angle(rot.euler_to_quat(
+                np.concatenate([angles[:, :len(rot_axes)],
+                                np.zeros((len(q), 3 - len(rot_axes)))], axis=1), full), q)
+            if residual.max(initial=0.0) > _PARTIAL_TOLERANCE:
+                warn(f"joint {name!r}: rotates about more axes than its {len(rot_axes)} "
+                     f"rotation channel(s); writing 3")
+                out = [c for c in out if c.endswith("position")] + _rotation_channels(full)
+    return out
+
+
+def _euler_columns(motion: Motion, plans: list[list[str]]) -> dict[tuple[int, str], np.ndarray]:
+    """Degrees (F,) for every (joint, rotation channel), one batch per rotation order."""
+    groups: dict[str, list[int]] = {}
+    for j, plan in enumerate(plans):
+        axes = "".join(c[0] for c in plan if c.endswith("rotation"))
+        if axes:
+            full = axes + "".join(a for a in "XYZ" if a not in axes)
+            groups.setdefault(full, []).append(j)
+    out: dict[tuple[int, str], np.ndarray] = {}
+    for order, joints in groups.items():
+        angles = rot.quat_to_euler(motion.rotations[:, joints], order)
+        angles = np.degrees(rot.make_euler_continuous(angles, axis=0))
+        for n, j in enumerate(joints):
+            for k, axis in enumerate(order):
+                out[(j, axis)] = angles[:, n, k]
+    return out
+
+
+def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precision: int,
+                    names: list[str]) -> str:
+    sk = motion.skeleton
+    fmt = f"{{:.{precision}f}}"
+
+    def vec(v: np.ndarray) -> str:
+        return " ".join(fmt.format(float(x) * scale + 0.0) for x in v)
+
+    children: dict[int, list[int]] = {j: [] for j in range(sk.joint_count)}
+    for j, p in enumerate(sk.parents):
+        if p >= 0:
+            children[int(p)].append(j)
+    tips: dict[int, list[np.ndarray]] = {}
+    for p, off in zip(sk.tip_parents, sk.tip_offsets):
+        tips.setdefault(int(p), []).append(off)
+    lines = ["HIERARCHY"]
+    # Iterative depth-first walk: (joint, depth, closing?)
+    stack: list[tuple[int, int, bool]] = [(r, 0, False) for r in reversed(sk.roots)]
+    while stack:
+        j, depth, closing = stack.pop()
+        pad = "\t" * depth
+        if closing:
+            lines.append(f"{pad}}}")
+            continue
+        keyword = "ROOT" if sk.parents[j] < 0 else "JOINT"
+        lines.append(f"{pad}{keyword} {names[j]}")
+        lines.append(f"{pad}{{")
+        lines.append(f"{pad}\tOFFSET {vec(sk.rest_translations[j])}")
+        plan = plans[j]
+        lines.append(f"{pad}\tCHANNELS {len(plan)}" + "".join(" " + c for c in plan))
+        joint_tips = tips.get(j, [])
+        if not children[j] and not joint_tips:
+            own = sk.rest_translations[j]
+            joint_tips = [own if np.linalg.norm(own) > 0 else np.zeros(3)]
+        for off in joint_tips:
+            lines += [f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {vec(off)}",
+                      f"{pad}\t}}"]
+        stack.append((j, depth, True))
+        for c in reversed(children[j]):
+            stack.append((c, depth + 1, False))
+    return "\n".join(lines) + "\n"
+
+
+def _motion_columns(motion: Motion, plans: list[list[str]], scale: float) -> np.ndarray:
+    euler = _euler_columns(motion, plans)
+    columns = []
+    for j, plan in enumerate(plans):
+        for c in plan:
+            axis = c[0]
+            if c.endswith("rotation"):
+                columns.append(euler[(j, axis)])
+            else:
+                columns.append(motion.translations[:, j, "XYZ".index(axis)] * scale)
+    if not columns:
+        return np.zeros((motion.frame_count, 0))
+    return np.stack(columns, axis=1)
+
+
+def _write_rows(fh, values: np.ndarray, precision: int) -> None:
+    frames, cols = values.shape
+    if cols == 0:
+        fh.write("\n" * frames)
+        return
+    row = " ".join([f"%.{precision}f"] * cols) + "\n"
+    values = values + 0.0  # no "-0.000000" from negative zeros
+    for start in range(0, frames, _ROWS_PER_CHUNK):
+        block = values[start:start + _ROWS_PER_CHUNK]
+        fh.write((row * len(block)) % tuple(block.ravel().tolist()))
+
+
+def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
+              rotation_order: str | None = None, positions: str = "auto",
+              precision: int = 6) -> None:
+    """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
+    if precision < 0 or precision > 17:
+        raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
+    if rotation_order is not None:
+        rotation_order = rotation_order.upper()
+        if rotation_order not in rot.EULER_ORDERS:
+            raise WriteError(path, f"rotation_order must be one of "
+                             f"{', '.join(rot.EULER_ORDERS)}, got {rotation_order!r}")
+    if motion.scales is not None and np.abs(motion.scales - 1.0).max(initial=0.0) > 1e-9:
+        warn("BVH cannot hold per-joint scale; scales are not written", path)
+    if not ops.has_identity_rest(motion.skeleton):
+        motion = ops.rebase_rest(motion)
+    if units == "auto":
+        source_units = motion.meta.get("units") if motion.meta.get("source_format") == "bvh" \
+            else None
+        units = source_units if source_units in ops.UNIT_METRES else "m"
+    scale = 1.0 / ops.UNIT_METRES[units]
+    plans = plan_channels(motion, rotation_order, positions)
+    renamed = motion.meta.get("original_names") or {}
+    names = [renamed.get(n, n) for n in motion.skeleton.names]
+    for n in names:
+        if "\n" in n or not n.strip():
+            raise WriteError(path, f"joint name {n!r} cannot be written to BVH")
+    header = _hierarchy_text(motion, plans, scale, precision, names)
+    values = _motion_columns(motion, plans, scale)
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(header)
+        fh.write(f"MOTION\nFrames: {motion.frame_count}\n"
+                 f"Frame Time: {frame_time_text(motion.fps)}\n")
+        _write_rows(fh, values, precision)
