@@ -103,6 +103,11 @@ def snap_frame_rate(frame_time: float, text: str) -> float:
     for rate in candidates:
         if rate > 0 and abs(1.0 / rate - frame_time) <= tolerance * (1 + 1e-9):
             return rate
+    # A rate with few decimals (59.94) whose period has no exact float reciprocal.
+    for decimals in range(5):
+        rate = round(raw, decimals)
+        if rate > 0 and abs(rate - raw) <= 1e-12 * raw:
+            return rate
     return raw
 
 

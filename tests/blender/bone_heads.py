@@ -1,0 +1,31 @@
+"""Run inside Blender's Python (bpy): import a BVH, dump every bone head per frame.
+
+Usage: python bone_heads.py IN.bvh OUT.npz
+Positions are in the file's units with the importer's default axis conversion
+(Y-up file -> Blender Z-up: x, y, z -> x, -z, y).
+"""
+
+import sys
+
+import bpy
+import numpy as np
+
+
+def main(src: str, dst: str) -> None:
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, use_fps_scale=False,
+                            update_scene_fps=True, update_scene_duration=True)
+    arm = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
+    scene = bpy.context.scene
+    names = [b.name for b in arm.pose.bones]
+    frames = range(scene.frame_start, scene.frame_end + 1)
+    heads = np.zeros((len(frames), len(names), 3))
+    for i, f in enumerate(frames):
+        scene.frame_set(f)
+        for j, pb in enumerate(arm.pose.bones):
+            heads[i, j] = arm.matrix_world @ pb.head
+    np.savez(dst, heads=heads, names=np.array(names), fps=scene.render.fps / scene.render.fps_base)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])

@@ -1,0 +1,56 @@
+"""Opt-in: Blender's own BVH importer opens our files at the original joint positions.
+
+Needs a Python with Blender's module (``pip install bpy==5.0.1`` on Python 3.11); run
+with ``MOTIONCONV_BLENDER_PYTHON=/path/to/that/python pytest tests/blender``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionconv
+from motionconv import ops
+
+BLENDER_PYTHON = os.environ.get("MOTIONCONV_BLENDER_PYTHON")
+pytestmark = [pytest.mark.blender,
+              pytest.mark.skipif(not BLENDER_PYTHON, reason="set MOTIONCONV_BLENDER_PYTHON")]
+SCRIPT = Path(__file__).with_name("bone_heads.py")
+
+
+def blender_bone_heads(bvh: Path, tmp_path: Path) -> tuple[list[str], np.ndarray, float]:
+    out = tmp_path / "heads.npz"
+    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(bvh), str(out)], check=True,
+                   capture_output=True, timeout=300)
+    data = np.load(out)
+    return list(data["names"]), data["heads"], float(data["fps"])
+
+
+def blender_axes(p: np.ndarray) -> np.ndarray:
+    """Our +Y-up positions as Blender's importer places them (+Z up)."""
+    return np.stack([p[..., 0], -p[..., 2], p[..., 1]], axis=-1)
+
+
+def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) -> float:
+    names, heads, fps = blender_bone_heads(bvh, tmp_path)
+    ours = blender_axes(ops.forward_kinematics(source)[0] / ops.UNIT_METRES[units])
+    idx = [source.skeleton.names.index(n) for n in names]
+    frames = min(len(heads), source.frame_count)
+    assert frames >= min(source.frame_count, 250)
+    assert abs(fps - source.fps) < 1e-3 * source.fps
+    height = ops.skeleton_height(source.skeleton) / ops.UNIT_METRES[units]
+    return float(np.abs(heads[:frames] - ours[:frames][:, idx]).max() / height)
+
+
+@pytest.mark.parametrize("rel", ["bvh-toolbox/walk01.bvh", "mixamo/test_freebvh.bvh",
+                                 "makehuman/walk1.bvh", "secondlife-opencollar/StiffNeck.bvh",
+                                 "cmu-cgspeed/01_01.bvh"])
+def test_blender_opens_converted_corpus_files_at_the_original_positions(rel, corpus, tmp_path):
+    source = motionconv.read(corpus / rel)
+    out = tmp_path / "out.bvh"
+    motionconv.write(source, out)
+    assert compare(source, out, tmp_path, source.meta["units"]) < 1e-5

@@ -1,0 +1,124 @@
+"""Plugin loading (built-in, entry points, broken ones) and format lookup."""
+
+from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionconv
+from motionconv import UnknownFormatError, plugins
+from motionconv.cli import main
+
+from ..conftest import ROOT
+
+
+def install_plugin(tmp_path: Path, module: str, code: str, monkeypatch) -> None:
+    """Install a plugin for real as far as importlib.metadata sees it: the module and a
+    .dist-info with its entry point, on sys.path."""
+    site = tmp_path / "site"
+    site.mkdir(exist_ok=True)
+    (site / f"{module}.py").write_text(code, encoding="utf-8")
+    dist = site / f"{module}-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module}\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text(
+        f"[motionconv.plugins]\n{module.removeprefix('motionconv_')} = {module}\n")
+    monkeypatch.syspath_prepend(str(site))
+    monkeypatch.delitem(sys.modules, module, raising=False)
+    plugins.reset()
+
+
+def example_plugin_code() -> str:
+    text = (ROOT / "docs" / "writing-a-plugin.md").read_text(encoding="utf-8")
+    return re.search(r"```python\n(.*?)```", text, re.S).group(1)
+
+
+def test_documented_example_plugin_installs_and_converts(tmp_path, monkeypatch, corpus):
+    install_plugin(tmp_path, "motionconv_rootcsv", example_plugin_code(), monkeypatch)
+    names = [f.name for f in motionconv.formats()]
+    assert "rootcsv" in names and "bvh" in names
+    src = corpus / "bvh_anim-rust" / "test_simple.bvh"
+    out = tmp_path / "root.rootcsv"
+    motionconv.convert(src, out)
+    xyz = np.loadtxt(out, delimiter=",", ndmin=2)
+    bvh = motionconv.read(src)
+    root_world = motionconv.ops.forward_kinematics(bvh)[0][:, 0]
+    np.testing.assert_allclose(xyz, root_world, atol=1e-6)
+    back = motionconv.read(out, fps=bvh.fps)
+    assert back.frame_count == bvh.frame_count
+
+
+def test_broken_plugin_is_reported_and_others_keep_working(tmp_path, monkeypatch, capsys):
+    install_plugin(tmp_path, "motionconv_broken", "raise ImportError('needs libfoo')\n",
+                   monkeypatch)
+    assert main(["plugins"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"broken .*FAILED: ImportError: needs libfoo", out)
+    assert re.search(r"bvh .*built-in", out)
+    assert "bvh" in [f.name for f in motionconv.formats()]
+
+
+def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch, capsys):
+    code = ("from motionconv import hookimpl\n"
+            "@hookimpl\n"
+            "def motionconv_register_formats(register):\n"
+            "    raise RuntimeError('bad registration')\n")
+    install_plugin(tmp_path, "motionconv_badhook", code, monkeypatch)
+    assert [f.name for f in motionconv.formats()] == ["bvh"]
+    main(["plugins"])
+    assert "FAILED: RuntimeError: bad registration" in capsys.readouterr().out
+
+
+def test_misspelt_hook_is_reported(tmp_path, monkeypatch, capsys):
+    code = ("from motionconv import hookimpl\n"
+            "@hookimpl\n"
+            "def motionconv_register_format(register):\n"
+            "    pass\n")
+    install_plugin(tmp_path, "motionconv_typo", code, monkeypatch)
+    main(["plugins"])
+    assert re.search(r"typo .*FAILED: .*motionconv_register_format", capsys.readouterr().out)
+
+
+def test_lookup_by_extension_is_case_insensitive(tmp_path, corpus):
+    src = corpus / "bvh_anim-rust" / "test_simple.bvh"
+    upper = tmp_path / "WALK.BVH"
+    upper.write_bytes(src.read_bytes())
+    assert motionconv.read(upper).skeleton.joint_count == 2
+
+
+def test_unknown_format_lists_known_formats(tmp_path):
+    path = tmp_path / "x.unknownext"
+    path.write_text("hello")
+    with pytest.raises(UnknownFormatError, match=r"known formats: .*bvh"):
+        motionconv.read(path)
+    with pytest.raises(UnknownFormatError, match="known formats"):
+        motionconv.read(path, format="nosuchformat")
+
+
+def test_content_sniffing_beats_the_extension(tmp_path, monkeypatch, corpus):
+    code = ("from motionconv import FormatSpec, hookimpl\n"
+            "@hookimpl\n"
+            "def motionconv_register_formats(register):\n"
+            "    register(FormatSpec(name='sniffy', extensions=('.bvh',),\n"
+            "        reader=lambda path: 1/0, sniff=lambda head: head.startswith(b'SNIFFY')))\n")
+    install_plugin(tmp_path, "motionconv_sniffy", code, monkeypatch)
+    reg = plugins.registry()
+    ordinary = corpus / "bvh_anim-rust" / "test_simple.bvh"
+    assert reg.for_reading(ordinary).name == "bvh"
+    special = tmp_path / "special.bvh"
+    special.write_bytes(b"SNIFFY data")
+    assert reg.for_reading(special).name == "sniffy"
+
+
+def test_import_motionconv_loads_no_plugin_or_heavy_library():
+    import subprocess
+
+    code = ("import sys, motionconv; "
+            "bad = [m for m in ('pxr', 'pygltflib', 'trimesh', 'motionconv_bvh') "
+            "if m in sys.modules]; print(bad)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -1,0 +1,32 @@
+"""Helpers the tests share: world positions, a write-then-read round trip."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import motionconv
+from motionconv import ops
+from motionconv.model import Motion
+
+
+def world_positions(motion: Motion) -> np.ndarray:
+    return ops.forward_kinematics(motion)[0]
+
+
+def roundtrip(motion: Motion, path: Path, **write_options) -> Motion:
+    """Write ``motion`` to ``path`` (format from its extension) and read it back."""
+    motionconv.write(motion, path, **write_options)
+    return motionconv.read(path)
+
+
+def assert_same_positions(a: Motion, b: Motion, rel: float = 1e-6) -> None:
+    """Same joint names, frame count and world positions within rel x skeleton height."""
+    assert a.skeleton.names == b.skeleton.names
+    assert a.frame_count == b.frame_count
+    if not a.frame_count:
+        return
+    height = ops.skeleton_height(a.skeleton)
+    err = np.abs(world_positions(a) - world_positions(b)).max()
+    assert err <= rel * height, f"max position error {err:.3g} m > {rel} x height {height:.3g}"
