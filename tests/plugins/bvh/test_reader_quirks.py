@@ -53,7 +53,8 @@ def test_declared_frame_count_disagreeing_trusts_the_data(corpus, name, declared
 
 
 def test_huge_declared_frame_count_does_not_allocate(tmp_path, corpus):
-    path = write_variant(tmp_path, corpus, lambda t: t.replace("Frames:    2", "Frames: 999999999999"))
+    path = write_variant(tmp_path, corpus,
+                         lambda t: t.replace("Frames:    2", "Frames: 999999999999"))
     with pytest.warns(MotionConvWarning, match="999999999999"):
         assert motionconv.read(path).frame_count == 2
 
