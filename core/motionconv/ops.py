@@ -248,7 +248,7 @@ def resample(motion: Motion, fps: float, start: float | None = None) -> Motion:
     if motion.frame_count == 0:
         return motion.replace(fps=fps, times=None)
     start = float(source[0]) if start is None else float(start)
-    count = int(np.floor((source[-1] - start) * fps + 1e-6)) + 1
+    count = int(np.floor((source[-1] - start) * fps + 1e-3)) + 1  # rounded stamps
     grid = start + np.arange(max(count, 1)) / fps
     new_rot, new_trans = sample_at(motion, grid)
     valid = None

@@ -54,3 +54,22 @@ def test_blender_opens_converted_corpus_files_at_the_original_positions(rel, cor
     out = tmp_path / "out.bvh"
     motionconv.write(source, out)
     assert compare(source, out, tmp_path, source.meta["units"]) < 1e-5
+
+
+def test_blender_plays_an_arkit_conversion_at_the_true_positions(tmp_path):
+    from motionconv_arkit.synthetic import Performance, timestamps, write_capture
+
+    perf = Performance(seed=0)
+    times = timestamps(2.0, 60.0)
+    capture = write_capture(tmp_path / "cap.jsonl", perf, times)
+    out = tmp_path / "arkit.bvh"
+    motionconv.convert(capture, out, read_options={"origin": "world", "joints": "tracked"})
+    names, heads, fps = blender_bone_heads(out, tmp_path)
+    assert fps == 60
+    motion = motionconv.read(out)
+    grid = times[0] + np.arange(motion.frame_count) / 60
+    truth = perf.world_positions(grid)
+    idx = [perf.names.index(n) for n in names]
+    frames = min(len(heads), len(grid))
+    err = np.abs(heads[:frames] - blender_axes(truth[:frames][:, idx])).max()
+    assert err < 1e-4  # metres: a tenth of a millimetre, with Blender's float32

@@ -1,0 +1,36 @@
+"""ARKit body-tracking captures (ARBodyAnchor / ARSkeleton3D) for motionconv."""
+
+from __future__ import annotations
+
+from motionconv import FormatSpec, Option, hookimpl
+
+READ_OPTIONS = (
+    Option("fps", float, None, "resample onto exactly t0 + k/fps; default: the capture's "
+           "nominal rate (median interval snapped to 24, 25, 30, 50, 60 or 120)"),
+    Option("max_gap", float, 0.25, "seconds of missing or untracked frames to interpolate; "
+           "longer gaps hold the last pose and are reported"),
+    Option("origin", str, "floor", "floor: first frame's hips above the origin facing +Z, "
+           "lowest foot joint on y=0; first-frame: first frame's root at the origin facing "
+           "+Z; world: ARKit's world coordinates", ("floor", "first-frame", "world")),
+    Option("joints", str, "all", "all 91 joints, body (no fingers or face), or the 28 "
+           "tracked joints ARKit solves", ("all", "body", "tracked")),
+    Option("smooth", bool, False, "One Euro filter on rotations and root position"),
+    Option("smooth_min_cutoff", float, 3.0, "One Euro cutoff at rest, Hz (lower: smoother)"),
+    Option("smooth_beta", float, 10.0, "One Euro speed coefficient (higher: less lag)"),
+    Option("scale_factor", str, "apply", "estimated_scale_factor: scale the bones by its "
+           "median, or ignore it", ("apply", "ignore")),
+)
+
+
+def sniff(head: bytes) -> bool:
+    """Recognised by the header's format field, not by the extension."""
+    return b'"arkit-body-capture"' in head[:8192]
+
+
+@hookimpl
+def motionconv_register_formats(register) -> None:
+    register(FormatSpec(
+        name="arkit", extensions=(".jsonl", ".json", ".jsonl.gz", ".json.gz"),
+        description="ARKit body-tracking capture (JSON Lines / JSON, gzip)",
+        reader="motionconv_arkit.reader:read_arkit", sniff=sniff, read_options=READ_OPTIONS,
+    ))

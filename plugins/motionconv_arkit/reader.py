@@ -1,0 +1,26 @@
+"""Read an ARKit body capture into the neutral model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from motionconv.errors import ReadError
+from motionconv.model import Motion
+
+from .capture import read_capture
+from .convert import capture_to_motion
+
+
+def read_arkit(path: Path, *, fps: float | None = None, max_gap: float = 0.25,
+               origin: str = "floor", joints: str = "all", smooth: bool = False,
+               smooth_min_cutoff: float = 3.0, smooth_beta: float = 10.0,
+               scale_factor: str = "apply") -> Motion:
+    """Read ``path``; see the plugin's option help for each option."""
+    if max_gap < 0:
+        raise ReadError(path, f"max_gap must not be negative, got {max_gap}")
+    if smooth_min_cutoff <= 0:
+        raise ReadError(path, f"smooth_min_cutoff must be positive, got {smooth_min_cutoff}")
+    capture = read_capture(Path(path))
+    return capture_to_motion(capture, fps=fps, max_gap=max_gap, origin=origin, joints=joints,
+                             smooth=smooth, smooth_min_cutoff=smooth_min_cutoff,
+                             smooth_beta=smooth_beta, scale_factor=scale_factor)
