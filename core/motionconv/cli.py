@@ -221,19 +221,20 @@ def main(argv: Sequence[str] | None = None) -> int:
 # -- console scripts of plugins ------------------------------------------------------
 
 
-def add_option_flags(parser: argparse.ArgumentParser, options: Sequence[Any],
-                     dest_prefix: str) -> None:
+def add_option_flags(parser: Any, options: Sequence[Any], dest_prefix: str,
+                     defaults: dict[str, Any] | None = None) -> None:
     """Expose format options as ``--name-with-dashes`` flags."""
     for opt in options:
         flag = "--" + opt.name.replace("_", "-")
+        default = (defaults or {}).get(opt.name, opt.default)
         kwargs: dict[str, Any] = {"dest": dest_prefix + opt.name, "default": None,
-                                  "help": f"{opt.help} (default: {opt.default})"}
+                                  "help": f"{opt.help} (default: {default})"}
         if opt.choices:
             kwargs["choices"] = [str(c) for c in opt.choices]
         if opt.type is bool:
             kwargs["action"] = argparse.BooleanOptionalAction
-            kwargs["help"] = f"{opt.help} (default: {'on' if opt.default else 'off'})"
-        else:
+            kwargs["help"] = f"{opt.help} (default: {'on' if default else 'off'})"
+        elif not opt.choices:
             kwargs["metavar"] = opt.type.__name__.upper()
         parser.add_argument(flag, **kwargs)
 
@@ -267,11 +268,15 @@ def convert_script(prog: str, description: str, to_format: str,
         parser.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
                             help="writer option")
         reg = registry()
-        write_spec = reg.get(to_format)
-        read_spec = reg.get(from_format) if from_format else None
+        try:
+            write_spec = reg.get(to_format)
+            read_spec = reg.get(from_format) if from_format else None
+        except MotionConvError as exc:  # the plugin behind this script failed to load
+            print(f"{prog}: error: {exc} (see `motionconv plugins`)", file=sys.stderr)
+            return 1
         if read_spec is not None:
             add_option_flags(parser.add_argument_group(f"{read_spec.name} input"),
-                             read_spec.read_options, "r_")
+                             read_spec.read_options, "r_", read_defaults)
         read_names = {o.name for o in read_spec.read_options} if read_spec else set()
         add_option_flags(parser.add_argument_group(f"{write_spec.name} output"),
                          [o for o in write_spec.write_options if o.name not in read_names],
