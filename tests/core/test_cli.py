@@ -23,6 +23,7 @@ def test_convert_succeeds_and_prints_a_summary(tmp_path, simple, capsys):
     out = tmp_path / "out.bvh"
     assert main(["convert", str(simple), str(out)]) == 0
     assert "18 joints, 2 frames at 30 fps" in capsys.readouterr().err
+    assert out.stat().st_mode & 0o644 == 0o644  # readable like any other file, not 0600
     assert_same_positions(motionconv.read(simple), motionconv.read(out))
 
 
