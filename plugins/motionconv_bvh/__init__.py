@@ -28,6 +28,9 @@ WRITE_OPTIONS = (
            "else root + joints whose translation moves), root, or moving",
            ("auto", "root", "moving")),
     Option("precision", int, 6, "decimals written for every number"),
+    Option("keep_partial_rotations", bool, False, "write a BVH source's 1- and 2-axis "
+           "rotation channel lists as they are (Blender's importer cannot read them; by "
+           "default they become 3 axes)"),
 )
 
 

@@ -57,7 +57,8 @@ def _translation_moves(motion: Motion, tolerance: float) -> np.ndarray:
     return dev.max(axis=(0, 2)) > tolerance
 
 
-def plan_channels(motion: Motion, rotation_order: str | None, positions: str) -> list[list[str]]:
+def plan_channels(motion: Motion, rotation_order: str | None, positions: str,
+                  keep_partial_rotations: bool = False) -> list[list[str]]:
     """The channel list of every joint: the source layout (repaired where it cannot hold
     the motion), else position channels where needed plus three rotation channels."""
     sk = motion.skeleton
@@ -71,7 +72,7 @@ def plan_channels(motion: Motion, rotation_order: str | None, positions: str) ->
         is_root = sk.parents[j] < 0
         layout = layouts.get(name) if layouts else None
         if layout is not None:
-            plans.append(_repair_layout(motion, j, layout, moves[j]))
+            plans.append(_repair_layout(motion, j, layout, moves[j], keep_partial_rotations))
             continue
         wants_position = is_root or (positions in ("auto", "moving") and moves[j])
         if not wants_position and moves[j]:
@@ -83,8 +84,13 @@ def plan_channels(motion: Motion, rotation_order: str | None, positions: str) ->
     return plans
 
 
-def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool) -> list[str]:
-    """Keep a BVH joint's own channel list when it can hold the motion, else extend it."""
+def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool,
+                   keep_partial: bool) -> list[str]:
+    """Keep a BVH joint's own channel list when it can hold the motion, else extend it.
+
+    One- and two-axis rotation lists are completed to three axes (listed axes first)
+    unless ``keep_partial``: Blender's importer cannot read them.
+    """
     known = [c for c in layout if c.upper() in ("XPOSITION", "YPOSITION", "ZPOSITION",
                                                   "XROTATION", "YROTATION", "ZROTATION")]
     canonical = [c[0].upper() + c[1:].lower() for c in known]
@@ -100,6 +106,12 @@ def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool) -> li
             out = _FULL_POSITION + [c for c in out if c.endswith("rotation")]
     if len(set(rot_axes)) != len(rot_axes):
         rot_axes = ""
+    if 0 < len(rot_axes) < 3 and not keep_partial:
+        full = rot_axes + "".join(a for a in "XYZ" if a not in rot_axes)
+        warn(f"joint {name!r}: its {len(rot_axes)} rotation channel(s) are written as 3 "
+             f"({full}) because Blender's importer cannot read fewer; "
+             f"-w keep_partial_rotations=true keeps them")
+        return [c for c in out if c.endswith("position")] + _rotation_channels(full)
     if len(rot_axes) < 3:
         full = rot_axes + "".join(a for a in "XYZ" if a not in rot_axes)
         q = motion.rotations[:, j]
@@ -205,7 +217,7 @@ def _write_rows(fh, values: np.ndarray, precision: int) -> None:
 
 def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
               rotation_order: str | None = None, positions: str = "auto",
-              precision: int = 6) -> None:
+              precision: int = 6, keep_partial_rotations: bool = False) -> None:
     """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
     if precision < 0 or precision > 17:
         raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
@@ -223,7 +235,7 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
             else None
         units = source_units if source_units in ops.UNIT_METRES else "m"
     scale = 1.0 / ops.UNIT_METRES[units]
-    plans = plan_channels(motion, rotation_order, positions)
+    plans = plan_channels(motion, rotation_order, positions, keep_partial_rotations)
     renamed = motion.meta.get("original_names") or {}
     names = [renamed.get(n, n) for n in motion.skeleton.names]
     for n in names:

@@ -20,6 +20,11 @@ BLENDER_PYTHON = os.environ.get("MOTIONCONV_BLENDER_PYTHON")
 pytestmark = [pytest.mark.blender,
               pytest.mark.skipif(not BLENDER_PYTHON, reason="set MOTIONCONV_BLENDER_PYTHON")]
 SCRIPT = Path(__file__).with_name("bone_heads.py")
+CORPUS = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "bvh"
+ALL_CORPUS = sorted(str(p.relative_to(CORPUS)) for p in CORPUS.rglob("*.bvh")) \
+    if CORPUS.is_dir() else []
+OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
+           "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
 
 
 def blender_bone_heads(bvh: Path, tmp_path: Path) -> tuple[list[str], np.ndarray, float]:
@@ -38,7 +43,9 @@ def blender_axes(p: np.ndarray) -> np.ndarray:
 def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) -> float:
     names, heads, fps = blender_bone_heads(bvh, tmp_path)
     ours = blender_axes(ops.forward_kinematics(source)[0] / ops.UNIT_METRES[units])
-    idx = [source.skeleton.names.index(n) for n in names]
+    # Blender turns spaces in bone names into underscores.
+    ours_names = [n.replace(" ", "_") for n in source.skeleton.names]
+    idx = [ours_names.index(n) for n in names]
     frames = min(len(heads), source.frame_count)
     assert frames >= min(source.frame_count, 250)
     assert abs(fps - source.fps) < 1e-3 * source.fps
@@ -46,11 +53,13 @@ def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) ->
     return float(np.abs(heads[:frames] - ours[:frames][:, idx]).max() / height)
 
 
-@pytest.mark.parametrize("rel", ["bvh-toolbox/walk01.bvh", "mixamo/test_freebvh.bvh",
+@pytest.mark.parametrize("rel", ALL_CORPUS or ["bvh-toolbox/walk01.bvh", "mixamo/test_freebvh.bvh",
                                  "makehuman/walk1.bvh", "secondlife-opencollar/StiffNeck.bvh",
                                  "cmu-cgspeed/01_01.bvh"])
 def test_blender_opens_converted_corpus_files_at_the_original_positions(rel, corpus, tmp_path):
-    source = motionconv.read(corpus / rel)
+    source = motionconv.read(corpus / rel, **OPTIONS.get(Path(rel).name, {}))
+    if source.frame_count == 0:
+        pytest.skip("no frames to compare")
     out = tmp_path / "out.bvh"
     motionconv.write(source, out)
     assert compare(source, out, tmp_path, source.meta["units"]) < 1e-5

@@ -56,9 +56,7 @@ def test_round_trip_keeps_positions_names_frames_fps_and_layout(path, tmp_path):
     assert_same_positions(motion, back, rel=1e-6)
     assert back.fps == motion.fps
     assert back.meta["units"] == motion.meta["units"]
-    assert back.meta["bvh_channels"] == {
-        name: [c for c in layout if "scale" not in c.lower()]
-        for name, layout in motion.meta["bvh_channels"].items()}
+    assert back.meta["bvh_channels"] == expected_layouts(motion)
     assert back.skeleton.tip_parents.size >= motion.skeleton.tip_parents.size
 
 
@@ -70,6 +68,28 @@ def test_cli_convert_of_every_corpus_file(path, tmp_path):
     out = tmp_path / "c.bvh"
     assert main(["convert", str(path), str(out), *args, "-q"]) == 0
     assert_same_positions(read(path), motionconv.read(out))
+
+
+def expected_layouts(motion):
+    """The source layout, as written: unknown channels gone, 1- and 2-axis rotation lists
+    completed to three axes (Blender cannot import them)."""
+    out = {}
+    for name, layout in motion.meta["bvh_channels"].items():
+        known = [c for c in layout if "scale" not in c.lower()]
+        axes = "".join(c[0] for c in known if c.endswith("rotation"))
+        if 0 < len(axes) < 3:
+            full = axes + "".join(a for a in "XYZ" if a not in axes)
+            known = [c for c in known if c.endswith("position")] + [f"{a}rotation" for a in full]
+        out[name] = known
+    return out
+
+
+def test_layouts_are_kept_exactly_on_request(tmp_path):
+    path = CORPUS / "synthetic-quirks" / "one_dof_joint.bvh"
+    motion = read(path)
+    out = tmp_path / "kept.bvh"
+    motionconv.write(motion, out, keep_partial_rotations=True)
+    assert motionconv.read(out).meta["bvh_channels"] == motion.meta["bvh_channels"]
 
 
 def test_corpus_frame_rates_snap_to_the_rate_the_exporter_meant():

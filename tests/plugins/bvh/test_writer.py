@@ -151,6 +151,18 @@ def test_partial_layout_that_cannot_hold_the_motion_is_extended(tmp_path, corpus
     rots[:, j] = Rotation.from_euler("y", [[20], [30]], degrees=True).as_quat()
     motion = motion.replace(rotations=rots)
     with pytest.warns(MotionConvWarning, match="rotates about more axes"):
-        back = roundtrip(motion, tmp_path / "wide.bvh")
+        back = roundtrip(motion, tmp_path / "wide.bvh", keep_partial_rotations=True)
     assert len(back.meta["bvh_channels"][joint]) == 3
     np.testing.assert_allclose(world_positions(back), world_positions(motion), atol=1e-6)
+
+
+def test_partial_rotation_lists_become_three_axes_for_blender_unless_kept(tmp_path, corpus):
+    motion = motionconv.read(corpus / "synthetic-quirks" / "one_dof_joint.bvh")
+    joint = next(n for n, lay in motion.meta["bvh_channels"].items() if lay == ["Xrotation"])
+    with pytest.warns(MotionConvWarning, match="Blender's importer cannot read fewer"):
+        full = roundtrip(motion, tmp_path / "full.bvh")
+    assert full.meta["bvh_channels"][joint] == ["Xrotation", "Yrotation", "Zrotation"]
+    kept = roundtrip(motion, tmp_path / "kept.bvh", keep_partial_rotations=True)
+    assert kept.meta["bvh_channels"][joint] == ["Xrotation"]
+    for back in (full, kept):
+        np.testing.assert_allclose(world_positions(back), world_positions(motion), atol=1e-9)
