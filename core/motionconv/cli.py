@@ -7,7 +7,9 @@ stderr; ``--debug`` shows tracebacks.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import traceback
 import warnings
@@ -29,19 +31,26 @@ def _parse_pairs(pairs: Sequence[str] | None, flag: str) -> dict[str, str]:
     return out
 
 
-def _show_warning(message: Any, category: type, filename: str, lineno: int,
-                  file: Any = None, line: str | None = None) -> None:
-    label = "warning" if issubclass(category, MotionConvWarning) else category.__name__
-    print(f"{PROG}: {label}: {message}", file=sys.stderr)
+def _warning_printer(prog: str) -> Callable[..., None]:
+    def show(message: Any, category: type, filename: str, lineno: int, file: Any = None,
+             line: str | None = None) -> None:
+        label = "warning" if issubclass(category, MotionConvWarning) else category.__name__
+        print(f"{prog}: {label}: {message}", file=sys.stderr)
+
+    return show
 
 
 def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
     """Run a command: MotionConvError -> one line and exit 1; no traceback unless debug."""
     with warnings.catch_warnings():
         warnings.simplefilter("always", MotionConvWarning)
-        warnings.showwarning = _show_warning
+        warnings.showwarning = _warning_printer(prog)
         try:
             return func()
+        except BrokenPipeError:  # output piped into `head` and closed: not an error
+            with contextlib.suppress(OSError):
+                sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the final flush
+            return 0
         except MotionConvError as exc:
             if debug:
                 traceback.print_exc()

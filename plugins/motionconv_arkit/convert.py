@@ -125,6 +125,17 @@ def _check_times(cap: Capture) -> None:
                         field="timestamp")
 
 
+def _report_dropped(cap: Capture, rate: float) -> None:
+    """Warn about frames the recorder never wrote (holes in the timeline)."""
+    intervals = np.diff(cap.timestamps) * rate
+    holes = intervals > 1.5
+    if holes.any():
+        missing = int(np.sum(np.rint(intervals[holes]) - 1))
+        warn(f"about {missing} frame(s) missing from the timeline in {int(holes.sum())} "
+             f"place(s) (dropped by the recorder); filled by interpolation up to max_gap",
+             cap.path)
+
+
 def _resample(cap: Capture, times: np.ndarray, q: np.ndarray, tr: np.ndarray, fps: float,
               max_gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Slerp/lerp onto ``t0 + k / fps``; gaps longer than max_gap hold the last pose."""
@@ -231,9 +242,11 @@ def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin
     still = non_root[jitter <= NOISE_TOLERANCE_M]
     tr[:, still] = rest_t[still]
 
-    rate = float(fps) if fps else nominal_rate(path, times)
+    capture_rate = nominal_rate(path, cap.timestamps)
+    rate = float(fps) if fps else capture_rate
     if not np.isfinite(rate) or rate <= 0:
         raise ReadError(path, f"fps must be positive, got {fps!r}")
+    _report_dropped(cap, capture_rate)
     grid, q, tr, grid_valid = _resample(cap, times, q, tr, rate, max_gap)
     valid = np.repeat(grid_valid[:, None], len(names), axis=1)
     if cap.joints_tracked is not None:

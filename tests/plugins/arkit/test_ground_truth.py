@@ -48,8 +48,11 @@ def test_every_joint_matches_the_truth_within_a_tenth_of_a_millimetre(tmp_path, 
 def test_jitter_drops_and_tracking_loss_are_no_worse_than_plain_slerp(tmp_path, perf):
     times = timestamps(3.0, 60.0, jitter=0.003, drop_every=7)
     capture = write_capture(tmp_path / "j.jsonl", perf, times, untracked=(1.0, 1.1))
-    with pytest.warns(MotionConvWarning, match="not tracked"):
+    with pytest.warns(MotionConvWarning) as caught:
         motion = to_bvh_and_back(tmp_path, capture)
+    messages = " ".join(str(w.message) for w in caught)
+    assert "not tracked" in messages
+    assert f"about {len(timestamps(3.0, 60.0)) - len(times)} frame(s) missing" in messages
     assert motion.fps == 60
     grid = grid_times(times[0], motion)
     assert motion.frame_count == int(np.floor((times[-1] - times[0]) * 60 + 1e-3)) + 1
