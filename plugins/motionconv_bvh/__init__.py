@@ -27,7 +27,8 @@ WRITE_OPTIONS = (
     Option("positions", str, "auto", "position channels: auto (a BVH source's layout, "
            "else root + joints whose translation moves), root, or moving",
            ("auto", "root", "moving")),
-    Option("precision", int, 6, "decimals written for every number"),
+    Option("precision", int, None, "decimals written for every number; default 8 in "
+           "metres, 6 in other units"),
     Option("keep_partial_rotations", bool, False, "write a BVH source's 1- and 2-axis "
            "rotation channel lists as they are (Blender's importer cannot read them; by "
            "default they become 3 axes)"),

@@ -217,9 +217,9 @@ def _write_rows(fh, values: np.ndarray, precision: int) -> None:
 
 def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
               rotation_order: str | None = None, positions: str = "auto",
-              precision: int = 6, keep_partial_rotations: bool = False) -> None:
+              precision: int | None = None, keep_partial_rotations: bool = False) -> None:
     """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
-    if precision < 0 or precision > 17:
+    if precision is not None and (precision < 0 or precision > 17):
         raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
     if rotation_order is not None:
         rotation_order = rotation_order.upper()
@@ -235,6 +235,8 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
             else None
         units = source_units if source_units in ops.UNIT_METRES else "m"
     scale = 1.0 / ops.UNIT_METRES[units]
+    if precision is None:  # metres need two more decimals than centimetres for the same 0.01 um
+        precision = 8 if units == "m" else 6
     plans = plan_channels(motion, rotation_order, positions, keep_partial_rotations)
     renamed = motion.meta.get("original_names") or {}
     names = [renamed.get(n, n) for n in motion.skeleton.names]

@@ -1,6 +1,6 @@
 """Run inside Blender's Python (bpy): import a BVH, dump every bone head per frame.
 
-Usage: python bone_heads.py IN.bvh OUT.npz
+Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf) OUT.npz
 Positions are in the file's units with the importer's default axis conversion
 (Y-up file -> Blender Z-up: x, y, z -> x, -z, y).
 """
@@ -13,8 +13,14 @@ import numpy as np
 
 def main(src: str, dst: str) -> None:
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, use_fps_scale=False,
-                            update_scene_fps=True, update_scene_duration=True)
+    ext = src.lower().rsplit(".", 1)[-1]
+    if ext == "bvh":
+        bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, use_fps_scale=False,
+                                update_scene_fps=True, update_scene_duration=True)
+    elif ext.startswith("usd"):
+        bpy.ops.wm.usd_import(filepath=src, set_frame_range=True)
+    else:
+        bpy.ops.import_scene.gltf(filepath=src)
     arm = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
     scene = bpy.context.scene
     names = [b.name for b in arm.pose.bones]

@@ -82,3 +82,17 @@ def test_blender_plays_an_arkit_conversion_at_the_true_positions(tmp_path):
     frames = min(len(heads), len(grid))
     err = np.abs(heads[:frames] - blender_axes(truth[:frames][:, idx])).max()
     assert err < 1e-4  # metres: a tenth of a millimetre, with Blender's float32
+
+
+@pytest.mark.parametrize("ext", [".usdc", ".usdz"])
+def test_blender_plays_our_usd_armature(tmp_path, corpus, ext):
+    pytest.importorskip("pxr")
+    source = motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh")
+    out = tmp_path / f"walk{ext}"
+    motionconv.write(source, out)
+    names, heads, _ = blender_bone_heads(out, tmp_path)
+    ours = blender_axes(ops.forward_kinematics(source)[0])
+    idx = [source.skeleton.names.index(n) for n in names]
+    assert len(heads) >= source.frame_count
+    height = ops.skeleton_height(source.skeleton)
+    assert np.abs(heads[:source.frame_count] - ours[:, idx]).max() < 1e-5 * height

@@ -68,7 +68,8 @@ def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch, capsys):
             "def motionconv_register_formats(register):\n"
             "    raise RuntimeError('bad registration')\n")
     install_plugin(tmp_path, "motionconv_badhook", code, monkeypatch)
-    assert [f.name for f in motionconv.formats()] == ["arkit", "bvh"]
+    names = [f.name for f in motionconv.formats()]
+    assert "bvh" in names and "arkit" in names
     main(["plugins"])
     assert "FAILED: RuntimeError: bad registration" in capsys.readouterr().out
 

@@ -40,11 +40,13 @@ def test_non_identity_rest_is_rebased_and_positions_survive(tmp_path):
     assert_same_positions(motion, back, rel=1e-8)
 
 
-def test_default_precision_keeps_positions_to_micrometres(tmp_path):
+def test_default_precision_keeps_positions_to_a_tenth_of_a_micrometre(tmp_path):
     motion = posed_motion()
     back = roundtrip(motion, tmp_path / "p.bvh")
     err = np.abs(world_positions(back) - world_positions(motion)).max()
-    assert err < 5e-6  # metres: 6 decimals of a metre and of a degree
+    assert err < 1e-7  # metres: 8 decimals of a metre and of a degree
+    six = roundtrip(motion, tmp_path / "p6.bvh", precision=6)
+    assert np.abs(world_positions(six) - world_positions(motion)).max() < 5e-6
 
 
 @pytest.mark.parametrize("order", ["XYZ", "ZXY", "ZYX", "YXZ", "XZY", "YZX"])
@@ -92,7 +94,7 @@ def test_units_option_writes_centimetres(tmp_path):
     motion = posed_motion(rest_rotations=False)
     motionconv.write(motion, tmp_path / "cm.bvh", units="cm")
     text = (tmp_path / "cm.bvh").read_text()
-    assert "OFFSET 0.000000 30.000000 0.000000" in text
+    assert "OFFSET 0.000000 30.000000 0.000000" in text  # 6 decimals in centimetres
     back = motionconv.read(tmp_path / "cm.bvh", units="cm")
     assert_same_positions(motion, back, rel=1e-5)
 

@@ -1,0 +1,8 @@
+"""``motion2usd IN OUT``: any readable motion to USD (.usda, .usdc, .usdz)."""
+
+from __future__ import annotations
+
+from motionconv.cli import convert_script
+
+main = convert_script("motion2usd", "Convert any readable motion file to USD (UsdSkel).",
+                      to_format="usd")

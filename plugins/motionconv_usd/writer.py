@@ -1,0 +1,173 @@
+"""Write the neutral model as a UsdSkel stage (.usda, .usdc, or an ARKit .usdz package).
+
+Layout: a SkelRoot (the default prim) holding a Skeleton with rest (local) and bind
+(world) transforms, a SkelAnimation bound by ``skel:animationSource`` with translations,
+rotations and scales at every time code (USD ignores an animation missing any of the
+three), and optionally a rigidly skinned bone mesh so viewers show a moving figure.
+Arrays reach USD through ``Vt.*Array.FromNumpy`` inside one ``Sdf.ChangeBlock``.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from motionconv import ops
+from motionconv import rotations as rot
+from motionconv.errors import WriteError, warn
+from motionconv.model import Motion
+
+from .names import unique_identifiers
+
+NAMES_KEY = "motionconv:jointNames"
+FPS_KEY = "motionconv:fps"
+TIP_PARENTS_KEY = "motionconv:tipParents"
+TIP_OFFSETS_KEY = "motionconv:tipOffsets"  # metres, in the joint's frame (BVH End Sites)
+
+
+def _usd_matrices(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Row-vector USD matrices (..., 4, 4) of ``T @ R`` (translation in the last row)."""
+    m = np.zeros((*q.shape[:-1], 4, 4))
+    m[..., :3, :3] = np.swapaxes(rot.quat_to_matrix(q), -1, -2)
+    m[..., 3, :3] = t
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def joint_paths(motion: Motion) -> list[str]:
+    """USD joint paths (``Hips/Spine/Neck``) from the hierarchy and identifier names."""
+    sk = motion.skeleton
+    idents = unique_identifiers(sk.names)
+    paths: list[str] = []
+    for j, p in enumerate(sk.parents):
+        paths.append(idents[j] if p < 0 else f"{paths[p]}/{idents[j]}")
+    return paths
+
+
+ROOT_NAME = "Character"
+
+
+def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT_NAME):
+    """An in-memory stage holding the motion."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+
+    scale = 1.0 / ops.UNIT_METRES[units]
+    sk = motion.skeleton
+    frames = motion.frame_count
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, ops.UNIT_METRES[units])
+    stage.SetTimeCodesPerSecond(motion.fps)
+    stage.SetFramesPerSecond(motion.fps)
+    stage.SetStartTimeCode(0)
+    stage.SetEndTimeCode(max(frames - 1, 0))
+
+    root = UsdSkel.Root.Define(stage, f"/{root_name}")
+    stage.SetDefaultPrim(root.GetPrim())
+    skel = UsdSkel.Skeleton.Define(stage, f"/{root_name}/Skeleton")
+    anim = UsdSkel.Animation.Define(stage, f"/{root_name}/Skeleton/Animation")
+    paths = joint_paths(motion)
+    tokens = Vt.TokenArray(paths)
+    rest_world_r, rest_world_p = ops.rest_world(sk)
+    translations = (motion.translations * scale).astype(np.float32)
+    rotations = rot.make_quaternions_continuous(motion.rotations).astype(np.float32)
+    scales = (motion.scales if motion.scales is not None
+              else np.ones((frames, sk.joint_count, 3))).astype(np.float16)
+    # Prims and attributes are created through Usd first; the bulk of the data (one array
+    # per time code) is then authored inside a single Sdf.ChangeBlock.
+    skel.CreateJointsAttr(tokens)
+    skel.CreateJointNamesAttr(Vt.TokenArray([p.rsplit("/", 1)[-1] for p in paths]))
+    rest_attr = skel.CreateRestTransformsAttr()
+    bind_attr = skel.CreateBindTransformsAttr()
+    skel.GetPrim().SetCustomDataByKey(NAMES_KEY, Vt.StringArray(list(sk.names)))
+    skel.GetPrim().SetCustomDataByKey(FPS_KEY, float(motion.fps))
+    if sk.tip_parents.size:
+        skel.GetPrim().SetCustomDataByKey(TIP_PARENTS_KEY, Vt.IntArray(sk.tip_parents.tolist()))
+        skel.GetPrim().SetCustomDataByKey(TIP_OFFSETS_KEY,
+                                          Vt.DoubleArray(sk.tip_offsets.ravel().tolist()))
+    anim.CreateJointsAttr(tokens)
+    t_attr = anim.CreateTranslationsAttr()
+    r_attr = anim.CreateRotationsAttr()
+    s_attr = anim.CreateScalesAttr()
+    binding = UsdSkel.BindingAPI.Apply(skel.GetPrim())
+    binding.CreateAnimationSourceRel().SetTargets([anim.GetPath()])
+    if mesh:
+        _add_mesh(stage, root_name, skel, sk, scale)
+    extent = _extent(motion, scale)
+    root.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*extent[0]), Gf.Vec3f(*extent[1])]))
+    with Sdf.ChangeBlock():
+        rest_attr.Set(Vt.Matrix4dArray.FromNumpy(
+            _usd_matrices(sk.rest_rotations, sk.rest_translations * scale)))
+        bind_attr.Set(Vt.Matrix4dArray.FromNumpy(
+            _usd_matrices(rest_world_r, rest_world_p * scale)))
+        for f in range(frames):
+            code = Usd.TimeCode(f)
+            t_attr.Set(Vt.Vec3fArray.FromNumpy(translations[f]), code)
+            r_attr.Set(Vt.QuatfArray.FromNumpy(rotations[f]), code)
+            s_attr.Set(Vt.Vec3hArray.FromNumpy(scales[f]), code)
+    return stage
+
+
+def _extent(motion: Motion, scale: float) -> np.ndarray:
+    if motion.frame_count == 0:
+        _, pos = ops.rest_world(motion.skeleton)
+        pos = pos[None]
+    else:
+        pos, _ = ops.forward_kinematics(motion)
+    pos = pos.reshape(-1, 3) * scale
+    return np.stack([pos.min(axis=0), pos.max(axis=0)])
+
+
+def _add_mesh(stage, root_name: str, skel, sk, scale: float) -> None:
+    from pxr import Gf, UsdGeom, UsdSkel, Vt
+
+    from .bones import bone_mesh
+
+    vertices, faces, owners = bone_mesh(sk)
+    vertices = vertices * scale
+    mesh = UsdGeom.Mesh.Define(stage, f"/{root_name}/Bones")
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(vertices.astype(np.float32)))
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(faces), 3, np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(faces.astype(np.int32).ravel()))
+    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+    mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*lo), Gf.Vec3f(*hi)]))
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.8, 0.55, 0.2)]))
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
+    binding.CreateJointIndicesPrimvar(False, 1).Set(Vt.IntArray.FromNumpy(
+        owners.astype(np.int32)))
+    binding.CreateJointWeightsPrimvar(False, 1).Set(Vt.FloatArray.FromNumpy(
+        np.ones(len(owners), np.float32)))
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
+
+
+def write_usd(motion: Motion, path: Path, *, units: str = "m", mesh: str = "auto") -> None:
+    """Write ``motion`` to ``path`` (.usda, .usdc or .usdz by extension)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".usda", ".usdc", ".usdz", ".usd"):
+        raise WriteError(path, "USD output must end in .usda, .usdc, .usd or .usdz")
+    with_mesh = (suffix == ".usdz") if mesh == "auto" else mesh == "on"
+    if motion.skeleton.tip_parents.size == 0 and motion.skeleton.joint_count == 1 and with_mesh:
+        warn("a one-joint skeleton gets a small box as its mesh", path)
+    stage = build_stage(motion, units=units, mesh=with_mesh, root_name=ROOT_NAME)
+    layer = stage.GetRootLayer()
+    if suffix != ".usdz":
+        if not layer.Export(str(path), args={"format": "usda" if suffix == ".usda" else "usdc"}):
+            raise WriteError(path, "usd-core could not write the layer")
+        return
+    from pxr import UsdUtils
+
+    tmpdir = Path(tempfile.mkdtemp(prefix="motionconv-usdz-"))
+    try:
+        inner = tmpdir / f"{ROOT_NAME}.usdc"
+        if not layer.Export(str(inner)):
+            raise WriteError(path, "usd-core could not write the package's layer")
+        if not UsdUtils.CreateNewARKitUsdzPackage(str(inner), str(path)):
+            raise WriteError(path, "usd-core could not create the .usdz package")
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
