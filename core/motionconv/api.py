@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import os
 from pathlib import Path
 from typing import Any
@@ -47,6 +48,8 @@ def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
     opts = spec.check_options(options, "write")
     check_output(path, force=force, inputs=tuple(Path(p) for p in inputs))
     writer = spec.load_writer()
+    if "target" in inspect.signature(writer).parameters:
+        opts["target"] = path  # writers with sidecar files (glTF's .bin) need the final name
     try:
         with atomic_path(path) as tmp:
             writer(motion, tmp, **opts)

@@ -13,7 +13,7 @@ from . import hookspecs
 from .registry import FormatSpec, Registry
 
 ENTRY_POINT_GROUP = "motionconv.plugins"
-BUILTIN_PLUGINS = ("motionconv_bvh", "motionconv_arkit", "motionconv_usd")
+BUILTIN_PLUGINS = ("motionconv_bvh", "motionconv_arkit", "motionconv_usd", "motionconv_gltf")
 
 
 @dataclass

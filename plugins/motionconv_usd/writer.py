@@ -124,7 +124,7 @@ def _extent(motion: Motion, scale: float) -> np.ndarray:
 def _add_mesh(stage, root_name: str, skel, sk, scale: float) -> None:
     from pxr import Gf, UsdGeom, UsdSkel, Vt
 
-    from .bones import bone_mesh
+    from motionconv.bones import bone_mesh
 
     vertices, faces, owners = bone_mesh(sk)
     vertices = vertices * scale

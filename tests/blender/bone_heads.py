@@ -1,6 +1,6 @@
 """Run inside Blender's Python (bpy): import a BVH, dump every bone head per frame.
 
-Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf) OUT.npz
+Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf) OUT.npz [SCENE_FPS]
 Positions are in the file's units with the importer's default axis conversion
 (Y-up file -> Blender Z-up: x, y, z -> x, -z, y).
 """
@@ -11,8 +11,11 @@ import bpy
 import numpy as np
 
 
-def main(src: str, dst: str) -> None:
+def main(src: str, dst: str, fps: str | None = None) -> None:
     bpy.ops.wm.read_factory_settings(use_empty=True)
+    if fps:  # glTF keys are placed on the scene's frame rate
+        bpy.context.scene.render.fps = int(round(float(fps)))
+        bpy.context.scene.render.fps_base = round(float(fps)) / float(fps)
     ext = src.lower().rsplit(".", 1)[-1]
     if ext == "bvh":
         bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, use_fps_scale=False,
@@ -21,6 +24,10 @@ def main(src: str, dst: str) -> None:
         bpy.ops.wm.usd_import(filepath=src, set_frame_range=True)
     else:
         bpy.ops.import_scene.gltf(filepath=src)
+        action = bpy.data.actions[0] if bpy.data.actions else None
+        if action is not None:
+            start, end = action.frame_range
+            bpy.context.scene.frame_start, bpy.context.scene.frame_end = int(start), int(end)
     arm = next(o for o in bpy.context.scene.objects if o.type == "ARMATURE")
     scene = bpy.context.scene
     names = [b.name for b in arm.pose.bones]
@@ -34,4 +41,4 @@ def main(src: str, dst: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main(*sys.argv[1:4])

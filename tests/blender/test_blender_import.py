@@ -96,3 +96,24 @@ def test_blender_plays_our_usd_armature(tmp_path, corpus, ext):
     assert len(heads) >= source.frame_count
     height = ops.skeleton_height(source.skeleton)
     assert np.abs(heads[:source.frame_count] - ours[:, idx]).max() < 1e-5 * height
+
+
+@pytest.mark.parametrize("ext", [".glb", ".gltf"])
+def test_blender_builds_an_armature_from_our_gltf_following_the_true_positions(tmp_path, ext):
+    pytest.importorskip("pygltflib")
+    from motionconv_arkit.synthetic import Performance, timestamps, write_capture
+
+    perf = Performance(seed=0)
+    times = timestamps(2.0, 60.0)
+    capture = write_capture(tmp_path / "cap.jsonl", perf, times)
+    out = tmp_path / f"take{ext}"
+    motionconv.convert(capture, out, read_options={"origin": "world"})
+    data = tmp_path / "heads.npz"
+    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(out), str(data), "60"], check=True,
+                   capture_output=True, timeout=300)
+    result = np.load(data)
+    names, heads = list(result["names"]), result["heads"]
+    truth = blender_axes(perf.world_positions(times))
+    idx = [perf.names.index(n) for n in names]
+    assert len(heads) == len(times)
+    assert np.abs(heads - truth[:, idx]).max() < 1e-4

@@ -1,12 +1,15 @@
-"""A simple bone-visualisation mesh: one six-sided solid per bone, built with trimesh."""
+"""A simple bone-visualisation mesh for writers whose viewers need geometry (USD, glTF).
+
+One six-sided solid per bone, built with trimesh, which is imported only when called.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
-from motionconv import ops
-from motionconv import rotations as rot
-from motionconv.model import Skeleton
+from . import ops
+from . import rotations as rot
+from .model import Skeleton
 
 
 def bone_mesh(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

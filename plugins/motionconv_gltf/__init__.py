@@ -1,0 +1,27 @@
+"""glTF 2.0 (skinned, animated) writer and reader for motionconv; pygltflib loads on use."""
+
+from __future__ import annotations
+
+from motionconv import FormatSpec, Option, hookimpl
+
+WRITE_OPTIONS = (
+    Option("embed", bool, False, ".gltf only: embed the buffer as base64 instead of a .bin "
+           "beside it"),
+    Option("mesh", bool, True, "a skinned bone mesh at the scene root (Blender builds an "
+           "armature only with one; viewers show nothing without geometry)"),
+)
+READ_OPTIONS = (
+    Option("skin", int, None, "index of the skin whose joints to read (default: the first)"),
+    Option("animation", int, 0, "index of the animation to read"),
+)
+
+
+@hookimpl
+def motionconv_register_formats(register) -> None:
+    register(FormatSpec(
+        name="gltf", extensions=(".glb", ".gltf"),
+        description="glTF 2.0 skinned animation (pygltflib)",
+        reader="motionconv_gltf.reader:read_gltf", writer="motionconv_gltf.writer:write_gltf",
+        read_options=READ_OPTIONS, write_options=WRITE_OPTIONS,
+        cannot_hold=("sample times other than the frame grid",),
+    ))

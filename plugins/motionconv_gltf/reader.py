@@ -1,0 +1,235 @@
+"""Read a glTF 2.0 skin's joints and an animation's channels into the neutral model.
+
+The frame rate comes from motionconv's ``extras`` when present, else from the key
+times. STEP and LINEAR samplers are evaluated on the frame grid; CUBICSPLINE samplers
+are sampled at their keyframe values (tangents dropped), with a warning.
+"""
+
+from __future__ import annotations
+
+import base64
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motionconv import rotations as rot
+from motionconv.errors import ReadError, warn
+from motionconv.model import Motion, Skeleton
+
+_COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
+               5125: np.uint32, 5126: np.float32}
+_SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+_NORMALIZE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
+COMMON_RATES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 100.0, 120.0, 240.0)
+
+
+def _load(path: Path):
+    import pygltflib as g
+
+    try:
+        gltf = g.GLTF2().load(str(path))
+    except Exception as exc:  # pygltflib raises many kinds for bad files
+        raise ReadError(path, f"not a readable glTF file ({type(exc).__name__}: "
+                        f"{str(exc)[:120]})") from None
+    if gltf is None:
+        raise ReadError(path, "not a readable glTF file")
+    return gltf
+
+
+def _buffers(gltf, path: Path) -> list[bytes]:
+    out = []
+    for i, b in enumerate(gltf.buffers):
+        uri = b.uri
+        if uri is None:
+            blob = gltf.binary_blob()
+            if blob is None:
+                raise ReadError(path, f"buffer {i} has no data", field=f"buffers[{i}]")
+            out.append(bytes(blob))
+        elif uri.startswith("data:"):
+            out.append(base64.b64decode(uri.split(",", 1)[1]))
+        else:
+            ext = path.parent / uri
+            if not ext.exists():
+                raise ReadError(path, f"buffer file {uri!r} is missing", field=f"buffers[{i}]")
+            out.append(ext.read_bytes())
+    return out
+
+
+def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
+    acc = gltf.accessors[index]
+    width = _SIZES[acc.type]
+    dtype = np.dtype(_COMPONENTS[acc.componentType])
+    if acc.bufferView is None:
+        return np.zeros((acc.count, width))
+    view = gltf.bufferViews[acc.bufferView]
+    data = buffers[view.buffer]
+    start = (view.byteOffset or 0) + (acc.byteOffset or 0)
+    stride = view.byteStride or width * dtype.itemsize
+    try:
+        rows = np.lib.stride_tricks.as_strided(
+            np.frombuffer(data, dtype=np.uint8, offset=start,
+                          count=max(0, (acc.count - 1) * stride + width * dtype.itemsize)),
+            shape=(acc.count, width * dtype.itemsize), strides=(stride, 1))
+    except ValueError:
+        raise ReadError(path, f"accessor {index} reaches past its buffer",
+                        field=f"accessors[{index}]") from None
+    values = np.ascontiguousarray(rows).view(dtype).reshape(acc.count, width).astype(np.float64)
+    if acc.normalized and acc.componentType in _NORMALIZE:
+        values = np.maximum(values / _NORMALIZE[acc.componentType], -1.0)
+    return values
+
+
+def _node_trs(node) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if node.matrix is not None:
+        m = np.array(node.matrix, dtype=np.float64).reshape(4, 4).T
+        scale = np.linalg.norm(m[:3, :3], axis=0)
+        q = rot.matrix_to_quat(m[:3, :3] / np.where(scale > 0, scale, 1.0))
+        return m[:3, 3], q, scale
+    t = np.array(node.translation or [0, 0, 0], dtype=np.float64)
+    q = rot.normalize(np.array(node.rotation or [0, 0, 0, 1], dtype=np.float64))
+    s = np.array(node.scale or [1, 1, 1], dtype=np.float64)
+    return t, q, s
+
+
+def _infer_fps(times: np.ndarray) -> float:
+    if len(times) < 2:
+        return 30.0
+    rate = 1.0 / float(np.median(np.diff(times)))
+    for common in COMMON_RATES:
+        if abs(rate - common) < 1e-3 * common:
+            return common
+    return rate
+
+
+def _sample(times: np.ndarray, values: np.ndarray, grid: np.ndarray, mode: str,
+            is_rotation: bool) -> np.ndarray:
+    if len(times) == 1:
+        return np.repeat(values, len(grid), axis=0)
+    hi = np.clip(np.searchsorted(times, grid, side="right"), 1, len(times) - 1)
+    lo = hi - 1
+    w = np.clip((grid - times[lo]) / np.maximum(times[hi] - times[lo], 1e-12), 0.0, 1.0)
+    if mode == "STEP":
+        return values[np.where(grid >= times[hi], hi, lo)]
+    if is_rotation:
+        v = rot.make_quaternions_continuous(rot.normalize(values))
+        return rot.slerp(v[lo], v[hi], w)
+    return values[lo] + (values[hi] - values[lo]) * w[:, None]
+
+
+def _joint_set(gltf, path: Path, skin_index: int | None) -> list[int]:
+    if gltf.skins:
+        index = skin_index or 0
+        if index >= len(gltf.skins):
+            raise ReadError(path, f"no skin {index} (the file has {len(gltf.skins)})",
+                            field="skins")
+        return list(gltf.skins[index].joints)
+    animated = {c.target.node for a in gltf.animations for c in a.channels
+                if c.target.node is not None}
+    if not animated:
+        raise ReadError(path, "no skin and no animated node: nothing to read", field="skins")
+    parent = _parents_of(gltf)
+    joints = set(animated)
+    for n in animated:
+        while parent.get(n) is not None and gltf.nodes[parent[n]].mesh is None:
+            n = parent[n]
+            joints.add(n)
+    return sorted(joints)
+
+
+def _parents_of(gltf) -> dict[int, int]:
+    parent: dict[int, int] = {}
+    for i, node in enumerate(gltf.nodes):
+        for c in node.children or []:
+            parent[c] = i
+    return parent
+
+
+def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Motion:
+    """Read ``path`` (.glb or .gltf)."""
+    path = Path(path)
+    gltf = _load(path)
+    buffers = _buffers(gltf, path)
+    joint_nodes = _joint_set(gltf, path, skin)
+    parent_of = _parents_of(gltf)
+    in_set = set(joint_nodes)
+    # Parents before children: depth-first from the joints whose parent is not a joint.
+    order: list[int] = []
+    stack = [n for n in joint_nodes if parent_of.get(n) not in in_set][::-1]
+    while stack:
+        n = stack.pop()
+        order.append(n)
+        stack.extend(c for c in reversed(gltf.nodes[n].children or []) if c in in_set)
+    if len(order) != len(in_set):
+        raise ReadError(path, "the skin's joints do not form a hierarchy", field="skins")
+    index_of = {n: i for i, n in enumerate(order)}
+    parents = np.array([index_of.get(parent_of.get(n), -1) for n in order], dtype=np.int64)
+    trs = [_node_trs(gltf.nodes[n]) for n in order]
+    rest_t = np.array([t for t, _, _ in trs])
+    rest_q = np.array([q for _, q, _ in trs])
+    names = []
+    for i, n in enumerate(order):
+        names.append(gltf.nodes[n].name or f"joint_{i}")
+    if len(set(names)) != len(names):
+        warn("duplicate joint names made unique with their node index", path)
+        names = [f"{name}~{order[i]}" if names.count(name) > 1 else name
+                 for i, name in enumerate(names)]
+
+    extras = gltf.extras if isinstance(gltf.extras, dict) else {}
+    ours: dict[str, Any] = extras.get("motionconv") or {}
+    if not gltf.animations:  # the rest pose as one frame (none if we wrote zero frames)
+        still = 0 if ours.get("frames") == 0 else 1
+        frames_q = np.repeat(rest_q[None], still, axis=0)
+        frames_t = np.repeat(rest_t[None], still, axis=0)
+        fps = float(ours.get("fps") or 30.0)
+        scales = None
+    else:
+        if animation >= len(gltf.animations):
+            raise ReadError(path, f"no animation {animation}", field="animations")
+        anim = gltf.animations[animation]
+        tracks = []
+        all_times = []
+        for c in anim.channels:
+            if c.target.node not in index_of or c.target.path not in ("translation", "rotation",
+                                                                       "scale"):
+                continue
+            sampler = anim.samplers[c.sampler]
+            times = _accessor(gltf, buffers, sampler.input, path)[:, 0]
+            values = _accessor(gltf, buffers, sampler.output, path)
+            mode = sampler.interpolation or "LINEAR"
+            if mode == "CUBICSPLINE":
+                values = values.reshape(len(times), 3, -1)[:, 1]
+            tracks.append((index_of[c.target.node], c.target.path, times, values, mode))
+            all_times.append(times)
+        if any(t[4] == "CUBICSPLINE" for t in tracks):
+            warn("CUBICSPLINE samplers read at their keyframe values (tangents dropped)", path)
+        times = np.unique(np.concatenate(all_times)) if all_times else np.zeros(1)
+        fps = float(ours.get("fps") or _infer_fps(times))
+        count = int(np.floor((times[-1] - times[0]) * fps + 1e-3)) + 1
+        grid = times[0] + np.arange(count) / fps
+        frames_q = np.repeat(rest_q[None], count, axis=0)
+        frames_t = np.repeat(rest_t[None], count, axis=0)
+        frame_s = np.ones((count, len(order), 3))
+        for j, kind, t, v, mode in tracks:
+            # Keys on the frame grid (float32 times, so within 1% of a frame) are the frames.
+            on_grid = len(t) == count and np.allclose(t, grid, rtol=0, atol=0.01 / fps)
+            sampled = v if on_grid else _sample(t, v, grid, mode, kind == "rotation")
+            if kind == "rotation":
+                frames_q[:, j] = rot.normalize(sampled)
+            elif kind == "translation":
+                frames_t[:, j] = sampled
+            else:
+                frame_s[:, j] = sampled
+        scales = frame_s if np.abs(frame_s - 1).max() > 1e-9 else None
+    # Non-joint ancestors of the roots place them in the scene.
+    for j in np.flatnonzero(parents < 0):
+        n = parent_of.get(order[j])
+        while n is not None:
+            t, q, _ = _node_trs(gltf.nodes[n])
+            frames_t[:, j] = rot.quat_apply(q, frames_t[:, j]) + t
+            frames_q[:, j] = rot.quat_multiply(q, frames_q[:, j])
+            n = parent_of.get(n)
+    skeleton = Skeleton(names=tuple(names), parents=parents, rest_translations=rest_t,
+                        rest_rotations=rest_q)
+    return Motion(skeleton=skeleton, fps=fps, rotations=frames_q, translations=frames_t,
+                  scales=scales, meta={"source_format": "gltf", "units": "m"})
