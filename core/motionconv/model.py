@@ -31,6 +31,8 @@ def _as_float_array(name: str, value: Any, shape_tail: tuple[int, ...]) -> np.nd
 
 
 def _check_finite(name: str, arr: np.ndarray) -> None:
+    if np.isfinite(arr).all():
+        return
     bad = ~np.isfinite(arr)
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
@@ -39,13 +41,16 @@ def _check_finite(name: str, arr: np.ndarray) -> None:
 
 def _check_unit(name: str, q: np.ndarray) -> np.ndarray:
     """Reject quaternions far from unit length; renormalise float rounding away."""
-    norms = np.linalg.norm(q, axis=-1)
-    bad = np.abs(norms - 1.0) > _UNIT_TOLERANCE
+    squared = np.einsum("...i,...i->...", q, q)
+    drift = np.abs(squared - 1.0)
+    if drift.size and drift.max() <= 1e-14:  # unit to float rounding already
+        return q
+    bad = drift > 2 * _UNIT_TOLERANCE
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
         raise ModelError(f"{name} at index {index} is not a unit quaternion "
-                         f"(length {norms[index]:.6g})")
-    return q / norms[..., None]
+                         f"(length {np.sqrt(squared[index]):.6g})")
+    return q / np.sqrt(squared)[..., None]
 
 
 @dataclass(frozen=True, eq=False)

@@ -141,16 +141,31 @@ def euler_to_matrix(angles: np.ndarray, order: str) -> np.ndarray:
 
 
 def euler_to_quat(angles: np.ndarray, order: str) -> np.ndarray:
-    """Euler angles (..., 3), radians, listed in ``order``, to unit quaternions."""
-    order = _check_order(order)
+    """Euler angles (..., 3), radians, listed in ``order``, to unit quaternions.
+
+    Closed form of ``q_i(a) q_j(b) q_k(c)`` from half-angle sines and cosines (a dozen
+    multiplications per rotation instead of two general quaternion products).
+    """
     angles = np.asarray(angles, dtype=np.float64)
-    q = None
-    for k, axis_name in enumerate(order):
-        axis = np.zeros(3)
-        axis[_AXIS[axis_name]] = 1.0
-        qk = axis_angle_to_quat(axis, angles[..., k])
-        q = qk if q is None else quat_multiply(q, qk)
-    return q
+    return np.stack(euler_to_quat_parts(np.moveaxis(angles, -1, 0) * 0.5, order), axis=-1)
+
+
+def euler_to_quat_parts(half: np.ndarray, order: str) -> list[np.ndarray]:
+    """``euler_to_quat`` on half angles given axis-first (three arrays, or one (3, ...)
+    array); returns the x, y, z, w components as separate arrays (callers scatter them
+    without an extra copy)."""
+    order = _check_order(order)
+    i, j, k = (_AXIS[a] for a in order)
+    eps = 1.0 if (j - i) % 3 == 1 else -1.0
+    c = [np.cos(h) for h in half]
+    s = [np.sin(h) for h in half]
+    c1c2, s1s2, s1c2, c1s2 = c[0] * c[1], s[0] * s[1], s[0] * c[1], c[0] * s[1]
+    parts = [None, None, None, None]
+    parts[i] = c[2] * s1c2 + eps * s[2] * c1s2
+    parts[j] = c[2] * c1s2 - eps * s[2] * s1c2
+    parts[k] = eps * s1s2 * c[2] + c1c2 * s[2]
+    parts[3] = c1c2 * c[2] - eps * s1s2 * s[2]
+    return parts
 
 
 _GIMBAL_EPS = 1e-9
@@ -180,13 +195,50 @@ def matrix_to_euler(m: np.ndarray, order: str) -> np.ndarray:
     return np.stack([a, b, c], axis=-1)
 
 
+def _entry(comp: list[np.ndarray], a: int, b: int) -> np.ndarray:
+    """One rotation-matrix entry R[a, b] straight from quaternion components x, y, z, w."""
+    w = comp[3]
+    if a == b:
+        o1, o2 = [c for c in range(3) if c != a]
+        return 1.0 - 2.0 * (comp[o1] * comp[o1] + comp[o2] * comp[o2])
+    c = 3 - a - b
+    sign = 1.0 if (b - a) % 3 == 1 else -1.0  # R[0,1] = 2(xy - wz), R[1,0] = 2(xy + wz)
+    return 2.0 * (comp[a] * comp[b] - sign * w * comp[c])
+
+
 def quat_to_euler(q: np.ndarray, order: str) -> np.ndarray:
-    """Unit quaternions to Euler angles (radians) in ``order``; see matrix_to_euler."""
-    return matrix_to_euler(quat_to_matrix(q), order)
+    """Unit quaternions to Euler angles (radians) in ``order``; see matrix_to_euler.
+
+    Computes only the matrix entries the decomposition reads, from contiguous components.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    return np.stack(quat_to_euler_parts([q[..., n] for n in range(4)], order), axis=-1)
+
+
+def quat_to_euler_parts(comp: list[np.ndarray], order: str) -> tuple[np.ndarray, ...]:
+    """``quat_to_euler`` on the x, y, z, w components as separate arrays; returns the
+    three angles as separate arrays (no interleaved copies for callers that scatter)."""
+    order = _check_order(order)
+    i, j, k = (_AXIS[a] for a in order)
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0
+    comp = [np.ascontiguousarray(c, dtype=np.float64) for c in comp]
+    r_ik = np.clip(sign * _entry(comp, i, k), -1.0, 1.0)
+    r_ii, r_ij = _entry(comp, i, i), _entry(comp, i, j)
+    cos_b = np.hypot(r_ii, r_ij)
+    b = np.arctan2(r_ik, cos_b)
+    a = np.arctan2(-sign * _entry(comp, j, k), _entry(comp, k, k))
+    c = np.arctan2(-sign * r_ij, r_ii)
+    locked = cos_b < _GIMBAL_EPS
+    if np.any(locked):
+        a_locked = np.arctan2(sign * _entry(comp, k, j), _entry(comp, j, j))
+        a = np.where(locked, a_locked, a)
+        c = np.where(locked, 0.0, c)
+    return a, b, c
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2 * np.pi) - np.pi
+    """Angles folded into [-pi, pi]."""
+    return angle - (2 * np.pi) * np.round(angle * (1 / (2 * np.pi)))
 
 
 def make_euler_continuous(angles: np.ndarray, axis: int = 0) -> np.ndarray:
@@ -196,22 +248,40 @@ def make_euler_continuous(angles: np.ndarray, axis: int = 0) -> np.ndarray:
     ``(a + pi, pi - b, c + pi)``, each up to full turns. Along ``axis`` (frames) this
     picks the branch that continues the previous frame (a flip decided from pairwise
     distances and accumulated with a cumulative sum, so no Python loop over frames)
-    and then unwraps full turns, so consecutive frames never jump by a turn.
+    and then adds whole turns, so consecutive frames never jump by a turn.
     """
     angles = np.moveaxis(np.asarray(angles, dtype=np.float64), axis, 0)
-    if angles.shape[0] < 2:
-        return np.moveaxis(angles.copy(), 0, axis)
-    alt = np.stack([angles[..., 0] + np.pi, np.pi - angles[..., 1], angles[..., 2] + np.pi],
-                   axis=-1)
-    prev = angles[:-1]
-    same = np.sum(np.abs(_wrap(angles[1:] - prev)), axis=-1)
-    flip = np.sum(np.abs(_wrap(alt[1:] - prev)), axis=-1) < same - 1e-12
-    branch = np.concatenate([np.zeros((1, *flip.shape[1:]), dtype=np.int64),
-                             np.cumsum(flip, axis=0)], axis=0) % 2
-    chosen = np.where(branch[..., None] == 1, alt, angles)
-    # Start on the principal (middle angle within +-90 degrees) range, then unwrap.
-    chosen = np.unwrap(_wrap(chosen), axis=0)
-    return np.moveaxis(chosen, 0, axis)
+    parts = euler_continuous_parts(angles[..., 0], angles[..., 1], angles[..., 2])
+    return np.moveaxis(np.stack(parts, axis=-1), 0, axis)
+
+
+def euler_continuous_parts(a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                           anchored: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``make_euler_continuous`` on the three angles as separate (frames, ...) arrays.
+
+    ``anchored``: the first frame is an already continuous frame carried over from the
+    previous block and is kept exactly, so blocks of one long take join seamlessly.
+    """
+    if a.shape[0] < 2:
+        return (a.copy(), b.copy(), c.copy()) if anchored else (_wrap(a), b.copy(), _wrap(c))
+    da = _wrap(np.diff(a, axis=0))
+    db = np.diff(b, axis=0)
+    dc = _wrap(np.diff(c, axis=0))
+    same = np.abs(da) + np.abs(db) + np.abs(dc)
+    # Distance from the previous frame to this frame's other solution.
+    other = np.abs(_wrap(da + np.pi)) + np.abs(_wrap(np.pi - b[1:] - b[:-1])) + \
+        np.abs(_wrap(dc + np.pi))
+    branch = np.zeros(a.shape, dtype=bool)
+    branch[1:] = (np.cumsum(other < same - 1e-12, axis=0) & 1).astype(bool)
+    out = []
+    for values, flipped in ((a, a + np.pi), (b, np.pi - b), (c, c + np.pi)):
+        chosen = np.where(branch, flipped, values)
+        if not anchored:
+            chosen[0] = _wrap(chosen[0])  # start within [-pi, pi], then remove full turns
+        turns = np.round(np.diff(chosen, axis=0) * (1 / (2 * np.pi)))
+        chosen[1:] -= (2 * np.pi) * np.cumsum(turns, axis=0)
+        out.append(chosen)
+    return out[0], out[1], out[2]
 
 
 def make_quaternions_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:

@@ -9,6 +9,7 @@ MSVC's ``1.#QNAN`` / ``1.#INF`` spellings are read as NaN / infinity.
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import dataclass
 from decimal import Decimal, InvalidOperation
 from pathlib import Path
@@ -37,6 +38,8 @@ class MotionBlock:
 
     def line_of_value(self, index: int) -> int:
         """Line number of the index-th number of the data (for error messages)."""
+        if not self.data_text:  # read by the fast path: one frame per line
+            return self.first_data_line + index // max(self.values.shape[1], 1)
         return _line_of_token(self.data_text, self.first_data_line, index)
 
 
@@ -133,18 +136,44 @@ def _convert(chunk: str) -> tuple[np.ndarray, int | None]:
     return np.array(chunk[:end].split(), dtype=np.float64), end
 
 
-def parse_motion(path: Path, text: str, start_line: int, channel_count: int) -> MotionBlock:
-    """Parse the text after the MOTION line (``start_line`` is its first line's number)."""
-    lines_head = text.split("\n", 8)[:8]
-    declared, frame_time_text, data_offset = _parse_header(path, lines_head, start_line)
-    header_lines = data_offset
-    pos = 0
-    for _ in range(header_lines):
-        nl = text.find("\n", pos)
-        pos = len(text) if nl < 0 else nl + 1
-    data = text[pos:]
-    first_data_line = start_line + header_lines
-    if _MSVC.search(data):
+def read_motion_header(path: Path, fh, start_line: int) -> tuple[int, str, int]:
+    """Read the Frames and Frame Time lines after MOTION from an open text file.
+
+    Returns (declared frames, frame time text, line number of the first data line)."""
+    lines: list[str] = []
+    while len([ln for ln in lines if ln.strip()]) < 2:
+        line = fh.readline()
+        if not line:
+            break
+        lines.append(line.rstrip("\r\n"))
+        if len(lines) > 1000:  # blank lines without end: not a BVH MOTION header
+            break
+    declared, frame_time_text, consumed = _parse_header(path, lines, start_line)
+    return declared, frame_time_text, start_line + consumed
+
+
+def read_values(path: Path, fh, first_data_line: int, channel_count: int, declared: int,
+                frames_line: int) -> MotionBlock:
+    """The frame values from the file's current position: numpy's C parser for the common
+    layout (one frame per line), else the general stream parser on the remaining text."""
+    start = fh.tell()
+    fast = _parse_uniform_file(fh, channel_count)
+    if fast is not None:
+        if fast.shape[0] != declared:
+            warn(f"declares {declared} frames but the data holds {fast.shape[0]}; "
+                 f"using the data", path, line=frames_line)
+        return MotionBlock(declared_frames=declared, frame_time=float("nan"),
+                           frame_time_text="", values=fast, first_data_line=first_data_line,
+                           trailing_text_line=None)
+    fh.seek(start)
+    data = fh.read()
+    return parse_values(path, data, first_data_line, channel_count, declared, frames_line)
+
+
+def parse_values(path: Path, data: str, first_data_line: int, channel_count: int,
+                 declared: int, frames_line: int) -> MotionBlock:
+    """The general parser: one numeric stream, MSVC tokens, text after the data."""
+    if "#" in data and _MSVC.search(data):
         count = len(_MSVC.findall(data))
         data = _MSVC.sub(_msvc_to_python, data)
         warn(f"read {count} MSVC-style number(s) such as '1.#QNAN' as NaN/infinity", path)
@@ -192,11 +221,27 @@ def parse_motion(path: Path, text: str, start_line: int, channel_count: int) -> 
         values = flat.reshape(-1, channel_count)
         if values.shape[0] != declared:
             warn(f"declares {declared} frames but the data holds {values.shape[0]}; "
-                 f"using the data", path, line=start_line + header_lines - 2)
+                 f"using the data", path, line=frames_line)
     return MotionBlock(declared_frames=declared, frame_time=float("nan"),
-                       frame_time_text=frame_time_text, values=values,
+                       frame_time_text="", values=values,
                        first_data_line=first_data_line, trailing_text_line=trailing_line,
                        data_text=data)
+
+
+def _parse_uniform_file(fh, channels: int) -> np.ndarray | None:
+    """One frame per line, numbers only, read by numpy's C parser straight from the file
+    (None otherwise: wrapped frames, text after the data, MSVC tokens, bad bytes)."""
+    if channels == 0:
+        return None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # loadtxt's "empty input" warning
+            values = np.loadtxt(fh, dtype=np.float64, ndmin=2)
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if values.size == 0:
+        return np.zeros((0, channels))
+    return values if values.shape[1] == channels else None
 
 
 def _check_line_lengths(path: Path, data: str, first_line: int, channels: int,

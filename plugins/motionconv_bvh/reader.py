@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
@@ -13,27 +12,9 @@ from motionconv.model import Motion, Skeleton
 from motionconv.ops import UNIT_METRES
 
 from .hierarchy import POSITION, ROTATION, Hierarchy, parse_hierarchy
-from .motion_data import parse_frame_time, parse_motion, snap_frame_rate
+from .motion_data import parse_frame_time, read_motion_header, read_values, snap_frame_rate
 
-_MOTION_LINE = re.compile(r"^[ \t]*MOTION[ \t]*$", re.IGNORECASE | re.MULTILINE)
 _TYPICAL_HEIGHT_M = 1.7
-
-
-def decode(path: Path, raw: bytes) -> str:
-    """Text of a BVH file: BOM removed, UTF-8 (else Latin-1, with a warning), LF lines."""
-    if raw.startswith(b"\xef\xbb\xbf"):
-        raw = raw[3:]
-    if b"\x00" in raw[:4096]:
-        raise ReadError(path, "not a BVH file (binary data); expected text starting with "
-                        "HIERARCHY", line=1)
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-        warn("not UTF-8; read as Latin-1 (joint names may differ)", path)
-    if "\r" in text:
-        text = text.replace("\r\n", "\n").replace("\r", "\n")
-    return text
 
 
 def guess_units(height: float) -> str:
@@ -104,21 +85,60 @@ def read_bvh(path: Path, *, units: str = "auto", position_channels: str = "auto"
              nan: str = "error", fps: float | None = None) -> Motion:
     """Read ``path``; see the plugin's option help for what each option does."""
     path = Path(path)
-    text = decode(path, path.read_bytes())
-    stripped = text.lstrip()
-    if not stripped:
-        raise ReadError(path, "empty file; expected a BVH HIERARCHY", line=1)
-    if not stripped[:9].upper().startswith(("HIERARCHY", "ROOT")):
-        first = stripped.split("\n", 1)[0][:40]
-        raise ReadError(path, f"not a BVH file: expected HIERARCHY, got {first!r}",
-                        line=text[:len(text) - len(stripped)].count("\n") + 1)
-    m = _MOTION_LINE.search(text)
-    if m is None:
-        raise ReadError(path, "no MOTION section after the hierarchy",
-                        line=text.count("\n") + 1)
-    hier_text = text[:m.start()]
-    motion_line = hier_text.count("\n") + 1
-    hierarchy = parse_hierarchy(path, hier_text.split("\n"))
+    encoding = _probe_encoding(path)
+    try:
+        with open(path, encoding=encoding, newline=None) as fh:
+            return _read_open(path, fh, units, position_channels, nan, fps)
+    except UnicodeDecodeError:
+        if encoding == "latin-1":
+            raise
+        warn("not UTF-8; read as Latin-1 (joint names may differ)", path)
+        with open(path, encoding="latin-1", newline=None) as fh:
+            return _read_open(path, fh, units, position_channels, nan, fps)
+
+
+def _probe_encoding(path: Path) -> str:
+    """UTF-8 (BOM allowed) unless the file's start says otherwise; refuses binary data."""
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+    if b"\x00" in head[:4096]:
+        raise ReadError(path, "not a BVH file (binary data); expected text starting with "
+                        "HIERARCHY", line=1)
+    cut = head.rfind(b"\n") if len(head) == 65536 else len(head)
+    try:
+        head[:cut].decode("utf-8-sig")
+        return "utf-8-sig"
+    except UnicodeDecodeError:
+        warn("not UTF-8; read as Latin-1 (joint names may differ)", path)
+        return "latin-1"
+
+
+def _read_hierarchy_lines(path: Path, fh) -> list[str]:
+    """Lines up to (not including) the MOTION line; the file is left after it."""
+    lines: list[str] = []
+    while True:
+        line = fh.readline()
+        if not line:
+            if not any(ln.strip() for ln in lines):
+                raise ReadError(path, "empty file; expected a BVH HIERARCHY", line=1)
+            raise ReadError(path, "no MOTION section after the hierarchy",
+                            line=len(lines) + 1)
+        text = line.rstrip("\r\n")
+        if not lines or not any(ln.strip() for ln in lines):
+            first = text.strip()
+            if first and not first[:9].upper().startswith(("HIERARCHY", "ROOT")):
+                raise ReadError(path, f"not a BVH file: expected HIERARCHY, got "
+                                f"{first[:40]!r}", line=len(lines) + 1)
+        if text.strip().upper() == "MOTION":
+            return lines
+        lines.append(text)
+
+
+def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
+               fps: float | None) -> Motion:
+    hier_lines = _read_hierarchy_lines(path, fh)
+    motion_line = len(hier_lines) + 1
+    hierarchy = parse_hierarchy(path, hier_lines)
 
     # Column layout: one entry per channel column, in file order.
     layouts: list[list[str]] = []
@@ -148,16 +168,17 @@ def read_bvh(path: Path, *, units: str = "auto", position_channels: str = "auto"
         warn(f"ignored {len(unknown)} channel(s) of unknown kind, e.g. {unknown[0]!r} "
              f"(their columns are skipped)", path)
 
-    block = parse_motion(path, text[m.end() + 1:], motion_line + 1, column)
+    declared, frame_time_text, first_data_line = read_motion_header(path, fh, motion_line + 1)
+    frame_time_line = first_data_line - 1
+    block = read_values(path, fh, first_data_line, column, declared, frame_time_line - 1)
     values = block.values
-    frame_time_line = motion_line + 2
     if fps is not None:
         if not np.isfinite(fps) or fps <= 0:
             raise ReadError(path, f"option fps must be positive, got {fps}")
         rate = float(fps)
     else:
-        frame_time = parse_frame_time(path, block.frame_time_text, frame_time_line)
-        rate = snap_frame_rate(frame_time, block.frame_time_text)
+        frame_time = parse_frame_time(path, frame_time_text, frame_time_line)
+        rate = snap_frame_rate(frame_time, frame_time_text)
 
     bad = ~np.isfinite(values)
     if bad.any():
@@ -174,19 +195,28 @@ def read_bvh(path: Path, *, units: str = "auto", position_channels: str = "auto"
     frames = values.shape[0]
     count = len(names)
 
-    # Rotations: one vectorised product per distinct axis sequence.
-    rotations = np.broadcast_to(rot.identity_quaternions(), (frames, count, 4)).copy()
+    # Rotations: one closed-form Euler conversion per distinct axis sequence; joints with
+    # one or two rotation channels use the completed order with zero missing angles.
+    rotations = np.empty((frames, count, 4))
+    covered = np.zeros(count, dtype=bool)
     for axes, members in rot_groups.items():
         joints = np.array([jj for jj, _ in members])
         cols = np.array([cc for _, cc in members])  # (n, len(axes))
-        angles = np.radians(values[:, cols])  # (F, n, k)
-        q = None
+        covered[joints] = True
+        if len(axes) == 3 and len(set(axes)) == 3:
+            # Three (frames, n) gathers keep each half-angle array contiguous.
+            half = [values[:, cols[:, k]] * (np.pi / 360.0) for k in range(3)]
+            for axis, part in enumerate(rot.euler_to_quat_parts(half, axes)):
+                rotations[:, joints, axis] = part
+            continue
+        q = None  # repeated or partial axis lists: a product of single-axis rotations
         for k, axis in enumerate(axes):
             unit = np.zeros(3)
             unit["XYZ".index(axis)] = 1.0
-            qk = rot.axis_angle_to_quat(unit, angles[..., k])
+            qk = rot.axis_angle_to_quat(unit, np.radians(values[:, cols[:, k]]))
             q = qk if q is None else rot.quat_multiply(q, qk)
         rotations[:, joints] = rot.normalize(q)
+    rotations[:, ~covered] = rot.identity_quaternions()
 
     # Translations: the OFFSET, with position channels absolute or added to it.
     translations = np.broadcast_to(offsets, (frames, count, 3)).copy()
@@ -215,7 +245,7 @@ def read_bvh(path: Path, *, units: str = "auto", position_channels: str = "auto"
         "units_detected": f"auto (rest height {height:.4g} file units)" if units == "auto"
         else "given",
         "position_channels": mode if pos_cols else f"{mode} (no position channels)",
-        "frame_time": block.frame_time_text,
+        "frame_time": frame_time_text,
         "bvh_channels": {name: layout for name, layout in zip(names, layouts)},
     }
     if renamed:

@@ -19,7 +19,7 @@ from motionconv.errors import WriteError, warn
 from motionconv.model import Motion
 
 _FULL_POSITION = ["Xposition", "Yposition", "Zposition"]
-_ROWS_PER_CHUNK = 2000
+_ROWS_PER_CHUNK = 256  # rows per % call: short, so the block worker thread gets the GIL
 _PARTIAL_TOLERANCE = 1e-7  # radians: a 1- or 2-axis joint must not lose rotation
 
 
@@ -127,24 +127,6 @@ def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool,
     return out
 
 
-def _euler_columns(motion: Motion, plans: list[list[str]]) -> dict[tuple[int, str], np.ndarray]:
-    """Degrees (F,) for every (joint, rotation channel), one batch per rotation order."""
-    groups: dict[str, list[int]] = {}
-    for j, plan in enumerate(plans):
-        axes = "".join(c[0] for c in plan if c.endswith("rotation"))
-        if axes:
-            full = axes + "".join(a for a in "XYZ" if a not in axes)
-            groups.setdefault(full, []).append(j)
-    out: dict[tuple[int, str], np.ndarray] = {}
-    for order, joints in groups.items():
-        angles = rot.quat_to_euler(motion.rotations[:, joints], order)
-        angles = np.degrees(rot.make_euler_continuous(angles, axis=0))
-        for n, j in enumerate(joints):
-            for k, axis in enumerate(order):
-                out[(j, axis)] = angles[:, n, k]
-    return out
-
-
 def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precision: int,
                     names: list[str]) -> str:
     sk = motion.skeleton
@@ -188,22 +170,63 @@ def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precis
     return "\n".join(lines) + "\n"
 
 
-def _motion_columns(motion: Motion, plans: list[list[str]], scale: float) -> np.ndarray:
-    euler = _euler_columns(motion, plans)
-    columns = []
-    for j, plan in enumerate(plans):
-        for c in plan:
-            axis = c[0]
-            if c.endswith("rotation"):
-                columns.append(euler[(j, axis)])
+class _Columns:
+    """How the MOTION block's columns come from the model, computed a block of frames at a
+    time: Euler degrees batched per rotation order (continuous across blocks) and
+    position channels in the output unit."""
+
+    def __init__(self, motion: Motion, plans: list[list[str]], scale: float) -> None:
+        self.motion, self.scale = motion, scale
+        self.total = sum(len(p) for p in plans)
+        self.positions: list[tuple[int, int, int]] = []  # (column, joint, axis)
+        groups: dict[str, tuple[list[int], list[list[int]]]] = {}
+        column = 0
+        for j, plan in enumerate(plans):
+            rot_cols: dict[str, int] = {}
+            for c in plan:
+                if c.endswith("rotation"):
+                    rot_cols[c[0]] = column
+                else:
+                    self.positions.append((column, j, "XYZ".index(c[0])))
+                column += 1
+            if rot_cols:
+                axes = "".join(rot_cols)
+                full = axes + "".join(a for a in "XYZ" if a not in axes)
+                joints, cols = groups.setdefault(full, ([], []))
+                joints.append(j)
+                cols.append([rot_cols.get(a, -1) for a in full])
+        self.groups = [(order, np.array(joints), np.array(cols))
+                       for order, (joints, cols) in groups.items()]
+
+    def block(self, start: int, stop: int, carry: list | None) -> tuple[np.ndarray, list]:
+        """Values of frames [start, stop) and the last frame's angles for the next block."""
+        values = np.empty((stop - start, self.total))
+        trans = self.motion.translations
+        for column, j, axis in self.positions:
+            values[:, column] = trans[start:stop, j, axis] * self.scale
+        next_carry = []
+        for g, (order, joints, cols) in enumerate(self.groups):
+            q = self.motion.rotations[start:stop, joints]
+            a, b, c = rot.quat_to_euler_parts([q[..., n] for n in range(4)], order)
+            if carry is not None:  # continue from the previous block's last frame
+                prev = carry[g]
+                a, b, c = (np.concatenate([p[None], x]) for p, x in zip(prev, (a, b, c)))
+                a, b, c = (x[1:] for x in rot.euler_continuous_parts(a, b, c, anchored=True))
             else:
-                columns.append(motion.translations[:, j, "XYZ".index(axis)] * scale)
-    if not columns:
-        return np.zeros((motion.frame_count, 0))
-    return np.stack(columns, axis=1)
+                a, b, c = rot.euler_continuous_parts(a, b, c)
+            next_carry.append((a[-1], b[-1], c[-1]))
+            for k, part in enumerate((a, b, c)):
+                present = cols[:, k] >= 0  # partial layouts write only their own axes
+                values[:, cols[present, k]] = (part if present.all() else part[:, present]) \
+                    * (180.0 / np.pi)
+        return values, next_carry
+
+
+_FRAMES_PER_BLOCK = 4096
 
 
 def _write_rows(fh, values: np.ndarray, precision: int) -> None:
+    """Fixed-point rows, one ``%`` formatting call per block of rows (C speed)."""
     frames, cols = values.shape
     if cols == 0:
         fh.write("\n" * frames)
@@ -213,6 +236,25 @@ def _write_rows(fh, values: np.ndarray, precision: int) -> None:
     for start in range(0, frames, _ROWS_PER_CHUNK):
         block = values[start:start + _ROWS_PER_CHUNK]
         fh.write((row * len(block)) % tuple(block.ravel().tolist()))
+
+
+def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
+    """Format block k on this thread while a worker computes block k + 1: formatting holds
+    the GIL, numpy's maths releases it, so the two overlap on a multi-core machine."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    if frames == 0:
+        return
+    starts = list(range(0, frames, _FRAMES_PER_BLOCK))
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = pool.submit(columns.block, 0, min(_FRAMES_PER_BLOCK, frames), None)
+        for n, start in enumerate(starts):
+            values, carry = pending.result()
+            if n + 1 < len(starts):
+                nxt = starts[n + 1]
+                pending = pool.submit(columns.block, nxt, min(nxt + _FRAMES_PER_BLOCK, frames),
+                                      carry)
+            _write_rows(fh, values, precision)
 
 
 def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
@@ -244,9 +286,9 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
         if "\n" in n or not n.strip():
             raise WriteError(path, f"joint name {n!r} cannot be written to BVH")
     header = _hierarchy_text(motion, plans, scale, precision, names)
-    values = _motion_columns(motion, plans, scale)
+    columns = _Columns(motion, plans, scale)
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(header)
         fh.write(f"MOTION\nFrames: {motion.frame_count}\n"
                  f"Frame Time: {frame_time_text(motion.fps)}\n")
-        _write_rows(fh, values, precision)
+        _write_motion(fh, columns, motion.frame_count, precision)
