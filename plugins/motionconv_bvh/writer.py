@@ -248,7 +248,7 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
     starts = list(range(0, frames, _FRAMES_PER_BLOCK))
     with ThreadPoolExecutor(max_workers=1) as pool:
         pending = pool.submit(columns.block, 0, min(_FRAMES_PER_BLOCK, frames), None)
-        for n, start in enumerate(starts):
+        for n in range(len(starts)):
             values, carry = pending.result()
             if n + 1 < len(starts):
                 nxt = starts[n + 1]
