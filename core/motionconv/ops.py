@@ -70,6 +70,21 @@ def forward_kinematics(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     return world_pos, world_rot
 
 
+def world_positions_of(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
+                       joints: list[int]) -> np.ndarray:
+    """World positions (F, len(joints), 3) of some joints, composing only their chains."""
+    needed: set[int] = set()
+    for j in joints:
+        while j >= 0 and j not in needed:
+            needed.add(j)
+            j = int(parents[j])
+    chain = np.array(sorted(needed))
+    remap = {int(j): i for i, j in enumerate(chain)}
+    sub_parents = np.array([remap.get(int(parents[j]), -1) for j in chain])
+    _, pos = compose_world(sub_parents, rotations[:, chain], translations[:, chain])
+    return pos[:, [remap[j] for j in joints]]
+
+
 def tip_world_positions(motion: Motion, world_pos: np.ndarray,
                         world_rot: np.ndarray) -> np.ndarray:
     """World positions (F, K, 3) of the skeleton's tips (End Sites)."""

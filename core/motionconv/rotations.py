@@ -49,10 +49,14 @@ def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
-    u = q[..., :3]
-    w = q[..., 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    tx = 2.0 * (y * vz - z * vy)  # t = 2 u x v;  v' = v + w t + u x t
+    ty = 2.0 * (z * vx - x * vz)
+    tz = 2.0 * (x * vy - y * vx)
+    return np.stack([vx + w * tx + (y * tz - z * ty),
+                     vy + w * ty + (z * tx - x * tz),
+                     vz + w * tz + (x * ty - y * tx)], axis=-1)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -73,34 +77,38 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) to unit quaternions (w >= 0), stable at every angle.
 
     Uses the largest of the four diagonal combinations for each matrix (Shepperd's
-    method), so no branch divides by a small number.
+    method), so no branch divides by a small number; the common trace branch is computed
+    for all matrices at once, the others only where they are needed.
     """
     m = np.asarray(m, dtype=np.float64)
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    shape = m.shape[:-2]
+    flat = m.reshape(-1, 3, 3)
+    m00, m11, m22 = flat[:, 0, 0], flat[:, 1, 1], flat[:, 2, 2]
     trace = m00 + m11 + m22
-    cand = np.stack([trace, m00, m11, m22], axis=-1)
-    pick = np.argmax(cand, axis=-1)
-    q = np.empty((*m.shape[:-2], 4))
-    # Each case computes the quaternion from one well-conditioned pivot.
+    pick = np.argmax(np.stack([trace, m00, m11, m22], axis=-1), axis=-1)
+    q = np.empty((flat.shape[0], 4))
     s = np.sqrt(np.maximum(1.0 + trace, 1e-300)) * 2
-    case_w = np.stack([(m[..., 2, 1] - m[..., 1, 2]) / s, (m[..., 0, 2] - m[..., 2, 0]) / s,
-                       (m[..., 1, 0] - m[..., 0, 1]) / s, 0.25 * s], axis=-1)
-    s = np.sqrt(np.maximum(1.0 + m00 - m11 - m22, 1e-300)) * 2
-    case_x = np.stack([0.25 * s, (m[..., 0, 1] + m[..., 1, 0]) / s,
-                       (m[..., 0, 2] + m[..., 2, 0]) / s,
-                       (m[..., 2, 1] - m[..., 1, 2]) / s], axis=-1)
-    s = np.sqrt(np.maximum(1.0 - m00 + m11 - m22, 1e-300)) * 2
-    case_y = np.stack([(m[..., 0, 1] + m[..., 1, 0]) / s, 0.25 * s,
-                       (m[..., 1, 2] + m[..., 2, 1]) / s,
-                       (m[..., 0, 2] - m[..., 2, 0]) / s], axis=-1)
-    s = np.sqrt(np.maximum(1.0 - m00 - m11 + m22, 1e-300)) * 2
-    case_z = np.stack([(m[..., 0, 2] + m[..., 2, 0]) / s, (m[..., 1, 2] + m[..., 2, 1]) / s,
-                       0.25 * s, (m[..., 1, 0] - m[..., 0, 1]) / s], axis=-1)
-    for index, case in enumerate((case_w, case_x, case_y, case_z)):
-        sel = pick == index
-        q[sel] = case[sel]
-    q = normalize(q)
-    return np.where(q[..., 3:4] < 0, -q, q)
+    q[:, 0] = (flat[:, 2, 1] - flat[:, 1, 2]) / s
+    q[:, 1] = (flat[:, 0, 2] - flat[:, 2, 0]) / s
+    q[:, 2] = (flat[:, 1, 0] - flat[:, 0, 1]) / s
+    q[:, 3] = 0.25 * s
+    for axis in (1, 2, 3):
+        sel = np.flatnonzero(pick == axis)
+        if sel.size == 0:
+            continue
+        r = flat[sel]
+        a = axis - 1
+        b, c = (a + 1) % 3, (a + 2) % 3
+        s = np.sqrt(np.maximum(1.0 + r[:, a, a] - r[:, b, b] - r[:, c, c], 1e-300)) * 2
+        sub = np.empty((sel.size, 4))
+        sub[:, a] = 0.25 * s
+        sub[:, b] = (r[:, a, b] + r[:, b, a]) / s
+        sub[:, c] = (r[:, a, c] + r[:, c, a]) / s
+        sub[:, 3] = (r[:, c, b] - r[:, b, c]) / s
+        q[sel] = sub
+    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    q = np.where(q[:, 3:4] < 0, -q, q)
+    return q.reshape(*shape, 4)
 
 
 def axis_angle_to_quat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:

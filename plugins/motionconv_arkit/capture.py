@@ -26,7 +26,7 @@ SUPPORTED_VERSION = 1
 _CHUNK = 1 << 20
 _MAX_VALUE = 64 << 20  # characters one JSON value may span before it is called malformed
 
-try:  # a faster, well-kept JSON parser when installed (motionconv[fast])
+try:  # orjson (a dependency) parses lines about 4x faster; the stdlib is the fallback
     import orjson as _orjson
 
     def _loads(text: str) -> Any:
@@ -180,8 +180,19 @@ def _add_frame(frames: _Frames, frame: Any, path: Path, line: int) -> None:
         raise ReadError(path, f"frame has {key} but earlier frames had joint_"
                         f"{frames.kind}_transforms", line=line, field=key)
     timestamp = _number(frame["timestamp"], "timestamp", path, line)
-    anchor = _matrix_list(frame["anchor_transform"], "anchor_transform", path, line, None)
-    transforms = _matrix_list(frame[key], key, path, line, frames.joints)
+    anchor_value, transforms_value = frame["anchor_transform"], frame[key]
+    both = None
+    if isinstance(anchor_value, list) and isinstance(transforms_value, list) and \
+            len(transforms_value) == frames.joints:
+        try:  # the common case in one conversion: 1 + J rows of 16 numbers
+            both = np.array([anchor_value, *transforms_value])
+        except (ValueError, TypeError):
+            both = None
+    if both is not None and both.dtype.kind in "fi" and both.shape == (frames.joints + 1, 16):
+        anchor, transforms = both[0], both[1:]
+    else:  # precise checks and messages (nulls, ragged lists, wrong counts, strings)
+        anchor = _matrix_list(anchor_value, "anchor_transform", path, line, None)
+        transforms = _matrix_list(transforms_value, key, path, line, frames.joints)
     tracked = frame.get("is_tracked", True)
     if not isinstance(tracked, bool):
         raise ReadError(path, f"is_tracked must be true or false, got {tracked!r}", line=line,
@@ -192,10 +203,8 @@ def _add_frame(frames: _Frames, frame: Any, path: Path, line: int) -> None:
     frames.t[i] = timestamp
     frames.line[i] = line
     frames.scale[i] = scale
-    usable = tracked and anchor is not None and transforms is not None
-    if usable:
-        usable = bool(np.isfinite(anchor).all() and np.isfinite(transforms).all())
-    frames.usable[i] = usable
+    # Non-finite numbers (json's NaN) are found for all frames at once in _finish.
+    frames.usable[i] = tracked and anchor is not None and transforms is not None
     frames.anchor[i] = anchor if anchor is not None else np.nan
     frames.tf[i] = transforms if transforms is not None else np.nan
     flags = frame.get("joints_tracked")
@@ -432,6 +441,9 @@ def _finish(path: Path, header: dict[str, Any], frames: _Frames, truncated: bool
     if n == 0:
         raise ReadError(path, "the capture holds no frames", field="frames")
     usable = frames.usable[:n].copy()
+    finite = np.isfinite(frames.anchor[:n]).all(axis=1) & \
+        np.isfinite(frames.tf[:n]).all(axis=(1, 2))
+    usable &= finite
     return Capture(
         path=path, header=header, timestamps=frames.t[:n].copy(), anchors=frames.anchor[:n],
         transforms=frames.tf[:n], kind=frames.kind or "model", usable=usable,

@@ -78,25 +78,24 @@ def _local_transforms(cap: Capture, parents: np.ndarray, frames: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations (F,J,4) and translations (F,J,3) of the usable frames; the root's
     local transform is its world pose (anchor x root model transform)."""
-    m = _matrices(cap.transforms[frames])
-    rmat = m[..., :3, :3]
-    trans = m[..., :3, 3]
+    flat = cap.transforms if frames.size == len(cap.transforms) else cap.transforms[frames]
+    m = _matrices(flat)
+    q = rot.matrix_to_quat(m[..., :3, :3])
+    trans = m[..., :3, 3].copy()
     if cap.kind == "model":
-        has_parent = parents >= 0
-        par = np.where(has_parent, parents, 0)
-        pr = np.swapaxes(rmat[:, par], -1, -2)
-        local_r = np.where(has_parent[None, :, None, None], pr @ rmat, rmat)
-        delta = trans - np.where(has_parent[None, :, None], trans[:, par], 0.0)
-        local_t = np.where(has_parent[None, :, None],
-                           np.einsum("fjab,fjb->fja", pr, delta), trans)
-    else:
-        local_r, local_t = rmat, trans
+        child = np.flatnonzero(parents >= 0)
+        par = parents[child]
+        inv_parent = rot.quat_conjugate(q[:, par])
+        local_t = trans.copy()
+        local_t[:, child] = rot.quat_apply(inv_parent, trans[:, child] - trans[:, par])
+        q[:, child] = rot.normalize(rot.quat_multiply(inv_parent, q[:, child]))
+        trans = local_t
     anchor = _matrices(cap.anchors[frames])
+    anchor_q = rot.matrix_to_quat(anchor[:, :3, :3])[:, None]
     roots = np.flatnonzero(parents < 0)
-    local_t[:, roots] = (anchor[:, None, :3, :3] @ local_t[:, roots, :, None])[..., 0] + \
-        anchor[:, None, :3, 3]
-    local_r[:, roots] = anchor[:, None, :3, :3] @ local_r[:, roots]
-    return rot.matrix_to_quat(local_r), local_t
+    trans[:, roots] = rot.quat_apply(anchor_q, trans[:, roots]) + anchor[:, None, :3, 3]
+    q[:, roots] = rot.quat_multiply(anchor_q, q[:, roots])
+    return q, trans
 
 
 def nominal_rate(path, timestamps: np.ndarray) -> float:
@@ -179,12 +178,9 @@ def _origin_transform(q: np.ndarray, tr: np.ndarray, names: tuple[str, ...],
     tr[:, roots] = rot.quat_apply(turn, tr[:, roots])
     shift = tr[0, root].copy()
     if origin == "floor":
-        probe = Motion(skeleton=Skeleton(names=names, parents=parents, rest_translations=rest_t,
-                                         rest_rotations=rest_r),
-                       fps=1.0, rotations=q, translations=tr)
-        world, _ = ops.forward_kinematics(probe)
         feet = [i for i, n in enumerate(names) if any(w in n for w in FOOT_WORDS)]
-        shift[1] = float(world[:, feet or list(range(len(names))), 1].min())
+        world = ops.world_positions_of(parents, q, tr, feet or list(range(len(names))))
+        shift[1] = float(world[..., 1].min())
     tr[:, roots] -= shift
     return q, tr
 
