@@ -112,13 +112,20 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
 
 
 def _extent(motion: Motion, scale: float) -> np.ndarray:
+    """A box that holds every joint at every frame, without forward kinematics: the roots'
+    path grown by the longest chain of (largest) bone lengths below a root."""
+    sk = motion.skeleton
     if motion.frame_count == 0:
-        _, pos = ops.rest_world(motion.skeleton)
-        pos = pos[None]
-    else:
-        pos, _ = ops.forward_kinematics(motion)
-    pos = pos.reshape(-1, 3) * scale
-    return np.stack([pos.min(axis=0), pos.max(axis=0)])
+        _, pos = ops.rest_world(sk)
+        return np.stack([pos.min(axis=0), pos.max(axis=0)]) * scale
+    bone = np.linalg.norm(motion.translations, axis=2).max(axis=0)
+    reach = np.zeros(sk.joint_count)
+    for j, p in enumerate(sk.parents):
+        if p >= 0:
+            reach[j] = reach[p] + bone[j]
+    roots = motion.translations[:, sk.roots].reshape(-1, 3)
+    radius = float(reach.max())
+    return np.stack([roots.min(axis=0) - radius, roots.max(axis=0) + radius]) * scale
 
 
 def _add_mesh(stage, root_name: str, skel, sk, scale: float) -> None:
