@@ -15,6 +15,7 @@ from .hierarchy import POSITION, ROTATION, Hierarchy, parse_hierarchy
 from .motion_data import parse_frame_time, read_motion_header, read_values, snap_frame_rate
 
 _TYPICAL_HEIGHT_M = 1.7
+_FRAMES_PER_BLOCK = 8192
 
 
 def guess_units(height: float) -> str:
@@ -204,10 +205,15 @@ def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
         cols = np.array([cc for _, cc in members])  # (n, len(axes))
         covered[joints] = True
         if len(axes) == 3 and len(set(axes)) == 3:
-            # Three (frames, n) gathers keep each half-angle array contiguous.
-            half = [values[:, cols[:, k]] * (np.pi / 360.0) for k in range(3)]
-            for axis, part in enumerate(rot.euler_to_quat_parts(half, axes)):
-                rotations[:, joints, axis] = part
+            # Evenly spaced columns and joints (the usual layout) are strided views;
+            # anything else is gathered.
+            source = [_spaced(cols[:, k]) for k in range(3)]
+            target = _spaced(joints)
+            for lo in range(0, frames, _FRAMES_PER_BLOCK):  # bounded temporaries
+                hi = min(lo + _FRAMES_PER_BLOCK, frames)
+                half = [values[lo:hi, src] * (np.pi / 360.0) for src in source]
+                for axis, part in enumerate(rot.euler_to_quat_parts(half, axes)):
+                    rotations[lo:hi, target, axis] = part
             continue
         q = None  # repeated or partial axis lists: a product of single-axis rotations
         for k, axis in enumerate(axes):
@@ -250,8 +256,21 @@ def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
     }
     if renamed:
         meta["original_names"] = renamed
+    translations *= scale
+    del values
     return Motion(skeleton=skeleton, fps=rate, rotations=rotations,
-                  translations=translations * scale, meta=meta)
+                  translations=translations, meta=meta)
+
+
+def _spaced(index: np.ndarray) -> slice | np.ndarray:
+    """A slice for an evenly spaced increasing index array (a view, not a copy)."""
+    if len(index) > 1:
+        step = int(index[1] - index[0])
+        if step > 0 and np.all(np.diff(index) == step):
+            return slice(int(index[0]), int(index[-1]) + 1, step)
+    elif len(index) == 1:
+        return slice(int(index[0]), int(index[0]) + 1)
+    return index
 
 
 def _decide_position_mode(values: np.ndarray, offsets: np.ndarray, pj: np.ndarray,

@@ -1,0 +1,251 @@
+"""motionconv benchmarks: every figure side by side with its baseline in the same run.
+
+    python benchmarks/bench.py            # everything (about 3 minutes, 2 GB of disk in a temp dir)
+    python benchmarks/bench.py --quick    # skip the 10-minute capture and bvhio
+
+Times are the best of ``--repeat`` runs; peak memory is measured in a fresh process per
+step (peak RSS minus the RSS after imports). bvhio is compared only if installed
+(``pip install bvhio``: for the benchmark only, not a dependency).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+CORPUS = ROOT.parent / "shared" / "corpus" / "bvh"
+TILES = 15
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def rss_mb() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def peak_mb() -> float:
+    """Peak RSS since the last reset_peak() (VmHWM: unlike ru_maxrss, not inherited)."""
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def reset_peak() -> None:
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")  # resets VmHWM to the current RSS
+    except OSError:
+        pass
+
+
+# -- data -----------------------------------------------------------------------------
+
+def make_data(work: Path, long_take: bool) -> dict[str, Path]:
+    from motionconv_arkit.synthetic import Performance, timestamps, write_capture
+
+    files = {"bvh": work / "tiled_01_01.bvh", "numbers": work / "tiled_numbers.txt",
+             "capture": work / "sixty_seconds.jsonl", "long": work / "ten_minutes.jsonl"}
+    if not files["bvh"].exists():
+        text = (CORPUS / "cmu-cgspeed" / "01_01.bvh").read_text()
+        head, motion = text.split("MOTION", 1)
+        rows = [r for r in motion.strip().split("\n")[2:] if r.strip()] * TILES
+        files["bvh"].write_text(head + f"MOTION\nFrames: {len(rows)}\nFrame Time: .0083333\n"
+                                + "\n".join(rows) + "\n")
+        files["numbers"].write_text("\n".join(rows) + "\n")
+    if not files["capture"].exists():
+        write_capture(files["capture"], Performance(seed=0),
+                      timestamps(60.0, 60.0, jitter=0.002, drop_every=97))
+    if long_take and not files["long"].exists():
+        write_capture(files["long"], Performance(seed=0),
+                      timestamps(600.0, 60.0, jitter=0.002, drop_every=97))
+    return files
+
+
+# -- steps run in a child process for their peak memory --------------------------------
+
+def child(step: str, files: dict[str, str]) -> None:
+    warnings.simplefilter("ignore")
+    import motionconv
+
+    motion = None
+    if step in ("bvh_write", "usd_write", "glb_write"):
+        src = files["bvh"] if step == "bvh_write" else files["capture"]
+        motion = motionconv.read(src)
+        if step != "bvh_write":
+            import motionconv_gltf.writer  # noqa: F401 - libraries loaded before the baseline
+            import motionconv_usd.writer  # noqa: F401
+            import pxr.Usd  # noqa: F401
+            import pygltflib  # noqa: F401
+            import trimesh  # noqa: F401
+    base = rss_mb()
+    reset_peak()
+    start = time.perf_counter()
+    out = Path(files["out"])
+    if step == "bvh_read":
+        motionconv.read(files["bvh"])
+    elif step == "arkit_read":
+        motionconv.read(files["capture"])
+    elif step == "long_convert":
+        motionconv.convert(files["long"], out / "long.bvh", force=True,
+                           read_options={"joints": "tracked"})
+    elif step == "bvh_write":
+        motionconv.write(motion, out / "w.bvh")
+    elif step == "usd_write":
+        motionconv.write(motion, out / "w.usdc")
+    elif step == "glb_write":
+        motionconv.write(motion, out / "w.glb")
+    print(json.dumps({"seconds": time.perf_counter() - start, "extra_mb": peak_mb() - base,
+                      "peak_mb": peak_mb()}))
+
+
+def measure_child(step: str, files: dict[str, Path], out: Path) -> dict:
+    args = {k: str(v) for k, v in files.items()} | {"out": str(out)}
+    run = subprocess.run([sys.executable, __file__, "--child", step, json.dumps(args)],
+                         capture_output=True, text=True, check=True)
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+# -- the table ------------------------------------------------------------------------
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="skip the 10-minute take, bvhio")
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) /
+                        "motionconv-bench")
+    parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        child(args.child[0], json.loads(args.child[1]))
+        return 0
+    warnings.simplefilter("ignore")
+    args.work.mkdir(parents=True, exist_ok=True)
+    out = args.work / "out"
+    out.mkdir(exist_ok=True)
+    files = make_data(args.work, long_take=not args.quick)
+    import motionconv
+
+    rows: list[tuple[str, str, str, str]] = []
+
+    def row(name: str, ours: float, base: float, target: str, ok: bool) -> None:
+        rows.append((name, f"{ours:.3f} s vs {base:.3f} s", f"{ours / base:.2f}x",
+                     f"{target} {'met' if ok else 'MISSED'}"))
+
+    bvh_mb = files["bvh"].stat().st_size / 2**20
+    t_load = best(lambda: np.loadtxt(files["numbers"]), args.repeat)
+    t_read = best(lambda: motionconv.read(files["bvh"]), args.repeat)
+    row(f"BVH read {bvh_mb:.0f} MB vs np.loadtxt of its numbers", t_read, t_load, "<= 1.5x",
+        t_read <= 1.5 * t_load)
+    if not args.quick:
+        try:
+            import bvhio
+
+            t_bvhio = best(lambda: bvhio.readAsBvh(str(files["bvh"])), 1)
+            rows.append(("BVH read vs bvhio.readAsBvh", f"{t_read:.3f} s vs {t_bvhio:.3f} s",
+                         f"{t_bvhio / t_read:.1f}x faster",
+                         f">= 20x {'met' if t_bvhio >= 20 * t_read else 'MISSED'}"))
+        except ImportError:
+            rows.append(("BVH read vs bvhio.readAsBvh", "bvhio not installed", "-", "-"))
+    motion = motionconv.read(files["bvh"])
+    numbers = np.loadtxt(files["numbers"])
+    t_save = best(lambda: np.savetxt(out / "n.txt", numbers, fmt="%.6f"), args.repeat)
+    t_write = best(lambda: motionconv.write(motion, out / "w.bvh"), args.repeat)
+    row("BVH write vs np.savetxt(fmt='%.6f')", t_write, t_save, "<= 1.0x",
+        t_write <= t_save)
+
+    cap_mb = files["capture"].stat().st_size / 2**20
+
+    def json_lines() -> None:
+        with open(files["capture"]) as fh:
+            for line in fh:
+                json.loads(line)
+
+    t_json = best(json_lines, args.repeat)
+    t_arkit = best(lambda: motionconv.read(files["capture"]), args.repeat)
+    row(f"ARKit read 60 s ({cap_mb:.0f} MB) vs json.loads of its lines", t_arkit, t_json,
+        "<= 1.5x", t_arkit <= 1.5 * t_json)
+    capture = motionconv.read(files["capture"])
+    t_cbvh = best(lambda: motionconv.write(capture, out / "c.bvh"), args.repeat)
+    t_usd = best(lambda: motionconv.write(capture, out / "c.usdc"), args.repeat)
+    t_glb = best(lambda: motionconv.write(capture, out / "c.glb"), args.repeat)
+    row("USD (.usdc) write of the capture vs its BVH write", t_usd, t_cbvh, "<= 0.5x",
+        t_usd <= 0.5 * t_cbvh)
+    row("GLB write of the capture vs its BVH write", t_glb, t_cbvh, "<= 0.25x",
+        t_glb <= 0.25 * t_cbvh)
+
+    memory: list[tuple[str, str, str, str]] = []
+    sizes = {"bvh_read": bvh_mb, "arkit_read": cap_mb, "bvh_write": bvh_mb,
+             "usd_write": cap_mb, "glb_write": cap_mb}
+    for step, label in [("bvh_read", "BVH read"), ("arkit_read", "ARKit read 60 s"),
+                        ("bvh_write", "BVH write"), ("usd_write", "USD write"),
+                        ("glb_write", "GLB write")]:
+        res = measure_child(step, files, out)
+        ratio = res["extra_mb"] / sizes[step]
+        target = ""
+        if step == "bvh_read":
+            target = f"<= 6x {'met' if ratio <= 6 else 'MISSED'}"
+        memory.append((f"{label}: extra memory vs input size", f"{res['extra_mb']:.0f} MB vs "
+                       f"{sizes[step]:.0f} MB", f"{ratio:.1f}x", target))
+    if not args.quick:
+        res = measure_child("long_convert", files, out)
+        long_mb = files["long"].stat().st_size / 2**20
+        memory.append((f"10-minute capture ({long_mb:.0f} MB) to BVH, peak memory",
+                       f"{res['peak_mb']:.0f} MB in {res['seconds']:.1f} s",
+                       f"{res['peak_mb'] / long_mb:.1f}x input",
+                       f"<= 4096 MB {'met' if res['peak_mb'] <= 4096 else 'MISSED'}"))
+
+    t_import = min(_time_cmd([sys.executable, "-c", "import motionconv"]) for _ in range(5))
+    t_none = min(_time_cmd([sys.executable, "-c", "pass"]) for _ in range(5))
+    t_help = min(_time_cmd([sys.executable, "-m", "motionconv.cli", "--help"])
+                 for _ in range(5))
+    heavy = subprocess.run([sys.executable, "-c", "import sys, motionconv; print([m for m in "
+                            "('pxr', 'pygltflib', 'trimesh') if m in sys.modules])"],
+                           capture_output=True, text=True).stdout.strip()
+    startup = [("import motionconv (minus bare python start-up)",
+                f"{t_import - t_none:.3f} s", f"heavy modules loaded: {heavy}",
+                f"< 0.3 s {'met' if t_import - t_none < 0.3 else 'MISSED'}"),
+               ("motionconv --help", f"{t_help:.3f} s", "-", "-")]
+
+    print(f"motionconv benchmarks, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, "
+          f"numpy {np.__version__}, Python {sys.version.split()[0]}")
+    width = max(len(r[0]) for r in rows + memory + startup)
+    for title, table in (("speed (best of %d)" % args.repeat, rows), ("memory", memory),
+                         ("start-up", startup)):
+        print(f"\n{title}")
+        for name, figures, ratio, target in table:
+            print(f"  {name:<{width}}  {figures:<26} {ratio:<28} {target}")
+    return 0
+
+
+def _time_cmd(cmd: list[str]) -> float:
+    start = time.perf_counter()
+    subprocess.run(cmd, capture_output=True, check=True)
+    return time.perf_counter() - start
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
