@@ -96,11 +96,12 @@ def child(step: str, files: dict[str, str]) -> None:
         src = files["bvh"] if step == "bvh_write" else files["capture"]
         motion = motionconv.read(src)
         if step != "bvh_write":
-            import motionconv_gltf.writer  # noqa: F401 - libraries loaded before the baseline
-            import motionconv_usd.writer  # noqa: F401
             import pxr.Usd  # noqa: F401
             import pygltflib  # noqa: F401
             import trimesh  # noqa: F401
+
+            import motionconv_gltf.writer  # noqa: F401 - libraries loaded before the baseline
+            import motionconv_usd.writer  # noqa: F401
     base = rss_mb()
     reset_peak()
     start = time.perf_counter()
@@ -233,7 +234,7 @@ def main() -> int:
     print(f"motionconv benchmarks, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, "
           f"numpy {np.__version__}, Python {sys.version.split()[0]}")
     width = max(len(r[0]) for r in rows + memory + startup)
-    for title, table in (("speed (best of %d)" % args.repeat, rows), ("memory", memory),
+    for title, table in ((f"speed (best of {args.repeat})", rows), ("memory", memory),
                          ("start-up", startup)):
         print(f"\n{title}")
         for name, figures, ratio, target in table:
