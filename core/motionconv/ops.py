@@ -104,6 +104,18 @@ def skeleton_height(skeleton: Skeleton) -> float:
     return float(np.max(np.ptp(points, axis=0)))
 
 
+def translation_deviation(motion: Motion) -> np.ndarray:
+    """(J,) the largest distance, on any axis and frame, of each joint's local translation
+    from its rest translation (min / max over frames: two cheap reductions)."""
+    sk = motion.skeleton
+    if motion.frame_count == 0:
+        return np.zeros(sk.joint_count)
+    flat = motion.translations.reshape(motion.frame_count, -1)
+    rest = sk.rest_translations.ravel()
+    dev = np.maximum(np.abs(flat.max(axis=0) - rest), np.abs(flat.min(axis=0) - rest))
+    return dev.reshape(sk.joint_count, 3).max(axis=1)
+
+
 def has_identity_rest(skeleton: Skeleton, tolerance: float = 1e-9) -> bool:
     """True when every rest rotation is the identity (what BVH can express)."""
     return bool(np.all(1.0 - np.abs(skeleton.rest_rotations[:, 3]) < tolerance))

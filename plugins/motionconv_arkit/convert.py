@@ -234,7 +234,9 @@ def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin
              f"skeleton by more than 1 mm (most: {names[non_root[worst]]}, "
              f"{length_diff[worst] * 1000:.1f} mm); using the capture's", path)
     rest_t[non_root] = median_t
-    jitter = np.abs(tr[:, non_root] - median_t).max(axis=(0, 2)) if len(tr) else np.zeros(0)
+    flat = tr[:, non_root].reshape(len(tr), -1)
+    jitter = np.maximum(np.abs(flat.max(axis=0) - median_t.ravel()),
+                        np.abs(flat.min(axis=0) - median_t.ravel())).reshape(-1, 3).max(axis=1)
     still = non_root[jitter <= NOISE_TOLERANCE_M]
     tr[:, still] = rest_t[still]
 

@@ -49,21 +49,13 @@ def _source_layouts(motion: Motion) -> dict[str, list[str]] | None:
     return layouts if isinstance(layouts, dict) else None
 
 
-def _translation_moves(motion: Motion, tolerance: float) -> np.ndarray:
-    """(J,) True where a joint's local translation leaves its rest offset."""
-    if motion.frame_count == 0:
-        return np.zeros(motion.skeleton.joint_count, dtype=bool)
-    dev = np.abs(motion.translations - motion.skeleton.rest_translations[None])
-    return dev.max(axis=(0, 2)) > tolerance
-
-
 def plan_channels(motion: Motion, rotation_order: str | None, positions: str,
                   keep_partial_rotations: bool = False) -> list[list[str]]:
     """The channel list of every joint: the source layout (repaired where it cannot hold
     the motion), else position channels where needed plus three rotation channels."""
     sk = motion.skeleton
     height = max(ops.skeleton_height(sk), 1e-9)
-    moves = _translation_moves(motion, 1e-9 * height + 1e-12)
+    moves = ops.translation_deviation(motion) > 1e-9 * height + 1e-12
     layouts = _source_layouts(motion) if positions == "auto" and rotation_order is None else None
     order = (rotation_order or "XYZ").upper()
     plans: list[list[str]] = []

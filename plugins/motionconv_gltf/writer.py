@@ -100,8 +100,7 @@ def build_document(motion: Motion, *, mesh: bool):
         time_acc = buf.add(times, FLOAT, 1, minmax=True)
         animation = g.Animation(name="motion", channels=[], samplers=[])
         rotations = rot.make_quaternions_continuous(rot.normalize(motion.rotations))
-        moves = np.abs(motion.translations - sk.rest_translations[None]).max(axis=(0, 2)) \
-            > MOVE_TOLERANCE
+        moves = ops.translation_deviation(motion) > MOVE_TOLERANCE
         scales = motion.scales
         scaled = scales is not None and np.abs(scales - scales[:1]).max(initial=0.0) > 1e-9
         for j in range(count):
