@@ -165,7 +165,7 @@ def main() -> int:
         try:
             import bvhio
 
-            t_bvhio = best(lambda: bvhio.readAsBvh(str(files["bvh"])), 1)
+            t_bvhio = best(lambda: bvhio.readAsBvh(str(files["bvh"])), 2)
             rows.append(("BVH read vs bvhio.readAsBvh", f"{t_read:.3f} s vs {t_bvhio:.3f} s",
                          f"{t_bvhio / t_read:.1f}x faster",
                          f">= 20x {'met' if t_bvhio >= 20 * t_read else 'MISSED'}"))
