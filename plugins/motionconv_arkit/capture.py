@@ -324,6 +324,9 @@ class _Stream:
 
 def _iter_json(path: Path, stream: _Stream) -> Iterator[tuple[str, Any]]:
     """Walk the top-level object: ("header", value) and ("frame", value) events."""
+    if stream.peek() != "{":
+        raise ReadError(path, f"not an ARKit body capture: expected a JSON object with a "
+                        f"header (format {FORMAT_NAME!r})", line=1)
     stream.expect("{", "at the start of the file")
     first = True
     while True:

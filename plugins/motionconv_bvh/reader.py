@@ -122,6 +122,7 @@ def _read_hierarchy_lines(path: Path, fh) -> list[str]:
         if not line:
             if not any(ln.strip() for ln in lines):
                 raise ReadError(path, "empty file; expected a BVH HIERARCHY", line=1)
+            parse_hierarchy(path, lines)  # a broken hierarchy is the more precise error
             raise ReadError(path, "no MOTION section after the hierarchy",
                             line=len(lines) + 1)
         text = line.rstrip("\r\n")
