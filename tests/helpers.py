@@ -21,12 +21,21 @@ def roundtrip(motion: Motion, path: Path, **write_options) -> Motion:
     return motionconv.read(path)
 
 
-def assert_same_positions(a: Motion, b: Motion, rel: float = 1e-6) -> None:
-    """Same joint names, frame count and world positions within rel x skeleton height."""
-    assert a.skeleton.names == b.skeleton.names
+def assert_same_positions(a: Motion, b: Motion, rel: float = 1e-6, atol: float = 0.0,
+                          any_order: bool = False) -> None:
+    """Same joint names, frame count and world positions within rel x skeleton height
+    (or ``atol`` metres, whichever is larger). ``any_order``: the same names, matched by
+    name (BVH lists joints depth-first, whatever order the model had)."""
+    if any_order:
+        assert sorted(a.skeleton.names) == sorted(b.skeleton.names)
+        order = [b.skeleton.index(n) for n in a.skeleton.names]
+    else:
+        assert a.skeleton.names == b.skeleton.names
+        order = list(range(b.skeleton.joint_count))
     assert a.frame_count == b.frame_count
     if not a.frame_count:
         return
     height = ops.skeleton_height(a.skeleton)
-    err = np.abs(world_positions(a) - world_positions(b)).max()
-    assert err <= rel * height, f"max position error {err:.3g} m > {rel} x height {height:.3g}"
+    err = np.abs(world_positions(a) - world_positions(b)[:, order]).max()
+    assert err <= max(rel * height, atol), \
+        f"max position error {err:.3g} m > {rel} x height {height:.3g}"

@@ -209,6 +209,41 @@ def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
         valid=None if motion.valid is None else motion.valid[:, idx], meta=meta)
 
 
+def depth_first_order(skeleton: Skeleton) -> np.ndarray:
+    """Joint indices in depth-first order (each subtree contiguous), roots in their order."""
+    children: list[list[int]] = [[] for _ in range(skeleton.joint_count)]
+    for j, p in enumerate(skeleton.parents):
+        if p >= 0:
+            children[int(p)].append(j)
+    order: list[int] = []
+    stack = list(reversed(skeleton.roots))
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(children[j]))
+    return np.array(order, dtype=np.int64)
+
+
+def reorder(motion: Motion, order: np.ndarray) -> Motion:
+    """The same motion with its joints listed in ``order`` (parents must still come first)."""
+    sk = motion.skeleton
+    order = np.asarray(order, dtype=np.int64)
+    if np.array_equal(order, np.arange(sk.joint_count)):
+        return motion
+    position = np.empty_like(order)
+    position[order] = np.arange(len(order))
+    parents = np.where(sk.parents[order] >= 0, position[np.maximum(sk.parents[order], 0)], -1)
+    skeleton = Skeleton(names=tuple(sk.names[i] for i in order), parents=parents,
+                        rest_translations=sk.rest_translations[order],
+                        rest_rotations=sk.rest_rotations[order],
+                        tip_parents=position[sk.tip_parents], tip_offsets=sk.tip_offsets)
+    return motion.replace(
+        skeleton=skeleton, rotations=motion.rotations[:, order],
+        translations=motion.translations[:, order],
+        scales=None if motion.scales is None else motion.scales[:, order],
+        valid=None if motion.valid is None else motion.valid[:, order])
+
+
 def scale_units(motion: Motion, factor: float) -> Motion:
     """Multiply every length (translations, rest pose, tips) by ``factor``."""
     sk = motion.skeleton

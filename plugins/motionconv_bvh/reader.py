@@ -276,10 +276,10 @@ def _spaced(index: np.ndarray) -> slice | np.ndarray:
 
 def _decide_position_mode(values: np.ndarray, offsets: np.ndarray, pj: np.ndarray,
                           pa: np.ndarray, pc: np.ndarray) -> str:
-    """Absolute if frame 0's position channels sit nearer the OFFSETs than zero."""
+    """Additive only on strong evidence: frame 0's position channels are (near) zero while
+    the OFFSETs they belong to are not. Otherwise absolute, Blender's reading."""
     if values.shape[0] == 0:
         return "absolute"
-    first = values[0, pc]
-    near_offset = np.abs(first - offsets[pj, pa]).sum()
-    near_zero = np.abs(first).sum()
-    return "additive" if near_zero < near_offset else "absolute"
+    first = np.linalg.norm(values[0, pc])
+    offset = np.linalg.norm(offsets[pj, pa])
+    return "additive" if offset > 0 and first <= 0.02 * offset else "absolute"

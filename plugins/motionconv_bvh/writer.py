@@ -119,9 +119,28 @@ def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool,
     return out
 
 
+def _zero_offset_roots(motion: Motion, plans: list[list[str]]) -> set[int]:
+    """Roots whose OFFSET is written as 0 0 0: those whose first frame sits (nearly) at the
+    origin while their rest offset does not, which readers guessing absolute vs additive
+    position channels from frame 0 would take for additive. Positions are unchanged
+    (the channels are absolute); only the file's rest pose puts that root at the origin."""
+    sk = motion.skeleton
+    out = set()
+    if motion.frame_count == 0:
+        return out
+    for r in sk.roots:
+        if not any(c.endswith("position") for c in plans[r]):
+            continue
+        rest = float(np.linalg.norm(sk.rest_translations[r]))
+        if rest > 0 and np.linalg.norm(motion.translations[0, r]) <= 0.02 * rest:
+            out.add(r)
+    return out
+
+
 def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precision: int,
                     names: list[str]) -> str:
     sk = motion.skeleton
+    zero_offset = _zero_offset_roots(motion, plans)
     fmt = f"{{:.{precision}f}}"
 
     def vec(v: np.ndarray) -> str:
@@ -146,7 +165,8 @@ def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precis
         keyword = "ROOT" if sk.parents[j] < 0 else "JOINT"
         lines.append(f"{pad}{keyword} {names[j]}")
         lines.append(f"{pad}{{")
-        lines.append(f"{pad}\tOFFSET {vec(sk.rest_translations[j])}")
+        offset = np.zeros(3) if j in zero_offset else sk.rest_translations[j]
+        lines.append(f"{pad}\tOFFSET {vec(offset)}")
         plan = plans[j]
         lines.append(f"{pad}\tCHANNELS {len(plan)}" + "".join(" " + c for c in plan))
         joint_tips = tips.get(j, [])
@@ -264,6 +284,8 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
         warn("BVH cannot hold per-joint scale; scales are not written", path)
     if not ops.has_identity_rest(motion.skeleton):
         motion = ops.rebase_rest(motion)
+    # BVH lists joints depth-first, and the MOTION columns follow that listing.
+    motion = ops.reorder(motion, ops.depth_first_order(motion.skeleton))
     if units == "auto":
         source_units = motion.meta.get("units") if motion.meta.get("source_format") == "bvh" \
             else None

@@ -162,6 +162,10 @@ def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Mot
         stack.extend(c for c in reversed(gltf.nodes[n].children or []) if c in in_set)
     if len(order) != len(in_set):
         raise ReadError(path, "the skin's joints do not form a hierarchy", field="skins")
+    skin_rank = {n: i for i, n in enumerate(joint_nodes)}
+    if all(parent_of.get(n) not in in_set or skin_rank[parent_of[n]] < skin_rank[n]
+           for n in joint_nodes):
+        order = list(joint_nodes)  # the skin's own order already lists parents first
     index_of = {n: i for i, n in enumerate(order)}
     parents = np.array([index_of.get(parent_of.get(n), -1) for n in order], dtype=np.int64)
     trs = [_node_trs(gltf.nodes[n]) for n in order]
