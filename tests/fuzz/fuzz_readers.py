@@ -1,0 +1,47 @@
+"""Coverage-guided fuzz target (atheris) for the BVH and ARKit readers.
+
+    .venv/bin/pip install atheris
+    .venv/bin/python tests/fuzz/fuzz_readers.py bvh tests/fuzz/corpus/bvh -max_total_time=600
+    .venv/bin/python tests/fuzz/fuzz_readers.py arkit tests/fuzz/corpus/arkit -max_total_time=600
+
+Any exception other than MotionConvError, or a read slower than a few seconds, is a
+finding: libFuzzer stops and writes the input as crash-*/timeout-* in the current folder.
+Not collected by pytest (the file name does not start with test_).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import warnings
+
+import atheris
+
+with atheris.instrument_imports():
+    import motionconv
+    import motionconv_arkit.capture  # noqa: F401
+    import motionconv_arkit.convert  # noqa: F401
+    import motionconv_bvh.hierarchy  # noqa: F401
+    import motionconv_bvh.motion_data  # noqa: F401
+    import motionconv_bvh.reader  # noqa: F401
+
+FORMAT = sys.argv.pop(1) if len(sys.argv) > 1 and sys.argv[1] in ("bvh", "arkit") else "bvh"
+SUFFIX = {"bvh": ".bvh", "arkit": ".jsonl"}[FORMAT]
+TMP = tempfile.mkdtemp(prefix="motionconv-fuzz-")
+PATH = os.path.join(TMP, "input" + SUFFIX)
+warnings.simplefilter("ignore")
+
+
+def one_input(data: bytes) -> None:
+    with open(PATH, "wb") as fh:
+        fh.write(data)
+    try:
+        motionconv.read(PATH, format=FORMAT)
+    except motionconv.MotionConvError:
+        pass
+
+
+if __name__ == "__main__":
+    atheris.Setup(sys.argv + ["-timeout=10", "-rss_limit_mb=4096"], one_input)
+    atheris.Fuzz()
