@@ -70,14 +70,50 @@ def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
 def _cmd_convert(args: argparse.Namespace) -> int:
     from .api import convert
 
-    motion = convert(args.input, args.output, from_format=args.from_format,
-                     to_format=args.to_format,
+    if args.out_dir or args.dask_scheduler:
+        return _cmd_batch(args)
+    src, dst = args.paths
+    motion = convert(src, dst, from_format=args.from_format, to_format=args.to_format,
                      read_options=_parse_pairs(args.read_option, "-r"),
                      write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
     if not args.quiet:
-        print(f"{args.output}: {motion.skeleton.joint_count} joints, {motion.frame_count} "
+        print(f"{dst}: {motion.skeleton.joint_count} joints, {motion.frame_count} "
               f"frames at {motion.fps:g} fps", file=sys.stderr)
     return 0
+
+
+def _cmd_batch(args: argparse.Namespace) -> int:
+    """convert IN... --to FMT --out-dir DIR [-j N | --dask-scheduler ADDRESS]."""
+    from pathlib import Path
+
+    from . import batch, progress
+
+    if not args.out_dir or not args.to_format:
+        raise OptionError("several inputs need --out-dir DIR and --to FORMAT "
+                          "(one input: convert IN OUT)")
+    jobs = batch.plan(args.paths, Path(args.out_dir), args.to_format,
+                      from_format=args.from_format, extension=args.ext,
+                      read_options=_parse_pairs(args.read_option, "-r"),
+                      write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
+    with progress.bar(len(jobs), "converting", unit="file") as advance:
+        def done(result: batch.Result) -> None:
+            advance(1)
+            for message in result.warnings:
+                print(f"{PROG}: warning: {message}", file=sys.stderr)
+            if not result.ok:
+                print(f"{PROG}: error: {result.message}", file=sys.stderr)
+            elif not args.quiet:
+                print(f"{result.dst}: {result.message}", file=sys.stderr)
+
+        if args.dask_scheduler:
+            results = batch.run_dask(jobs, args.dask_scheduler, done)
+        else:
+            results = batch.run_local(jobs, args.jobs or batch.default_workers(), done)
+    failed = [r for r in results if not r.ok]
+    print(f"{PROG}: converted {len(results) - len(failed)} of {len(results)} file(s)"
+          + (f"; {len(failed)} failed: {', '.join(r.src for r in failed)}" if failed else ""),
+          file=sys.stderr)
+    return 1 if failed else 0
 
 
 def describe(motion: Any, fmt: str) -> dict[str, Any]:
@@ -107,12 +143,15 @@ def _tree_lines(motion: Any) -> list[str]:
 def _cmd_info(args: argparse.Namespace) -> int:
     from .api import read
 
-    motion = read(args.file, args.from_format, **_parse_pairs(args.read_option, "-r"))
+    read_options = _parse_pairs(args.read_option, "-r")
+    if len(args.files) > 1:
+        return _info_many(args, read_options)
+    motion = read(args.files[0], args.from_format, **read_options)
     data = describe(motion, motion.meta.get("source_format", "?"))
     if args.json:
         print(json.dumps(data, indent=2, default=str))
         return 0
-    print(f"file:      {args.file}")
+    print(f"file:      {args.files[0]}")
     for key in ("format", "joints", "frames", "fps", "duration_s", "units", "tips"):
         value = data[key]
         print(f"{key + ':':<10} {value:g}" if isinstance(value, float) else
@@ -122,6 +161,58 @@ def _cmd_info(args: argparse.Namespace) -> int:
             print(f"{key + ':':<10} {value}")
     print("tree:")
     print("\n".join(_tree_lines(motion)))
+    return 0
+
+
+def _info_many(args: argparse.Namespace, read_options: dict[str, str]) -> int:
+    """One summary line per file (and each joint tree with --tree); failures named."""
+    from .api import read
+
+    failed, rows = [], []
+    for name in args.files:
+        try:
+            motion = read(name, args.from_format, **read_options)
+        except MotionConvError as exc:
+            failed.append(name)
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            continue
+        data = describe(motion, motion.meta.get("source_format", "?"))
+        rows.append({"file": name, **data})
+        if not args.json:
+            print(f"{name}: {data['format']}, {data['joints']} joints, {data['frames']} frames "
+                  f"at {data['fps']:g} fps, {data['duration_s']:.2f} s, {data['units']}")
+            if args.tree:
+                print("\n".join(_tree_lines(motion)))
+    if args.json:
+        print(json.dumps(rows, indent=2, default=str))
+    if failed:
+        print(f"{PROG}: {len(failed)} of {len(args.files)} file(s) could not be read: "
+              f"{', '.join(failed)}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = text.lower().split("x")
+        return int(w), int(h)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, got {text!r}") from None
+
+
+def _cmd_preview(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .api import read
+    from .fileio import atomic_path, check_output
+    from .preview import preview
+
+    src, out = Path(args.input), Path(args.output)
+    check_output(out, force=args.force, inputs=(src,))
+    motion = read(src, args.from_format, **_parse_pairs(args.read_option, "-r"))
+    with atomic_path(out) as tmp:
+        preview(motion, tmp, src.name, fps=args.fps, size=args.size, count=args.frames)
+    if not args.quiet:
+        print(f"{out}: preview of {motion.frame_count} frames", file=sys.stderr)
     return 0
 
 
@@ -174,25 +265,48 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version="%(prog)s 0.1.0")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
-    conv = sub.add_parser("convert", help="convert IN to OUT")
-    conv.add_argument("input", metavar="IN")
-    conv.add_argument("output", metavar="OUT")
+    conv = sub.add_parser("convert", help="convert IN to OUT, or many inputs to a folder")
+    conv.add_argument("paths", nargs="+", metavar="PATH",
+                      help="IN OUT, or IN... (files, globs, folders) with --out-dir")
     conv.add_argument("--from", dest="from_format", metavar="F", help="input format name")
     conv.add_argument("--to", dest="to_format", metavar="F", help="output format name")
     conv.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
                       help="reader option (repeatable; see `motionconv formats`)")
     conv.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
                       help="writer option (repeatable)")
-    conv.add_argument("--force", action="store_true", help="replace an existing OUT")
-    conv.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+    conv.add_argument("--force", action="store_true", help="replace existing outputs")
+    conv.add_argument("-q", "--quiet", action="store_true", help="no summary, no progress bar")
+    conv.add_argument("--out-dir", metavar="DIR", help="batch: write every output here")
+    conv.add_argument("--ext", metavar="EXT", help="batch: output extension (default: the "
+                      "format's first, e.g. .bvh, .usda, .glb)")
+    conv.add_argument("-j", "--jobs", type=int, metavar="N", help="batch: parallel processes "
+                      "(default: one per core)")
+    conv.add_argument("--dask-scheduler", metavar="ADDRESS", help="batch: run on this Dask "
+                      "distributed scheduler (pip install 'motionconv[dask]')")
     conv.set_defaults(func=_cmd_convert)
 
-    info = sub.add_parser("info", help="describe a motion file")
-    info.add_argument("file", metavar="FILE")
+    info = sub.add_parser("info", help="describe motion files")
+    info.add_argument("files", nargs="+", metavar="FILE")
     info.add_argument("--from", dest="from_format", metavar="F")
     info.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE")
     info.add_argument("--json", action="store_true")
+    info.add_argument("--tree", action="store_true", help="with several files: their trees too")
+    info.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     info.set_defaults(func=_cmd_info)
+
+    prev = sub.add_parser("preview", help="a PNG contact sheet or a GIF / MP4 animation")
+    prev.add_argument("input", metavar="IN")
+    prev.add_argument("-o", "--output", required=True, metavar="OUT",
+                      help=".png (contact sheet), .gif or .mp4 (animation)")
+    prev.add_argument("--from", dest="from_format", metavar="F")
+    prev.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE")
+    prev.add_argument("--fps", type=float, help="animation rate (default: the motion's)")
+    prev.add_argument("--size", type=_size, metavar="WxH",
+                      help="pixels (default 1600x800 for .png, 960x540 for animations)")
+    prev.add_argument("--frames", type=int, default=8, help="frames on a contact sheet")
+    prev.add_argument("--force", action="store_true", help="replace an existing OUT")
+    prev.add_argument("-q", "--quiet", action="store_true")
+    prev.set_defaults(func=_cmd_preview)
 
     fmts = sub.add_parser("formats", help="list formats and their options")
     fmts.add_argument("--json", action="store_true")
@@ -217,14 +331,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     # Plugin subcommands need the plugins loaded; plain --help stays fast without them.
     if argv and argv[0] not in ("-h", "--help", "--version", "convert", "info", "formats",
-                                "plugins", "--debug"):
+                                "plugins", "preview", "--debug"):
         sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         _add_plugin_commands(sub_action)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
-    return run(lambda: args.func(args), args.debug)
+    if args.command == "convert" and not (args.out_dir or args.dask_scheduler) and \
+            len(args.paths) != 2:
+        parser.error("convert takes IN OUT, or several inputs with --out-dir DIR --to FORMAT")
+    from . import progress
+
+    progress.enable(not getattr(args, "quiet", False))
+    try:
+        return run(lambda: args.func(args), args.debug)
+    finally:
+        progress.enable(False)
 
 
 # -- console scripts of plugins ------------------------------------------------------
@@ -306,7 +429,13 @@ def convert_script(prog: str, description: str, to_format: str,
                       f"{motion.frame_count} frames at {motion.fps:g} fps", file=sys.stderr)
             return 0
 
-        return run(job, args.debug, prog)
+        from . import progress
+
+        progress.enable(not args.quiet)
+        try:
+            return run(job, args.debug, prog)
+        finally:
+            progress.enable(False)
 
     return main
 

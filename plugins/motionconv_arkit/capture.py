@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from motionconv import progress
 from motionconv.errors import ReadError, warn
 
 FORMAT_NAME = "arkit-body-capture"
@@ -217,6 +218,11 @@ def _add_frame(frames: _Frames, frame: Any, path: Path, line: int) -> None:
         frames.any_joint_flags = True
 
 
+def _is_gzip(path: Path) -> bool:
+    with open(path, "rb") as fh:
+        return fh.read(2) == b"\x1f\x8b"
+
+
 def _open_text(path: Path) -> io.TextIOBase:
     with open(path, "rb") as fh:
         magic = fh.read(2)
@@ -379,8 +385,14 @@ def read_capture(path: Path, joint_count: int | None = None) -> Capture:
             header = _check_header(path, header, 1)
             joints = joint_count or _header_joint_count(path, header, builtin())
             frames = _Frames(joints)
-            for line_no, frame in _iter_jsonl(path, text, first):
-                _add_frame(frames, frame, path, line_no)
+            total = None if _is_gzip(path) else path.stat().st_size
+            with progress.bar(total, f"reading {path.name}", unit="B", scale=True) as advance:
+                done = 0
+                for line_no, frame in _iter_jsonl(path, text, first):
+                    _add_frame(frames, frame, path, line_no)
+                    if line_no % 256 == 0:  # about 4 MB of text between updates
+                        advance(text.buffer.tell() - done if total else 256)
+                        done = text.buffer.tell() if total else done
             truncated = False
         else:
             text.seek(0)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import ops
+from motionconv import ops, progress
 from motionconv import rotations as rot
 from motionconv.errors import WriteError, warn
 from motionconv.model import Motion
@@ -258,7 +258,8 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
     if frames == 0:
         return
     starts = list(range(0, frames, _FRAMES_PER_BLOCK))
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    with ThreadPoolExecutor(max_workers=1) as pool, \
+            progress.bar(frames, "writing BVH", unit="frame") as advance:
         pending = pool.submit(columns.block, 0, min(_FRAMES_PER_BLOCK, frames), None)
         for n in range(len(starts)):
             values, carry = pending.result()
@@ -267,6 +268,7 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
                 pending = pool.submit(columns.block, nxt, min(nxt + _FRAMES_PER_BLOCK, frames),
                                       carry)
             _write_rows(fh, values, precision)
+            advance(len(values))
 
 
 def write_bvh(motion: Motion, path: Path, *, units: str = "auto",

@@ -1,0 +1,178 @@
+"""Batch conversion: many inputs (files, globs, folders) to one output folder, in parallel
+processes or on a Dask distributed cluster. One failing file never stops the others."""
+
+from __future__ import annotations
+
+import glob
+import os
+import warnings
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import MotionConvError, UnknownFormatError
+
+
+@dataclass
+class Job:
+    """One input and the output it becomes (plain data, so it pickles to workers)."""
+
+    src: str
+    dst: str
+    from_format: str | None
+    to_format: str
+    read_options: dict[str, Any] = field(default_factory=dict)
+    write_options: dict[str, Any] = field(default_factory=dict)
+    force: bool = False
+
+
+@dataclass
+class Result:
+    src: str
+    dst: str
+    ok: bool
+    message: str = ""
+    warnings: list[str] = field(default_factory=list)
+
+
+def _readable_extensions() -> tuple[str, ...]:
+    from .plugins import registry
+
+    return tuple(e for f in registry().all() if f.can_read for e in f.extensions)
+
+
+def expand_inputs(items: Iterable[str]) -> list[tuple[Path, Path]]:
+    """(input file, folder of its output relative to the output folder) for every file a
+    name, glob or folder stands for; folders contribute the files readers know, recursively,
+    keeping their sub-folders."""
+    out: list[tuple[Path, Path]] = []
+    known = _readable_extensions()
+    for item in items:
+        path = Path(item)
+        if path.is_dir():
+            for f in sorted(path.rglob("*")):
+                if f.is_file() and f.name.lower().endswith(known):
+                    out.append((f, f.parent.relative_to(path)))
+        elif any(ch in item for ch in "*?[") and not path.exists():
+            matches = sorted(glob.glob(item, recursive=True))
+            if not matches:
+                raise MotionConvError(f"{item}: no file matches this pattern")
+            out.extend((Path(m), Path()) for m in matches if Path(m).is_file())
+        else:
+            out.append((path, Path()))
+    return out
+
+
+def plan(items: Iterable[str], out_dir: Path, to_format: str, *, from_format: str | None,
+         extension: str | None, read_options: dict, write_options: dict,
+         force: bool) -> list[Job]:
+    """One job per input; each output is named after its input, with the format's extension."""
+    from .plugins import registry
+
+    spec = registry().get(to_format)
+    if not spec.can_write:
+        raise UnknownFormatError(f"format {to_format!r} cannot write",
+                                 [f.name for f in registry().all() if f.can_write])
+    ext = extension or spec.extensions[0]
+    if not ext.startswith("."):
+        ext = "." + ext
+    if not out_dir.is_dir():
+        raise MotionConvError(f"{out_dir}: the output folder does not exist")
+    jobs, seen = [], {}
+    for src, rel in expand_inputs(items):
+        name = src.name
+        for e in sorted(_readable_extensions(), key=len, reverse=True):
+            if name.lower().endswith(e):
+                name = name[: -len(e)]
+                break
+        else:
+            name = src.stem
+        dst = out_dir / rel / (name + ext)
+        if str(dst) in seen:
+            raise MotionConvError(f"{src} and {seen[str(dst)]} would both become {dst}")
+        seen[str(dst)] = src
+        jobs.append(Job(str(src), str(dst), from_format, spec.name, dict(read_options),
+                        dict(write_options), force))
+    if not jobs:
+        raise MotionConvError("no input files")
+    return jobs
+
+
+def convert_job(job: Job) -> Result:
+    """Run one job; any error becomes a failed Result (never an exception)."""
+    from .api import convert
+
+    caught: list[warnings.WarningMessage] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            Path(job.dst).parent.mkdir(parents=True, exist_ok=True)
+            motion = convert(job.src, job.dst, from_format=job.from_format,
+                             to_format=job.to_format, read_options=job.read_options,
+                             write_options=job.write_options, force=job.force)
+        return Result(job.src, job.dst, True, f"{motion.skeleton.joint_count} joints, "
+                      f"{motion.frame_count} frames at {motion.fps:g} fps",
+                      [str(w.message) for w in caught])
+    except MotionConvError as exc:
+        return Result(job.src, job.dst, False, str(exc), [str(w.message) for w in caught])
+    except Exception as exc:  # a bug in one file's conversion must not stop the batch
+        return Result(job.src, job.dst, False, f"internal error: {type(exc).__name__}: {exc}",
+                      [str(w.message) for w in caught])
+
+
+def run_local(jobs: list[Job], workers: int, on_done: Callable[[Result], None]) -> list[Result]:
+    """Jobs in ``workers`` processes (1: in this process), results in input order."""
+    if workers <= 1 or len(jobs) == 1:
+        results = []
+        for job in jobs:
+            results.append(convert_job(job))
+            on_done(results[-1])
+        return results
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    results: dict[int, Result] = {}
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        futures = {pool.submit(convert_job, job): i for i, job in enumerate(jobs)}
+        for future in as_completed(futures):
+            i = futures[future]
+            try:
+                results[i] = future.result()
+            except Exception as exc:  # a worker that died (memory, signal)
+                results[i] = Result(jobs[i].src, jobs[i].dst, False,
+                                    f"worker failed: {type(exc).__name__}: {exc}")
+            on_done(results[i])
+    return [results[i] for i in range(len(jobs))]
+
+
+def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None]) -> list[Result]:
+    """The same jobs on a Dask distributed cluster: one task reads one input and writes
+    one output (the workers must see the same files, e.g. a shared file system)."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise MotionConvError("--dask-scheduler needs Dask: pip install 'motionconv[dask]'") \
+            from None
+    try:
+        client = Client(address, timeout=30)
+    except (OSError, TimeoutError) as exc:
+        raise MotionConvError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    try:
+        futures = client.map(convert_job, jobs, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        results: dict[int, Result] = {}
+        for future in as_completed(futures):
+            i = index[future.key]
+            try:
+                results[i] = future.result()
+            except Exception as exc:
+                results[i] = Result(jobs[i].src, jobs[i].dst, False,
+                                    f"task failed: {type(exc).__name__}: {exc}")
+            on_done(results[i])
+        return [results[i] for i in range(len(jobs))]
+    finally:
+        client.close()
+
+
+def default_workers() -> int:
+    return max(1, (os.cpu_count() or 1))
