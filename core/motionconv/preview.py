@@ -177,7 +177,11 @@ def animation(motion: Motion, path: Path, title: str, fps: float | None = None,
                                             extra_args=["-pix_fmt", "yuv420p"])
     else:
         raise WriteError(path, "an animated preview must end in .gif or .mp4")
-    anim.save(str(path), writer=writer, dpi=dpi)
+    from . import progress
+
+    with progress.bar(len(frames), "rendering", unit="frame") as advance:
+        anim.save(str(path), writer=writer, dpi=dpi,
+                  progress_callback=lambda i, n: advance(1))
     plt.close(fig)
 
 
