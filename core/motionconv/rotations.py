@@ -73,6 +73,25 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     return m.reshape(*m.shape[:-1], 3, 3)
 
 
+def transform_matrices(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """4x4 matrices (..., 4, 4) of ``T @ R`` (column vectors: translation in the last column).
+
+    Their transposes, flattened, are the column-major 16 numbers of ARKit's simd_float4x4 and
+    glTF, and the row-vector matrices USD stores.
+    """
+    m = np.zeros((*np.shape(q)[:-1], 4, 4))
+    m[..., :3, :3] = quat_to_matrix(q)
+    m[..., :3, 3] = t
+    m[..., 3, 3] = 1.0
+    return m
+
+
+def column_major(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``T @ R`` as 16 numbers (..., 16) in column-major order (ARKit, glTF)."""
+    m = transform_matrices(q, t)
+    return np.swapaxes(m, -1, -2).reshape(*m.shape[:-2], 16)
+
+
 def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) to unit quaternions (w >= 0), stable at every angle.
 

@@ -97,15 +97,6 @@ class Performance:
         return ap[:, None] + rot.quat_apply(aq[:, None], model_pos * scale)
 
 
-def _matrix16(q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """Rotations and positions to column-major 16-number matrices (..., 16)."""
-    m = np.zeros((*q.shape[:-1], 4, 4))
-    m[..., :3, :3] = rot.quat_to_matrix(q)
-    m[..., :3, 3] = p
-    m[..., 3, 3] = 1.0
-    return np.swapaxes(m, -1, -2).reshape(*q.shape[:-1], 16)
-
-
 def timestamps(seconds: float, rate: float = 60.0, start: float = 1000.0, jitter: float = 0.0,
                drop_every: int = 0, seed: int = 1) -> np.ndarray:
     """Frame times: ``start + k / rate``, optionally jittered (seconds, uniform +-) and with
@@ -148,7 +139,7 @@ def write_capture(path: Path, perf: Performance, times: np.ndarray, *, kind: str
     if header_skeleton:
         header["skeleton"] = {
             "joint_names": list(perf.names), "parent_indices": perf.parents.tolist(),
-            "neutral_local_transforms": np.round(_matrix16(perf.rest_rotations,
+            "neutral_local_transforms": np.round(rot.column_major(perf.rest_rotations,
                                                            perf.rest_translations),
                                                  9).tolist()}
     local_q, local_t = perf.local(times)
@@ -166,15 +157,15 @@ def write_capture(path: Path, perf: Performance, times: np.ndarray, *, kind: str
         from motionconv.ops import compose_world
 
         mq, mp = compose_world(perf.parents, local_q, local_t)
-        mats = _matrix16(mq, mp)
+        mats = rot.column_major(mq, mp)
         key = "joint_model_transforms"
     else:
         local_q[:, 0] = rot.identity_quaternions()
         local_t[:, 0] = 0.0
-        mats = _matrix16(local_q, local_t)
+        mats = rot.column_major(local_q, local_t)
         key = "joint_local_transforms"
     aq, ap = perf.anchor(times)
-    anchors = _matrix16(aq, ap)
+    anchors = rot.column_major(aq, ap)
     tracked = np.ones(len(times), bool)
     if untracked:
         s = times - times[0]

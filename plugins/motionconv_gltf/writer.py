@@ -64,15 +64,6 @@ class _Buffer:
         return data + b"\x00" * ((-len(data)) % 4)
 
 
-def _column_major(q: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """(..., 16) float32 column-major matrices of T @ R."""
-    m = np.zeros((*q.shape[:-1], 4, 4))
-    m[..., :3, :3] = rot.quat_to_matrix(q)
-    m[..., :3, 3] = t
-    m[..., 3, 3] = 1.0
-    return np.swapaxes(m, -1, -2).reshape(*q.shape[:-1], 16)
-
-
 def build_document(motion: Motion, *, mesh: bool):
     """A pygltflib document and its binary buffer for ``motion``."""
     import pygltflib as g
@@ -138,8 +129,8 @@ def _add_skinned_mesh(gltf, buf: _Buffer, motion: Motion) -> None:
     sk = motion.skeleton
     vertices, faces, owners = bone_mesh(sk)
     rest_r, rest_p = ops.rest_world(sk)
-    inverse_bind = np.linalg.inv(_column_major(rest_r, rest_p).reshape(-1, 4, 4)
-                                 .transpose(0, 2, 1)).transpose(0, 2, 1).reshape(-1, 16)
+    inverse = np.linalg.inv(rot.transform_matrices(rest_r, rest_p))
+    inverse_bind = np.swapaxes(inverse, -1, -2).reshape(-1, 16)  # column-major
     ibm = buf.add(inverse_bind.astype(np.float32), FLOAT, 16)
     gltf.skins.append(g.Skin(name="skeleton", joints=list(range(sk.joint_count)),
                              inverseBindMatrices=ibm, skeleton=sk.roots[0]

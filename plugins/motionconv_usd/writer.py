@@ -30,11 +30,7 @@ TIP_OFFSETS_KEY = "motionconv:tipOffsets"  # metres, in the joint's frame (BVH E
 
 def _usd_matrices(q: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Row-vector USD matrices (..., 4, 4) of ``T @ R`` (translation in the last row)."""
-    m = np.zeros((*q.shape[:-1], 4, 4))
-    m[..., :3, :3] = np.swapaxes(rot.quat_to_matrix(q), -1, -2)
-    m[..., 3, :3] = t
-    m[..., 3, 3] = 1.0
-    return m
+    return np.swapaxes(rot.transform_matrices(q, t), -1, -2)
 
 
 def joint_paths(motion: Motion) -> list[str]:
