@@ -32,6 +32,8 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
         motion = spec.load_reader()(path, **opts)
     except MotionConvError:
         raise
+    except ImportError as exc:  # an optional library this format needs
+        raise spec.missing_library(path, exc) from exc
     except (OSError, UnicodeError, EOFError) as exc:
         raise ReadError(path, f"cannot read: {exc}") from exc
     motion.meta.setdefault("source_format", spec.name)
@@ -47,7 +49,10 @@ def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
     spec = registry().for_writing(path, format)
     opts = spec.check_options(options, "write")
     check_output(path, force=force, inputs=tuple(Path(p) for p in inputs))
-    writer = spec.load_writer()
+    try:
+        writer = spec.load_writer()
+    except ImportError as exc:
+        raise spec.missing_library(path, exc) from exc
     if "target" in inspect.signature(writer).parameters:
         opts["target"] = path  # writers with sidecar files (glTF's .bin) need the final name
     try:
@@ -55,6 +60,8 @@ def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
             writer(motion, tmp, **opts)
     except MotionConvError:
         raise
+    except ImportError as exc:
+        raise spec.missing_library(path, exc) from exc
     except OSError as exc:
         raise WriteError(path, f"cannot write: {exc}") from exc
     return path

@@ -77,7 +77,16 @@ class FormatSpec:
     read_options: tuple[Option, ...] = ()
     write_options: tuple[Option, ...] = ()
     cannot_hold: tuple[str, ...] = ()
+    extra: str | None = None  # the pip extra that installs this format's libraries
     plugin: str = field(default="", compare=False)
+
+    def missing_library(self, path: os.PathLike | str, exc: ImportError) -> Exception:
+        """The one-line error for a library this format needs but cannot import."""
+        from .errors import MotionConvError
+
+        hint = f": pip install 'motionconv[{self.extra}]'" if self.extra else ""
+        return MotionConvError(f"{path}: the {self.name} format needs the "
+                               f"{exc.name or 'missing'} module{hint}")
 
     def __post_init__(self) -> None:
         self.extensions = tuple(e.lower() if e.startswith(".") else "." + e.lower()

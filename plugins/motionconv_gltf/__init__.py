@@ -22,6 +22,6 @@ def motionconv_register_formats(register) -> None:
         name="gltf", extensions=(".glb", ".gltf"),
         description="glTF 2.0 skinned animation (pygltflib)",
         reader="motionconv_gltf.reader:read_gltf", writer="motionconv_gltf.writer:write_gltf",
-        read_options=READ_OPTIONS, write_options=WRITE_OPTIONS,
+        read_options=READ_OPTIONS, write_options=WRITE_OPTIONS, extra="gltf",
         cannot_hold=("sample times other than the frame grid",),
     ))

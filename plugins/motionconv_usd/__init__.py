@@ -20,6 +20,6 @@ def motionconv_register_formats(register) -> None:
         name="usd", extensions=(".usda", ".usdc", ".usdz", ".usd"),
         description="Universal Scene Description, UsdSkel (usd-core)",
         reader="motionconv_usd.reader:read_usd", writer="motionconv_usd.writer:write_usd",
-        read_options=READ_OPTIONS, write_options=WRITE_OPTIONS,
+        read_options=READ_OPTIONS, write_options=WRITE_OPTIONS, extra="usd",
         cannot_hold=(),
     ))

@@ -123,3 +123,21 @@ def test_import_motionconv_loads_no_plugin_or_heavy_library():
             "if m in sys.modules]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_missing_optional_library_is_a_clear_error(tmp_path, monkeypatch, corpus):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pxr(name, *args, **kwargs):
+        if name == "pxr" or name.startswith("pxr."):
+            raise ModuleNotFoundError("No module named 'pxr'", name="pxr")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pxr)
+    motion = motionconv.read(corpus / "bvh_anim-rust" / "test_simple.bvh")
+    with pytest.raises(motionconv.MotionConvError,
+                       match=r"usd format needs the pxr module: pip install 'motionconv\[usd\]'"):
+        motionconv.write(motion, tmp_path / "x.usda")
+    assert not list(tmp_path.iterdir())
