@@ -29,8 +29,6 @@ _CHUNK = 1 << 22  # characters of text converted at a time
 @dataclass
 class MotionBlock:
     declared_frames: int
-    frame_time: float
-    frame_time_text: str
     values: np.ndarray  # (frames, channels)
     first_data_line: int
     trailing_text_line: int | None
@@ -162,8 +160,8 @@ def read_values(path: Path, fh, first_data_line: int, channel_count: int, declar
         if fast.shape[0] != declared:
             warn(f"declares {declared} frames but the data holds {fast.shape[0]}; "
                  f"using the data", path, line=frames_line)
-        return MotionBlock(declared_frames=declared, frame_time=float("nan"),
-                           frame_time_text="", values=fast, first_data_line=first_data_line,
+        return MotionBlock(declared_frames=declared, values=fast,
+                           first_data_line=first_data_line,
                            trailing_text_line=None)
     fh.seek(start)
     data = fh.read()
@@ -222,8 +220,7 @@ def parse_values(path: Path, data: str, first_data_line: int, channel_count: int
         if values.shape[0] != declared:
             warn(f"declares {declared} frames but the data holds {values.shape[0]}; "
                  f"using the data", path, line=frames_line)
-    return MotionBlock(declared_frames=declared, frame_time=float("nan"),
-                       frame_time_text="", values=values,
+    return MotionBlock(declared_frames=declared, values=values,
                        first_data_line=first_data_line, trailing_text_line=trailing_line,
                        data_text=data)
 
