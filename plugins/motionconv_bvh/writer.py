@@ -18,8 +18,9 @@ from motionconv import rotations as rot
 from motionconv.errors import WriteError, warn
 from motionconv.model import Motion
 
+from .number_text import format_rows
+
 _FULL_POSITION = ["Xposition", "Yposition", "Zposition"]
-_ROWS_PER_CHUNK = 256  # rows per % call: short, so the block worker thread gets the GIL
 _PARTIAL_TOLERANCE = 1e-7  # radians: a 1- or 2-axis joint must not lose rotation
 
 
@@ -237,22 +238,9 @@ class _Columns:
 _FRAMES_PER_BLOCK = 4096
 
 
-def _write_rows(fh, values: np.ndarray, precision: int) -> None:
-    """Fixed-point rows, one ``%`` formatting call per block of rows (C speed)."""
-    frames, cols = values.shape
-    if cols == 0:
-        fh.write("\n" * frames)
-        return
-    row = " ".join([f"%.{precision}f"] * cols) + "\n"
-    values = values + 0.0  # no "-0.000000" from negative zeros
-    for start in range(0, frames, _ROWS_PER_CHUNK):
-        block = values[start:start + _ROWS_PER_CHUNK]
-        fh.write((row * len(block)) % tuple(block.ravel().tolist()))
-
-
 def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
-    """Format block k on this thread while a worker computes block k + 1: formatting holds
-    the GIL, numpy's maths releases it, so the two overlap on a multi-core machine."""
+    """Format block k on this thread while a worker computes block k + 1 (numpy releases
+    the GIL in both, so the two overlap on a multi-core machine)."""
     from concurrent.futures import ThreadPoolExecutor
 
     if frames == 0:
@@ -267,7 +255,7 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
                 nxt = starts[n + 1]
                 pending = pool.submit(columns.block, nxt, min(nxt + _FRAMES_PER_BLOCK, frames),
                                       carry)
-            _write_rows(fh, values, precision)
+            fh.write(format_rows(values, precision))
             advance(len(values))
 
 
@@ -303,8 +291,8 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
             raise WriteError(path, f"joint name {n!r} cannot be written to BVH")
     header = _hierarchy_text(motion, plans, scale, precision, names)
     columns = _Columns(motion, plans, scale)
-    with open(path, "w", encoding="utf-8", newline="\n") as fh:
-        fh.write(header)
+    with open(path, "wb") as fh:
+        fh.write(header.encode("utf-8"))
         fh.write(f"MOTION\nFrames: {motion.frame_count}\n"
-                 f"Frame Time: {frame_time_text(motion.fps)}\n")
+                 f"Frame Time: {frame_time_text(motion.fps)}\n".encode("ascii"))
         _write_motion(fh, columns, motion.frame_count, precision)
