@@ -30,8 +30,20 @@ def _as_float_array(name: str, value: Any, shape_tail: tuple[int, ...]) -> np.nd
     return arr
 
 
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every value is finite. A sum is finite when every term is, so one fast
+    reduction decides the usual case; only an overflowing sum or a real nan / inf takes
+    the element-wise look."""
+    if arr.size == 0:
+        return True
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.isfinite(np.add.reduce(arr, axis=None)):
+            return True
+    return bool(np.isfinite(arr).all())
+
+
 def _check_finite(name: str, arr: np.ndarray) -> None:
-    if np.isfinite(arr).all():
+    if all_finite(arr):
         return
     bad = ~np.isfinite(arr)
     if bad.any():
@@ -157,7 +169,28 @@ class Motion:
     valid: np.ndarray | None = None
     meta: dict[str, Any] = field(default_factory=dict)
 
+    @classmethod
+    def with_unit_rotations(cls, **fields: Any) -> Motion:
+        """A Motion whose rotations are unit by construction (closed-form conversions from
+        angles, as the BVH reader makes them): every check but the unit-length one, which
+        would cost a pass over all frames and joints to find nothing."""
+        motion = cls.__new__(cls)
+        for f in dataclasses.fields(cls):
+            value = fields.pop(f.name) if f.name in fields else (
+                f.default_factory() if f.default_factory is not dataclasses.MISSING
+                else f.default)
+            if value is dataclasses.MISSING:
+                raise TypeError(f"Motion.with_unit_rotations() needs {f.name}")
+            object.__setattr__(motion, f.name, value)
+        if fields:
+            raise TypeError(f"unknown Motion field(s): {', '.join(fields)}")
+        motion._validate(unit_rotations=True)
+        return motion
+
     def __post_init__(self) -> None:
+        self._validate(unit_rotations=False)
+
+    def _validate(self, unit_rotations: bool) -> None:
         if not isinstance(self.skeleton, Skeleton):
             raise ModelError("skeleton must be a Skeleton")
         try:
@@ -177,7 +210,8 @@ class Motion:
             raise ModelError(f"translations must be ({frames}, {count}, 3), got {trans.shape}")
         _check_finite("rotations", rot)
         _check_finite("translations", trans)
-        rot = _check_unit("rotations", rot)
+        if not unit_rotations:
+            rot = _check_unit("rotations", rot)
         object.__setattr__(self, "rotations", rot)
         object.__setattr__(self, "translations", trans)
         if self.scales is not None:

@@ -167,3 +167,42 @@ def test_motion_nan_is_rejected_with_its_index():
     t[2, 1, 0] = np.nan
     with pytest.raises(ModelError, match=r"\(2, 1, 0\)"):
         motion.replace(translations=t)
+
+
+def test_motion_finite_check_survives_an_overflowing_sum():
+    motion = random_motion(frames=3)
+    t = motion.translations.copy()
+    t[:] = 1e308  # finite values whose sum overflows
+    assert np.all(motion.replace(translations=t).translations == 1e308)
+    t[1, 2, 2] = np.inf
+    with pytest.raises(ModelError, match=r"\(1, 2, 2\)"):
+        motion.replace(translations=t)
+
+
+@pytest.mark.parametrize("change, message", [
+    (dict(fps=-1), "fps"),
+    (dict(translations=np.zeros((4, 4, 3))), "translations must be"),
+    (dict(translations=np.full((5, 4, 3), np.nan)), "non-finite"),
+    (dict(rotations=np.full((5, 4, 4), np.inf)), "non-finite"),
+])
+def test_with_unit_rotations_checks_all_but_unit_length(change, message):
+    sk = chain_skeleton()
+    fields = dict(skeleton=sk, fps=30, rotations=np.tile(rot.identity_quaternions(), (5, 4, 1)),
+                  translations=np.zeros((5, 4, 3)))
+    assert Motion.with_unit_rotations(**fields).frame_count == 5
+    fields.update(change)
+    with pytest.raises(ModelError, match=message):
+        Motion.with_unit_rotations(**fields)
+
+
+def test_with_unit_rotations_fills_defaults_and_rejects_unknown_fields():
+    sk = chain_skeleton()
+    fields = dict(skeleton=sk, fps=30, rotations=np.tile(rot.identity_quaternions(), (2, 4, 1)),
+                  translations=np.zeros((2, 4, 3)))
+    motion = Motion.with_unit_rotations(**fields, meta={"a": 1})
+    assert motion.scales is None and motion.times is None and motion.meta == {"a": 1}
+    with pytest.raises(TypeError, match="bogus"):
+        Motion.with_unit_rotations(**fields, bogus=1)
+    with pytest.raises(TypeError, match="fps"):
+        Motion.with_unit_rotations(skeleton=sk, rotations=fields["rotations"],
+                                   translations=fields["translations"])

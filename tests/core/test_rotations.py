@@ -113,3 +113,28 @@ def test_slerp_matches_scipy_slerp():
     expected = Slerp([0, 1], Rotation.from_quat([a, b]))(t).as_quat()
     got = rot.slerp(np.broadcast_to(a, (11, 4)), np.broadcast_to(b, (11, 4)), t)
     assert np.all(np.abs(np.sum(expected * got, axis=1)) > 1 - 1e-10)
+
+
+def test_sin_cos_from_the_half_tangent_matches_sin_and_cos():
+    x = np.concatenate([RNG.uniform(-4 * np.pi, 4 * np.pi, 200_000),
+                        np.array([0.0, -0.0, np.pi, -np.pi, np.pi / 2, 2 * np.pi, 1e-300])])
+    s, c = rot.sin_cos(x)
+    assert np.abs(s - np.sin(x)).max() <= 4e-16
+    assert np.abs(c - np.cos(x)).max() <= 4e-16
+    s, c = rot.sin_cos(np.array([180.0, 90.0, -720.0]), np.pi / 180)
+    np.testing.assert_allclose(s, [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(c, [-1, 0, 1], atol=1e-15)
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_parts_write_into_strided_views(order):
+    degrees = RNG.uniform(-400, 400, size=(50, 6, 3))
+    out = np.full((50, 7, 4), np.nan)
+    columns = [degrees[..., k] for k in range(3)]
+    rot.euler_to_quat_parts(columns, order, scale=np.pi / 360,
+                            out=[out[:, 1:, axis] for axis in range(4)])
+    assert np.isnan(out[:, 0]).all()
+    expected = Rotation.from_euler(order, degrees.reshape(-1, 3), degrees=True).as_quat()
+    got = out[:, 1:].reshape(-1, 4)
+    assert np.abs(np.sum(expected * got, axis=1)).min() > 1 - 1e-13
+    assert np.abs(np.sum(got * got, axis=1) - 1).max() < 1e-14  # unit without normalising

@@ -48,6 +48,13 @@ def test_positions_match_an_independent_evaluator(path):
 
 
 @pytest.mark.parametrize("path", corpus_files(), ids=ids(corpus_files()))
+def test_rotations_are_unit_without_the_models_check(path):
+    # The reader skips the model's unit-length check (Motion.with_unit_rotations).
+    q = read(path).rotations
+    assert np.abs(np.einsum("...i,...i->...", q, q) - 1).max(initial=0.0) <= 1e-14
+
+
+@pytest.mark.parametrize("path", corpus_files(), ids=ids(corpus_files()))
 def test_round_trip_keeps_positions_names_frames_fps_and_layout(path, tmp_path):
     motion = read(path)
     out = tmp_path / "out.bvh"
