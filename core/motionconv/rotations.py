@@ -21,9 +21,50 @@ def identity_quaternions(shape: tuple[int, ...] = ()) -> np.ndarray:
     return q
 
 
+_BLOCK_ITEMS = 8192  # rotations per block of a many-pass computation (64 kB per array)
+
+
+def _rows_per_block(shape: tuple[int, ...]) -> int:
+    """How many entries of the first axis of ``shape`` make a block of about _BLOCK_ITEMS
+    (the whole array when it has no axis or is small)."""
+    if not shape:
+        return 1
+    per_row = int(np.prod(shape[1:], dtype=np.int64))
+    return max(1, _BLOCK_ITEMS // max(per_row, 1))
+
+
+def _in_blocks(kernel, tails: tuple[int, ...], *arrays: np.ndarray) -> np.ndarray:
+    """``kernel(*arrays)`` computed over blocks of the first broadcast axis.
+
+    Element-wise quaternion maths makes dozens of passes over its inputs; on arrays of
+    many frames each pass would stream through main memory, while a block's temporaries
+    stay in the cache (2-3x faster). ``tails`` gives each input's number of trailing
+    (per-item) axes; inputs that broadcast along the first axis are passed whole.
+    """
+    arrays = tuple(np.asarray(a, dtype=np.float64) for a in arrays)
+    leads = [a.shape[:a.ndim - t] for a, t in zip(arrays, tails)]
+    lead = np.broadcast_shapes(*leads)
+    rows = _rows_per_block(lead)
+    if not lead or rows >= lead[0]:
+        return kernel(*arrays)
+    out = None
+    for lo in range(0, lead[0], rows):
+        block = [a[lo:lo + rows] if len(shape) == len(lead) and shape[0] != 1 else a
+                 for a, shape in zip(arrays, leads)]
+        result = kernel(*block)
+        if out is None:
+            out = np.empty(lead + result.shape[len(lead):])
+        out[lo:lo + rows] = result
+    return out
+
+
 def normalize(q: np.ndarray) -> np.ndarray:
     """Scale quaternions to unit length."""
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return _in_blocks(_normalize, (1,), q)
+
+
+def _normalize(q: np.ndarray) -> np.ndarray:
+    return q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
@@ -35,8 +76,12 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` (apply b first, then a)."""
-    ax, ay, az, aw = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)
-    bx, by, bz, bw = np.moveaxis(np.asarray(b, dtype=np.float64), -1, 0)
+    return _in_blocks(_quat_multiply, (1, 1), a, b)
+
+
+def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
     return np.stack([
         aw * bx + ax * bw + ay * bz - az * by,
         aw * by - ax * bz + ay * bw + az * bx,
@@ -47,8 +92,10 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
-    q = np.asarray(q, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
+    return _in_blocks(_quat_apply, (1, 1), q, v)
+
+
+def _quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
     tx = 2.0 * (y * vz - z * vy)  # t = 2 u x v;  v' = v + w t + u x t
@@ -95,39 +142,45 @@ def column_major(q: np.ndarray, t: np.ndarray) -> np.ndarray:
 def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) to unit quaternions (w >= 0), stable at every angle.
 
-    Uses the largest of the four diagonal combinations for each matrix (Shepperd's
-    method), so no branch divides by a small number; the common trace branch is computed
-    for all matrices at once, the others only where they are needed.
+    Shepperd's method: for each matrix the largest of 4w^2, 4x^2, 4y^2, 4z^2 (from the
+    diagonal) picks the row of numerators (that value and three sums or differences of
+    off-diagonal entries) which is proportional to the quaternion without a small factor;
+    normalising it gives the quaternion. Float32 data (orthonormal to ~1e-7 only) comes out
+    unit all the same. Large inputs go in cache-sized blocks.
     """
     m = np.asarray(m, dtype=np.float64)
     shape = m.shape[:-2]
-    flat = m.reshape(-1, 3, 3)
-    m00, m11, m22 = flat[:, 0, 0], flat[:, 1, 1], flat[:, 2, 2]
-    trace = m00 + m11 + m22
-    pick = np.argmax(np.stack([trace, m00, m11, m22], axis=-1), axis=-1)
-    q = np.empty((flat.shape[0], 4))
-    s = np.sqrt(np.maximum(1.0 + trace, 1e-300)) * 2
-    q[:, 0] = (flat[:, 2, 1] - flat[:, 1, 2]) / s
-    q[:, 1] = (flat[:, 0, 2] - flat[:, 2, 0]) / s
-    q[:, 2] = (flat[:, 1, 0] - flat[:, 0, 1]) / s
-    q[:, 3] = 0.25 * s
-    for axis in (1, 2, 3):
-        sel = np.flatnonzero(pick == axis)
-        if sel.size == 0:
-            continue
-        r = flat[sel]
-        a = axis - 1
-        b, c = (a + 1) % 3, (a + 2) % 3
-        s = np.sqrt(np.maximum(1.0 + r[:, a, a] - r[:, b, b] - r[:, c, c], 1e-300)) * 2
-        sub = np.empty((sel.size, 4))
-        sub[:, a] = 0.25 * s
-        sub[:, b] = (r[:, a, b] + r[:, b, a]) / s
-        sub[:, c] = (r[:, a, c] + r[:, c, a]) / s
-        sub[:, 3] = (r[:, c, b] - r[:, b, c]) / s
-        q[sel] = sub
-    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
-    q = np.where(q[:, 3:4] < 0, -q, q)
-    return q.reshape(*shape, 4)
+    rows = _rows_per_block(shape)
+    if rows < shape[0]:
+        q = np.empty((*shape, 4))
+        for lo in range(0, shape[0], rows):
+            q[lo:lo + rows] = matrix_to_quat(m[lo:lo + rows])
+        return q
+    m00, m01, m02 = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
+    m10, m11, m12 = m[..., 1, 0], m[..., 1, 1], m[..., 1, 2]
+    m20, m21, m22 = m[..., 2, 0], m[..., 2, 1], m[..., 2, 2]
+    tw, tx = 1.0 + m00 + m11 + m22, 1.0 + m00 - m11 - m22  # 4w^2, 4x^2
+    ty, tz = 1.0 - m00 + m11 - m22, 1.0 - m00 - m11 + m22  # 4y^2, 4z^2
+    is_w = (tw >= tx) & (tw >= ty) & (tw >= tz)
+    is_x = (tx >= ty) & (tx >= tz)  # where not is_w
+    is_y = ty >= tz  # where neither
+
+    def pick(w_row, x_row, y_row, z_row):
+        return np.where(is_w, w_row, np.where(is_x, x_row, np.where(is_y, y_row, z_row)))
+
+    d0, d1, d2 = m21 - m12, m02 - m20, m10 - m01  # 4wx, 4wy, 4wz
+    s01, s02, s12 = m01 + m10, m02 + m20, m12 + m21  # 4xy, 4xz, 4yz
+    parts = (pick(d0, tx, s01, s02), pick(d1, s01, ty, s12),  # x, y
+             pick(d2, s02, s12, tz), pick(tw, d0, d1, d2))  # z, w
+    norm = parts[0] * parts[0]
+    for part in parts[1:]:
+        norm += part * part
+    np.sqrt(norm, out=norm)
+    np.divide(np.where(parts[3] < 0, -1.0, 1.0), norm, out=norm)  # and the w >= 0 sign
+    q = np.empty((*shape, 4))
+    for c, part in enumerate(parts):
+        np.multiply(part, norm, out=q[..., c])
+    return q
 
 
 def sin_cos(angle: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -343,28 +396,32 @@ def make_quaternions_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
     if q.shape[0] < 2:
         return np.moveaxis(q.copy(), 0, axis)
-    dots = np.sum(q[1:] * q[:-1], axis=-1)
-    flips = np.concatenate([np.zeros((1, *dots.shape[1:]), dtype=np.int64),
-                            np.cumsum(dots < 0, axis=0)], axis=0) % 2
-    out = np.where(flips[..., None] == 1, -q, q)
-    return np.moveaxis(out, 0, axis)
+    flips = np.empty(q.shape[:-1], dtype=np.int8)
+    flips[0] = 0
+    np.less(np.einsum("...i,...i->...", q[1:], q[:-1]), 0, out=flips[1:], casting="unsafe")
+    np.bitwise_xor.accumulate(flips, axis=0, out=flips)  # odd number of flips so far
+    sign = 1.0 - 2.0 * flips
+    return np.moveaxis(q * sign[..., None], 0, axis)
 
 
 def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Spherical interpolation between unit quaternions along the shorter arc."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)[..., None]
-    dot = np.sum(a * b, axis=-1, keepdims=True)
-    b = np.where(dot < 0, -b, b)
-    dot = np.abs(dot)
-    theta = np.arccos(np.clip(dot, -1.0, 1.0))
-    sin_theta = np.sin(theta)
+    t = np.asarray(t, dtype=np.float64)
+    return _in_blocks(_slerp, (1, 1, 0), a, b, t)
+
+
+def _slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
+    dot = np.einsum("...i,...i->...", a, b)
+    sign = np.where(dot < 0, -1.0, 1.0)
+    dot = np.minimum(np.abs(dot), 1.0)
+    theta = np.arccos(dot)
+    sin_theta = sin_cos(theta)[0]
     near = sin_theta < 1e-8
-    safe = np.where(near, 1.0, sin_theta)
-    wa = np.where(near, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
-    wb = np.where(near, t, np.sin(t * theta) / safe)
-    return normalize(wa * a + wb * b)
+    t = np.broadcast_to(t, theta.shape)
+    inverse = 1.0 / np.where(near, 1.0, sin_theta)
+    wa = np.where(near, 1.0 - t, sin_cos((1.0 - t) * theta)[0] * inverse)
+    wb = np.where(near, t, sin_cos(t * theta)[0] * inverse) * sign
+    return _normalize(wa[..., None] * a + wb[..., None] * b)
 
 
 def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:

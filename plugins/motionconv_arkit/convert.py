@@ -74,23 +74,34 @@ def _skeleton_from_header(cap: Capture) -> tuple[tuple[str, ...], np.ndarray,
     return names, parents, rest_r, rest_t
 
 
+_FRAMES_PER_BLOCK = 64  # frames converted together: 91 joints' temporaries stay in cache
+
+
 def _local_transforms(cap: Capture, parents: np.ndarray, frames: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations (F,J,4) and translations (F,J,3) of the usable frames; the root's
     local transform is its world pose (anchor x root model transform)."""
     flat = cap.transforms if frames.size == len(cap.transforms) else cap.transforms[frames]
-    m = _matrices(flat)
+    anchors = _matrices(cap.anchors[frames])
+    q = np.empty((*flat.shape[:2], 4))
+    trans = np.empty((*flat.shape[:2], 3))
+    for lo in range(0, len(flat), _FRAMES_PER_BLOCK):
+        block = slice(lo, lo + _FRAMES_PER_BLOCK)
+        q[block], trans[block] = _block_local(cap.kind, parents, _matrices(flat[block]),
+                                              anchors[block])
+    return q, trans
+
+
+def _block_local(kind: str, parents: np.ndarray, m: np.ndarray, anchor: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
     q = rot.matrix_to_quat(m[..., :3, :3])
     trans = m[..., :3, 3].copy()
-    if cap.kind == "model":
+    if kind == "model":
         child = np.flatnonzero(parents >= 0)
         par = parents[child]
         inv_parent = rot.quat_conjugate(q[:, par])
-        local_t = trans.copy()
-        local_t[:, child] = rot.quat_apply(inv_parent, trans[:, child] - trans[:, par])
+        trans[:, child] = rot.quat_apply(inv_parent, trans[:, child] - trans[:, par])
         q[:, child] = rot.normalize(rot.quat_multiply(inv_parent, q[:, child]))
-        trans = local_t
-    anchor = _matrices(cap.anchors[frames])
     anchor_q = rot.matrix_to_quat(anchor[:, :3, :3])[:, None]
     roots = np.flatnonzero(parents < 0)
     trans[:, roots] = rot.quat_apply(anchor_q, trans[:, roots]) + anchor[:, None, :3, 3]

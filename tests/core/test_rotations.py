@@ -138,3 +138,37 @@ def test_euler_parts_write_into_strided_views(order):
     got = out[:, 1:].reshape(-1, 4)
     assert np.abs(np.sum(expected * got, axis=1)).min() > 1 - 1e-13
     assert np.abs(np.sum(got * got, axis=1) - 1).max() < 1e-14  # unit without normalising
+
+
+def test_matrix_to_quat_matches_scipy_in_every_branch_and_in_blocks():
+    q = random_quats(30_000)  # more than one block
+    q[:4] = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]  # each branch exactly
+    m = Rotation.from_quat(q).as_matrix().reshape(100, 300, 3, 3)
+    got = rot.matrix_to_quat(m).reshape(-1, 4)
+    assert np.all(got[:, 3] >= 0)
+    assert np.abs(np.abs(np.sum(got * q, axis=1)) - 1).max() < 1e-12
+    # float32 matrices (ARKit's) are orthonormal to ~1e-7: the result is unit regardless
+    got32 = rot.matrix_to_quat(m.astype(np.float32)).reshape(-1, 4)
+    assert np.abs(np.einsum("ij,ij->i", got32, got32) - 1).max() < 1e-14
+    assert np.abs(np.abs(np.sum(got32 * q, axis=1)) - 1).max() < 1e-6
+
+
+@pytest.mark.parametrize("shape_a, shape_b", [((20_000, 1), (20_000, 3)), ((), (20_000,)),
+                                              ((1, 5), (9_000, 5)), ((9_000, 5), (5,))])
+def test_blocked_quaternion_maths_matches_scipy_under_broadcasting(shape_a, shape_b):
+    a = random_quats(int(np.prod(shape_a, dtype=int))).reshape(*shape_a, 4)
+    b = random_quats(int(np.prod(shape_b, dtype=int))).reshape(*shape_b, 4)
+    v = RNG.normal(size=(*shape_b, 3))
+    full = np.broadcast_shapes(shape_a, shape_b)
+    ra = Rotation.from_quat(np.broadcast_to(a, (*full, 4)).reshape(-1, 4).copy())
+    rb = Rotation.from_quat(np.broadcast_to(b, (*full, 4)).reshape(-1, 4).copy())
+    got = rot.quat_multiply(a, b)
+    assert got.shape == (*full, 4)
+    dots = np.abs(np.sum(got.reshape(-1, 4) * (ra * rb).as_quat(), axis=1))
+    assert dots.min() > 1 - 1e-12
+    moved = rot.quat_apply(a, v)
+    assert moved.shape == (*full, 3)
+    np.testing.assert_allclose(moved.reshape(-1, 3),
+                               ra.apply(np.broadcast_to(v, (*full, 3)).reshape(-1, 3).copy()),
+                               atol=1e-12)
+    np.testing.assert_allclose(rot.normalize(3.0 * b), b, atol=1e-15)
