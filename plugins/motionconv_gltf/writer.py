@@ -3,17 +3,24 @@
 Joints are nodes with translation / rotation (never ``matrix``, which cannot be
 animated); a skin carries inverse bind matrices from the rest pose; one animation has
 LINEAR samplers keyed at exactly k / fps from 0. A rigidly skinned bone mesh sits at the
-scene root (Blender builds an armature only when a skin and a mesh are present). The
-document model is pygltflib's; every buffer is assembled with numpy.
+scene root (Blender builds an armature only when a skin and a mesh are present).
+
+The document is plain JSON (dicts serialised by orjson) and the GLB container is the
+spec's 12-byte header plus a JSON and a BIN chunk: building hundreds of accessors as
+library objects and serialising them through dataclasses cost more than the rest of the
+write. Every buffer is assembled with numpy; pygltflib is only the reader's.
 """
 
 from __future__ import annotations
 
 import base64
 import os
+import struct
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+import orjson
 
 from motionconv import ops
 from motionconv import rotations as rot
@@ -24,72 +31,76 @@ FLOAT, USHORT, UINT = 5126, 5123, 5125
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
 _TYPES = {1: "SCALAR", 3: "VEC3", 4: "VEC4", 16: "MAT4"}
 MOVE_TOLERANCE = 1e-7  # metres: translation channels only where a joint really moves
+_GLB_MAGIC, _GLB_VERSION = 0x46546C67, 2  # "glTF"
+_JSON_CHUNK, _BIN_CHUNK = 0x4E4F534A, 0x004E4942  # "JSON", "BIN\0"
 
 
 class _Buffer:
     """One binary buffer built from numpy arrays, with a buffer view and accessor each."""
 
-    def __init__(self, gltf) -> None:
-        self.gltf = gltf
+    def __init__(self, doc: dict[str, Any]) -> None:
+        self.doc = doc
         self.chunks: list[bytes] = []
         self.size = 0
 
     def add(self, data: np.ndarray, component: int, count_type: int, *, target: int | None = None,
             minmax: bool = False) -> int:
-        import pygltflib as g
-
         raw = np.ascontiguousarray(data).tobytes()
         pad = (-self.size) % 4
         if pad:
             self.chunks.append(b"\x00" * pad)
             self.size += pad
-        view = g.BufferView(buffer=0, byteOffset=self.size, byteLength=len(raw), target=target)
+        view: dict[str, Any] = {"buffer": 0, "byteOffset": self.size, "byteLength": len(raw)}
+        if target is not None:
+            view["target"] = target
         self.chunks.append(raw)
         self.size += len(raw)
-        self.gltf.bufferViews.append(view)
+        views = self.doc.setdefault("bufferViews", [])
+        views.append(view)
         flat = data.reshape(len(data), -1)
-        accessor = g.Accessor(bufferView=len(self.gltf.bufferViews) - 1, componentType=component,
-                              count=len(data), type=_TYPES[flat.shape[1]])
+        accessor: dict[str, Any] = {"bufferView": len(views) - 1, "componentType": component,
+                                    "count": len(data), "type": _TYPES[flat.shape[1]]}
         if minmax:
-            accessor.min = [float(v) for v in flat.min(axis=0)]
-            accessor.max = [float(v) for v in flat.max(axis=0)]
-            if component != FLOAT:
-                accessor.min = [int(v) for v in accessor.min]
-                accessor.max = [int(v) for v in accessor.max]
-        self.gltf.accessors.append(accessor)
-        return len(self.gltf.accessors) - 1
+            cast = float if component == FLOAT else int
+            accessor["min"] = [cast(v) for v in flat.min(axis=0)]
+            accessor["max"] = [cast(v) for v in flat.max(axis=0)]
+        accessors = self.doc.setdefault("accessors", [])
+        accessors.append(accessor)
+        return len(accessors) - 1
 
     def blob(self) -> bytes:
         data = b"".join(self.chunks)
         return data + b"\x00" * ((-len(data)) % 4)
 
 
-def build_document(motion: Motion, *, mesh: bool):
-    """A pygltflib document and its binary buffer for ``motion``."""
-    import pygltflib as g
-
+def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes]:
+    """The glTF JSON document (without its buffer's uri) and its binary buffer."""
     sk = motion.skeleton
     frames = motion.frame_count
-    gltf = g.GLTF2(asset=g.Asset(version="2.0", generator="motionconv"))
-    buf = _Buffer(gltf)
+    doc: dict[str, Any] = {"asset": {"version": "2.0", "generator": "motionconv"}}
+    buf = _Buffer(doc)
     count = sk.joint_count
     children: list[list[int]] = [[] for _ in range(count)]
     for j, p in enumerate(sk.parents):
         if p >= 0:
             children[int(p)].append(j)
+    rest_t = sk.rest_translations.tolist()
+    rest_r = rot.normalize(sk.rest_rotations).tolist()
+    nodes: list[dict[str, Any]] = []
     for j in range(count):
-        node = g.Node(name=sk.names[j],
-                      translation=[float(v) for v in sk.rest_translations[j]],
-                      rotation=[float(v) for v in rot.normalize(sk.rest_rotations[j])])
+        node: dict[str, Any] = {"name": sk.names[j], "rotation": rest_r[j],
+                                "translation": rest_t[j]}
         if children[j]:
-            node.children = children[j]
-        gltf.nodes.append(node)
-    scene_nodes = list(sk.roots)
+            node["children"] = children[j]
+        nodes.append(node)
+    doc["nodes"] = nodes
+    scene_nodes = [int(r) for r in sk.roots]
 
     if frames:
         times = (np.arange(frames, dtype=np.float64) / motion.fps).astype(np.float32)
         time_acc = buf.add(times, FLOAT, 1, minmax=True)
-        animation = g.Animation(name="motion", channels=[], samplers=[])
+        samplers: list[dict[str, Any]] = []
+        channels: list[dict[str, Any]] = []
         rotations = rot.make_quaternions_continuous(rot.normalize(motion.rotations))
         moves = ops.translation_deviation(motion) > MOVE_TOLERANCE
         scales = motion.scales
@@ -102,28 +113,24 @@ def build_document(motion: Motion, *, mesh: bool):
                 tracks.append(("scale", scales[:, j].astype(np.float32)))
             for path, values in tracks:
                 out = buf.add(values, FLOAT, values.shape[1])
-                animation.samplers.append(g.AnimationSampler(input=time_acc, output=out,
-                                                             interpolation="LINEAR"))
-                animation.channels.append(g.AnimationChannel(
-                    sampler=len(animation.samplers) - 1,
-                    target=g.AnimationChannelTarget(node=j, path=path)))
-        gltf.animations.append(animation)
+                samplers.append({"input": time_acc, "output": out, "interpolation": "LINEAR"})
+                channels.append({"sampler": len(samplers) - 1,
+                                 "target": {"node": j, "path": path}})
+        doc["animations"] = [{"name": "motion", "channels": channels, "samplers": samplers}]
 
     if mesh:
-        _add_skinned_mesh(gltf, buf, motion)
-        scene_nodes.append(len(gltf.nodes) - 1)
-    gltf.scenes.append(g.Scene(nodes=scene_nodes))
-    gltf.scene = 0
-    gltf.extras = {"motionconv": {"fps": float(motion.fps), "frames": frames}}
-    gltf.buffers.append(g.Buffer(byteLength=0))
+        _add_skinned_mesh(doc, buf, motion)
+        scene_nodes.append(len(nodes) - 1)
+    doc["scenes"] = [{"nodes": scene_nodes}]
+    doc["scene"] = 0
+    doc["extras"] = {"motionconv": {"fps": float(motion.fps), "frames": frames}}
     blob = buf.blob()
-    gltf.buffers[0].byteLength = len(blob)
-    return gltf, blob
+    if blob:
+        doc["buffers"] = [{"byteLength": len(blob)}]
+    return doc, blob
 
 
-def _add_skinned_mesh(gltf, buf: _Buffer, motion: Motion) -> None:
-    import pygltflib as g
-
+def _add_skinned_mesh(doc: dict[str, Any], buf: _Buffer, motion: Motion) -> None:
     from motionconv.bones import bone_mesh
 
     sk = motion.skeleton
@@ -132,9 +139,11 @@ def _add_skinned_mesh(gltf, buf: _Buffer, motion: Motion) -> None:
     inverse = np.linalg.inv(rot.transform_matrices(rest_r, rest_p))
     inverse_bind = np.swapaxes(inverse, -1, -2).reshape(-1, 16)  # column-major
     ibm = buf.add(inverse_bind.astype(np.float32), FLOAT, 16)
-    gltf.skins.append(g.Skin(name="skeleton", joints=list(range(sk.joint_count)),
-                             inverseBindMatrices=ibm, skeleton=sk.roots[0]
-                             if len(sk.roots) == 1 else None))
+    skin: dict[str, Any] = {"name": "skeleton", "joints": list(range(sk.joint_count)),
+                            "inverseBindMatrices": ibm}
+    if len(sk.roots) == 1:
+        skin["skeleton"] = int(sk.roots[0])
+    doc["skins"] = [skin]
     position = buf.add(vertices.astype(np.float32), FLOAT, 3, target=ARRAY_BUFFER, minmax=True)
     joints = np.zeros((len(owners), 4), dtype=np.uint16)
     joints[:, 0] = owners
@@ -145,12 +154,24 @@ def _add_skinned_mesh(gltf, buf: _Buffer, motion: Motion) -> None:
     index_type = USHORT if len(vertices) < 65535 else UINT
     indices = faces.astype(np.uint16 if index_type == USHORT else np.uint32).reshape(-1, 1)
     index_acc = buf.add(indices, index_type, 1, target=ELEMENT_ARRAY_BUFFER)
-    gltf.materials.append(g.Material(name="bones", pbrMetallicRoughness=g.PbrMetallicRoughness(
-        baseColorFactor=[0.8, 0.55, 0.2, 1.0], metallicFactor=0.0, roughnessFactor=0.8)))
-    gltf.meshes.append(g.Mesh(name="bones", primitives=[g.Primitive(
-        attributes=g.Attributes(POSITION=position, JOINTS_0=joints_acc, WEIGHTS_0=weights_acc),
-        indices=index_acc, material=0)]))
-    gltf.nodes.append(g.Node(name="bones", mesh=0, skin=0))
+    doc["materials"] = [{"name": "bones", "pbrMetallicRoughness": {
+        "baseColorFactor": [0.8, 0.55, 0.2, 1.0], "metallicFactor": 0.0,
+        "roughnessFactor": 0.8}}]
+    doc["meshes"] = [{"name": "bones", "primitives": [{
+        "attributes": {"POSITION": position, "JOINTS_0": joints_acc, "WEIGHTS_0": weights_acc},
+        "indices": index_acc, "material": 0}]}]
+    doc["nodes"].append({"name": "bones", "mesh": 0, "skin": 0})
+
+
+def glb_bytes(doc: dict[str, Any], blob: bytes) -> bytes:
+    """The binary container: header, JSON chunk (space padded), BIN chunk (zero padded)."""
+    text = orjson.dumps(doc)
+    text += b" " * ((-len(text)) % 4)
+    parts = [struct.pack("<II", len(text), _JSON_CHUNK), text]
+    if blob:
+        parts += [struct.pack("<II", len(blob), _BIN_CHUNK), blob]
+    body = b"".join(parts)
+    return struct.pack("<III", _GLB_MAGIC, _GLB_VERSION, 12 + len(body)) + body
 
 
 def write_gltf(motion: Motion, path: Path, *, target: Path | None = None, embed: bool = False,
@@ -163,22 +184,22 @@ def write_gltf(motion: Motion, path: Path, *, target: Path | None = None, embed:
         raise WriteError(target, "glTF output must end in .glb or .gltf")
     if motion.frame_count == 0:
         warn("the motion has no frames; writing the skeleton without an animation", target)
-    gltf, blob = build_document(motion, mesh=mesh)
+    doc, blob = build_document(motion, mesh=mesh)
     if suffix == ".glb":
-        gltf.set_binary_blob(blob)
-        gltf.save_binary(str(path))
+        Path(path).write_bytes(glb_bytes(doc, blob))
         return
-    if embed:
-        gltf.buffers[0].uri = "data:application/octet-stream;base64," + \
-            base64.b64encode(blob).decode("ascii")
-        gltf.save_json(str(path))
+    if embed or not blob:
+        if blob:
+            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + \
+                base64.b64encode(blob).decode("ascii")
+        Path(path).write_bytes(orjson.dumps(doc, option=orjson.OPT_INDENT_2))
         return
     bin_path = target.with_suffix(".bin")
-    gltf.buffers[0].uri = bin_path.name
+    doc["buffers"][0]["uri"] = bin_path.name
     tmp_bin = bin_path.with_name(f".{bin_path.name}.{os.getpid()}.tmp")
     try:
         tmp_bin.write_bytes(blob)
-        gltf.save_json(str(path))
+        Path(path).write_bytes(orjson.dumps(doc, option=orjson.OPT_INDENT_2))
         os.replace(tmp_bin, bin_path)
     finally:
         if tmp_bin.exists():

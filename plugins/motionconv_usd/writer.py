@@ -99,11 +99,15 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
             _usd_matrices(sk.rest_rotations, sk.rest_translations * scale)))
         bind_attr.Set(Vt.Matrix4dArray.FromNumpy(
             _usd_matrices(rest_world_r, rest_world_p * scale)))
-        for f in range(frames):
-            code = Usd.TimeCode(f)
-            t_attr.Set(Vt.Vec3fArray.FromNumpy(translations[f]), code)
-            r_attr.Set(Vt.QuatfArray.FromNumpy(rotations[f]), code)
-            s_attr.Set(Vt.Vec3hArray.FromNumpy(scales[f]), code)
+        # USD holds one array per time sample, so one call per frame and attribute is
+        # the floor; the layer's own SetTimeSample costs half of UsdAttribute.Set.
+        layer = stage.GetRootLayer()
+        for attr, values, array in ((t_attr, translations, Vt.Vec3fArray),
+                                    (r_attr, rotations, Vt.QuatfArray),
+                                    (s_attr, scales, Vt.Vec3hArray)):
+            path = attr.GetPath()
+            for f in range(frames):
+                layer.SetTimeSample(path, float(f), array.FromNumpy(values[f]))
     return stage
 
 
