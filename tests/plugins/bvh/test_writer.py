@@ -119,7 +119,11 @@ def test_frame_rate_survives_exactly(tmp_path, fps):
     assert back.fps == fps
 
 
-def test_euler_channels_never_jump_a_full_turn(tmp_path):
+@pytest.mark.parametrize("block", [None, 50])  # one block; blocks of 50 / 9 = 5 frames
+def test_euler_channels_never_jump_a_full_turn(tmp_path, monkeypatch, block):
+    if block is not None:  # continuity must carry across the writer's blocks of frames
+        monkeypatch.setattr("motionconv_bvh.writer._VALUES_PER_BLOCK", block)
+        monkeypatch.setattr("motionconv_bvh.writer._MIN_FRAMES_PER_BLOCK", 1)
     frames = 400
     t = np.linspace(0, 1, frames)
     sk = Skeleton(names=("root", "tip"), parents=np.array([-1, 0]),
