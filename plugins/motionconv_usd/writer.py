@@ -70,8 +70,11 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     rest_world_r, rest_world_p = ops.rest_world(sk)
     translations = (motion.translations * scale).astype(np.float32)
     rotations = rot.make_quaternions_continuous(motion.rotations).astype(np.float32)
+    # Scales that never change are one default value (UsdSkel reads it at every time).
+    animated_scales = motion.scales is not None and frames > 1 and \
+        np.abs(motion.scales - motion.scales[:1]).max() > 1e-9
     scales = (motion.scales if motion.scales is not None
-              else np.ones((frames, sk.joint_count, 3))).astype(np.float16)
+              else np.ones((max(frames, 1), sk.joint_count, 3))).astype(np.float16)
     # Prims and attributes are created through Usd first; the bulk of the data (one array
     # per time code) is then authored inside a single Sdf.ChangeBlock.
     skel.CreateJointsAttr(tokens)
@@ -100,14 +103,20 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
         bind_attr.Set(Vt.Matrix4dArray.FromNumpy(
             _usd_matrices(rest_world_r, rest_world_p * scale)))
         # USD holds one array per time sample, so one call per frame and attribute is
-        # the floor; the layer's own SetTimeSample costs half of UsdAttribute.Set.
+        # the floor: the layer's own SetTimeSample costs half of UsdAttribute.Set, and
+        # slicing one Vt array of all frames is cheaper than an array per frame.
         layer = stage.GetRootLayer()
-        for attr, values, array in ((t_attr, translations, Vt.Vec3fArray),
-                                    (r_attr, rotations, Vt.QuatfArray),
-                                    (s_attr, scales, Vt.Vec3hArray)):
+        sampled = [(t_attr, translations, Vt.Vec3fArray), (r_attr, rotations, Vt.QuatfArray)]
+        if animated_scales:
+            sampled.append((s_attr, scales, Vt.Vec3hArray))
+        else:
+            s_attr.Set(Vt.Vec3hArray.FromNumpy(scales[0]))
+        count = sk.joint_count
+        for attr, values, array in sampled:
             path = attr.GetPath()
+            every = array.FromNumpy(values.reshape(-1, values.shape[-1]))
             for f in range(frames):
-                layer.SetTimeSample(path, float(f), array.FromNumpy(values[f]))
+                layer.SetTimeSample(path, float(f), every[f * count:(f + 1) * count])
     return stage
 
 

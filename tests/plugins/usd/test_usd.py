@@ -111,8 +111,13 @@ def test_stage_metadata_and_binding(tmp_path, arkit_motion):
     skel = UsdSkel.Skeleton(root.GetChild("Skeleton"))
     anim_path = UsdSkel.BindingAPI(skel.GetPrim()).GetAnimationSourceRel().GetTargets()[0]
     anim = UsdSkel.Animation(stage.GetPrimAtPath(anim_path))
-    for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr(), anim.GetScalesAttr()):
+    for attr in (anim.GetTranslationsAttr(), anim.GetRotationsAttr()):
         assert len(attr.GetTimeSamples()) == arkit_motion.frame_count
+    # Scales that never change are authored once, as the default UsdSkel reads at any time.
+    scales = anim.GetScalesAttr()
+    assert scales.GetTimeSamples() == [] and len(scales.Get()) == arkit_motion.skeleton.joint_count
+    query = UsdSkel.Cache().GetSkelQuery(skel)
+    assert len(query.GetAnimQuery().GetJointTransformTimeSamples()) == arkit_motion.frame_count
     assert skel.GetRestTransformsAttr().Get() and skel.GetBindTransformsAttr().Get()
 
 
@@ -231,4 +236,19 @@ def test_motion2usd_console_script(tmp_path, corpus):
 
     out = tmp_path / "walk.usdz"
     assert main([str(corpus / "bvh-toolbox" / "walk01.bvh"), str(out), "-q"]) == 0
+    assert validation_errors(out) == []
+
+
+def test_animated_scales_are_time_sampled_and_read_back(tmp_path, arkit_motion):
+    frames, joints = arkit_motion.frame_count, arkit_motion.skeleton.joint_count
+    grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
+    motion = arkit_motion.replace(scales=grow)
+    out = tmp_path / "scaled.usdc"
+    motionconv.write(motion, out)
+    stage = Usd.Stage.Open(str(out))
+    anim = next(UsdSkel.Animation(p) for p in stage.Traverse() if p.IsA(UsdSkel.Animation))
+    assert len(anim.GetScalesAttr().GetTimeSamples()) == frames
+    back = motionconv.read(out)
+    assert back.scales is not None
+    np.testing.assert_allclose(back.scales, grow, atol=2e-3)  # stored as half floats
     assert validation_errors(out) == []
