@@ -101,16 +101,23 @@ def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes
         time_acc = buf.add(times, FLOAT, 1, minmax=True)
         samplers: list[dict[str, Any]] = []
         channels: list[dict[str, Any]] = []
-        rotations = rot.make_quaternions_continuous(rot.normalize(motion.rotations))
         moves = ops.translation_deviation(motion) > MOVE_TOLERANCE
         scales = motion.scales
         scaled = scales is not None and np.abs(scales - scales[:1]).max(initial=0.0) > 1e-9
+
+        def per_joint(values: np.ndarray) -> np.ndarray:  # (J, F, n) float32: joint-major
+            return np.ascontiguousarray(np.swapaxes(values, 0, 1), dtype=np.float32)
+
+        rotations = per_joint(rot.make_quaternions_continuous(motion.rotations))
+        translations = per_joint(motion.translations[:, moves])
+        scales = per_joint(scales) if scaled else None
+        moving = np.cumsum(moves) - 1  # row of a moving joint in ``translations``
         for j in range(count):
-            tracks = [("rotation", rotations[:, j].astype(np.float32))]
+            tracks = [("rotation", rotations[j])]
             if moves[j]:
-                tracks.append(("translation", motion.translations[:, j].astype(np.float32)))
-            if scaled:
-                tracks.append(("scale", scales[:, j].astype(np.float32)))
+                tracks.append(("translation", translations[moving[j]]))
+            if scales is not None:
+                tracks.append(("scale", scales[j]))
             for path, values in tracks:
                 out = buf.add(values, FLOAT, values.shape[1])
                 samplers.append({"input": time_acc, "output": out, "interpolation": "LINEAR"})

@@ -230,3 +230,20 @@ def test_motion2gltf_console_script(tmp_path, corpus):
     assert problems(validate([out])[0]) == []
     assert_same_positions(motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh"),
                           motionconv.read(out), rel=1e-6)
+
+
+def test_animated_scales_and_moving_joints_get_their_own_tracks(tmp_path, arkit_motion):
+    frames, joints = arkit_motion.frame_count, arkit_motion.skeleton.joint_count
+    grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
+    motion = arkit_motion.replace(scales=grow)
+    out = tmp_path / "scaled.glb"
+    motionconv.write(motion, out)
+    assert problems(validate([out])[0]) == []
+    back = motionconv.read(out)
+    np.testing.assert_allclose(back.scales, grow, atol=1e-6)
+    assert_same_positions(motion, back, rel=1e-6)
+    gltf = pygltflib.GLTF2().load(str(out))
+    paths = [(c.target.node, c.target.path) for c in gltf.animations[0].channels]
+    moving = np.flatnonzero(ops.translation_deviation(motion) > 1e-7)
+    assert sorted(n for n, p in paths if p == "translation") == moving.tolist()
+    assert len([p for _, p in paths if p == "scale"]) == joints
