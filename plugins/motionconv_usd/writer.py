@@ -68,13 +68,13 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     paths = joint_paths(motion)
     tokens = Vt.TokenArray(paths)
     rest_world_r, rest_world_p = ops.rest_world(sk)
-    translations = (motion.translations * scale).astype(np.float32)
+    translations = np.multiply(motion.translations, scale, dtype=np.float32)
     rotations = rot.make_quaternions_continuous(motion.rotations).astype(np.float32)
     # Scales that never change are one default value (UsdSkel reads it at every time).
     animated_scales = motion.scales is not None and frames > 1 and \
         np.abs(motion.scales - motion.scales[:1]).max() > 1e-9
-    scales = (motion.scales if motion.scales is not None
-              else np.ones((max(frames, 1), sk.joint_count, 3))).astype(np.float16)
+    scales = (motion.scales if animated_scales else motion.scales[:1] if motion.scales is not None
+              else np.ones((1, sk.joint_count, 3))).astype(np.float16)
     # Prims and attributes are created through Usd first; the bulk of the data (one array
     # per time code) is then authored inside a single Sdf.ChangeBlock.
     skel.CreateJointsAttr(tokens)
@@ -127,7 +127,8 @@ def _extent(motion: Motion, scale: float) -> np.ndarray:
     if motion.frame_count == 0:
         _, pos = ops.rest_world(sk)
         return np.stack([pos.min(axis=0), pos.max(axis=0)]) * scale
-    bone = np.linalg.norm(motion.translations, axis=2).max(axis=0)
+    t = motion.translations
+    bone = np.sqrt(np.einsum("fji,fji->fj", t, t).max(axis=0))
     reach = np.zeros(sk.joint_count)
     for j, p in enumerate(sk.parents):
         if p >= 0:
