@@ -391,17 +391,18 @@ def euler_continuous_parts(a: np.ndarray, b: np.ndarray, c: np.ndarray,
     return out[0], out[1], out[2]
 
 
-def make_quaternions_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
-    """Flip signs along ``axis`` so consecutive quaternions lie in the same hemisphere."""
+def make_quaternions_continuous(q: np.ndarray, axis: int = 0, dtype=np.float64) -> np.ndarray:
+    """Flip signs along ``axis`` so consecutive quaternions lie in the same hemisphere
+    (returned as ``dtype``: writers of float32 files get them in the same pass)."""
     q = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
     if q.shape[0] < 2:
-        return np.moveaxis(q.copy(), 0, axis)
+        return np.moveaxis(q.astype(dtype), 0, axis)
     flips = np.empty(q.shape[:-1], dtype=np.int8)
     flips[0] = 0
     np.less(np.einsum("...i,...i->...", q[1:], q[:-1]), 0, out=flips[1:], casting="unsafe")
     np.bitwise_xor.accumulate(flips, axis=0, out=flips)  # odd number of flips so far
     sign = 1.0 - 2.0 * flips
-    return np.moveaxis(q * sign[..., None], 0, axis)
+    return np.moveaxis(np.multiply(q, sign[..., None], dtype=dtype), 0, axis)
 
 
 def slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:

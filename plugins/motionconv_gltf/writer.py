@@ -108,7 +108,7 @@ def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes
         def per_joint(values: np.ndarray) -> np.ndarray:  # (J, F, n) float32: joint-major
             return np.ascontiguousarray(np.swapaxes(values, 0, 1), dtype=np.float32)
 
-        rotations = per_joint(rot.make_quaternions_continuous(motion.rotations))
+        rotations = per_joint(rot.make_quaternions_continuous(motion.rotations, dtype=np.float32))
         translations = per_joint(motion.translations[:, moves])
         scales = per_joint(scales) if scaled else None
         moving = np.cumsum(moves) - 1  # row of a moving joint in ``translations``

@@ -69,7 +69,7 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     tokens = Vt.TokenArray(paths)
     rest_world_r, rest_world_p = ops.rest_world(sk)
     translations = np.multiply(motion.translations, scale, dtype=np.float32)
-    rotations = rot.make_quaternions_continuous(motion.rotations).astype(np.float32)
+    rotations = rot.make_quaternions_continuous(motion.rotations, dtype=np.float32)
     # Scales that never change are one default value (UsdSkel reads it at every time).
     animated_scales = motion.scales is not None and frames > 1 and \
         np.abs(motion.scales - motion.scales[:1]).max() > 1e-9
