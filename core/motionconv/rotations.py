@@ -191,7 +191,11 @@ def sin_cos(angle: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarr
     faster than the two calls, and as exact (within an ulp or two of ``sin`` / ``cos``, for
     any argument: near the tangent's pole the fractions stay well conditioned).
     """
-    t = np.multiply(angle, 0.5 * scale, dtype=np.float64)
+    return _sin_cos_from_half(np.multiply(angle, 0.5 * scale, dtype=np.float64))
+
+
+def _sin_cos_from_half(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``sin_cos`` of ``2 t``, overwriting ``t`` (callers batch several angles in one)."""
     np.tan(t, out=t)
     two_over = t * t
     two_over += 1.0
@@ -257,7 +261,11 @@ def euler_to_quat_parts(half, order: str, *, scale: float = 1.0,
     order = _check_order(order)
     i, j, k = (_AXIS[a] for a in order)
     forward = (j - i) % 3 == 1  # an even permutation of XYZ: eps = +1
-    (s0, s1, s2), (c0, c1, c2) = zip(*(sin_cos(h, scale) for h in half))
+    shape = np.broadcast_shapes(*(np.shape(h) for h in half))
+    quarter = np.empty((3, *shape))  # the three axes in one array: a third of the calls
+    for axis in range(3):
+        np.multiply(half[axis], 0.5 * scale, out=quarter[axis])
+    (s0, s1, s2), (c0, c1, c2) = _sin_cos_from_half(quarter)
     c1c2, s1s2, s1c2, c1s2 = c0 * c1, s0 * s1, s0 * c1, c0 * s1
     if out is None:
         out = [np.empty_like(c1c2) for _ in range(4)]
