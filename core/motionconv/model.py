@@ -171,9 +171,10 @@ class Motion:
 
     @classmethod
     def with_unit_rotations(cls, **fields: Any) -> Motion:
-        """A Motion whose rotations are unit by construction (closed-form conversions from
-        angles, as the BVH reader makes them): every check but the unit-length one, which
-        would cost a pass over all frames and joints to find nothing."""
+        """A Motion whose rotations are unit (hence finite) by construction: closed-form
+        conversions of finite angles, as the BVH reader makes them. Every check but those
+        of the rotations' values, which would cost passes over all frames and joints to
+        find nothing; shapes and everything else are checked."""
         motion = cls.__new__(cls)
         for f in dataclasses.fields(cls):
             value = fields.pop(f.name) if f.name in fields else (
@@ -208,9 +209,9 @@ class Motion:
         frames = rot.shape[0]
         if trans.shape != (frames, count, 3):
             raise ModelError(f"translations must be ({frames}, {count}, 3), got {trans.shape}")
-        _check_finite("rotations", rot)
         _check_finite("translations", trans)
         if not unit_rotations:
+            _check_finite("rotations", rot)
             rot = _check_unit("rotations", rot)
         object.__setattr__(self, "rotations", rot)
         object.__setattr__(self, "translations", trans)

@@ -183,9 +183,9 @@ def test_motion_finite_check_survives_an_overflowing_sum():
     (dict(fps=-1), "fps"),
     (dict(translations=np.zeros((4, 4, 3))), "translations must be"),
     (dict(translations=np.full((5, 4, 3), np.nan)), "non-finite"),
-    (dict(rotations=np.full((5, 4, 4), np.inf)), "non-finite"),
+    (dict(rotations=np.zeros((5, 3, 4))), "rotations must be"),
 ])
-def test_with_unit_rotations_checks_all_but_unit_length(change, message):
+def test_with_unit_rotations_checks_all_but_the_rotation_values(change, message):
     sk = chain_skeleton()
     fields = dict(skeleton=sk, fps=30, rotations=np.tile(rot.identity_quaternions(), (5, 4, 1)),
                   translations=np.zeros((5, 4, 3)))
