@@ -25,12 +25,39 @@ def _depth_levels(parents: np.ndarray) -> list[np.ndarray]:
     return np.split(order, bounds)
 
 
+_FK_ITEMS_PER_BLOCK = 8192  # joint-frames composed at a time: the levels' gathers stay in cache
+
+
 def compose_world(parents: np.ndarray, local_rot: np.ndarray,
                   local_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World rotations and positions from local ones (joint axis is -2 / -2)."""
+    """World rotations and positions from local ones (joint axis is -2 / -2).
+
+    Many frames (a leading axis) are composed in blocks of frames: each depth level
+    gathers its parents' world transforms, and on a long take whole-array gathers would
+    stream through main memory once per level.
+    """
+    local_rot = np.asarray(local_rot, dtype=np.float64)
+    local_pos = np.asarray(local_pos, dtype=np.float64)
+    levels = _depth_levels(parents)
+    if local_rot.ndim == 3 and local_rot.shape[:2] == local_pos.shape[:2]:
+        frames, joints = local_rot.shape[:2]
+        step = max(1, _FK_ITEMS_PER_BLOCK // max(joints, 1))
+        if frames > step:
+            world_rot = np.empty_like(local_rot)
+            world_pos = np.empty_like(local_pos)
+            for lo in range(0, frames, step):
+                block = slice(lo, lo + step)
+                world_rot[block], world_pos[block] = _compose_levels(
+                    parents, levels, local_rot[block], local_pos[block])
+            return world_rot, world_pos
+    return _compose_levels(parents, levels, local_rot, local_pos)
+
+
+def _compose_levels(parents: np.ndarray, levels: list[np.ndarray], local_rot: np.ndarray,
+                    local_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     world_rot = np.empty_like(local_rot)
     world_pos = np.empty_like(local_pos)
-    for level in _depth_levels(parents):
+    for level in levels:
         par = parents[level]
         if par[0] < 0:  # the depth-0 level holds exactly the roots
             world_rot[..., level, :] = local_rot[..., level, :]
@@ -73,16 +100,25 @@ def forward_kinematics(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
 def world_positions_of(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
                        joints: list[int]) -> np.ndarray:
     """World positions (F, len(joints), 3) of some joints, composing only their chains."""
+    chain, sub_parents, remap = _chain(parents, joints)
+    _, pos = compose_world(sub_parents, rotations[:, chain], translations[:, chain])
+    return pos[:, remap[np.asarray(joints, dtype=np.int64)]]
+
+
+def _chain(parents: np.ndarray, joints) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The joints and all their ancestors (sorted, so parents come first), their parents
+    within that chain, and each original joint's index in it (-1 if not in it)."""
     needed: set[int] = set()
     for j in joints:
+        j = int(j)
         while j >= 0 and j not in needed:
             needed.add(j)
             j = int(parents[j])
-    chain = np.array(sorted(needed))
-    remap = {int(j): i for i, j in enumerate(chain)}
-    sub_parents = np.array([remap.get(int(parents[j]), -1) for j in chain])
-    _, pos = compose_world(sub_parents, rotations[:, chain], translations[:, chain])
-    return pos[:, [remap[j] for j in joints]]
+    chain = np.array(sorted(needed), dtype=np.int64)
+    remap = np.full(len(parents), -1, dtype=np.int64)
+    remap[chain] = np.arange(chain.size)
+    sub_parents = np.where(parents[chain] >= 0, remap[np.maximum(parents[chain], 0)], -1)
+    return chain, sub_parents, remap
 
 
 def tip_world_positions(motion: Motion, world_pos: np.ndarray,
@@ -170,8 +206,12 @@ def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
     remap[idx] = np.arange(idx.size)
     new_parents = np.where(nearest[idx] >= 0, remap[np.maximum(nearest[idx], 0)], -1)
 
-    world_pos, world_rot = forward_kinematics(motion)
-    loc_rot, loc_pos = local_from_world(new_parents, world_rot[:, idx], world_pos[:, idx])
+    # Forward kinematics of the kept joints' chains only (not of every dropped leaf).
+    chain, chain_parents, in_chain = _chain(sk.parents, idx)
+    world_rot, world_pos = compose_world(chain_parents, motion.rotations[:, chain],
+                                         motion.translations[:, chain])
+    at = in_chain[idx]
+    loc_rot, loc_pos = local_from_world(new_parents, world_rot[:, at], world_pos[:, at])
     rest_wr, rest_wp = rest_world(sk)
     rest_rot, rest_pos = local_from_world(new_parents, rest_wr[idx], rest_wp[idx])
 

@@ -47,7 +47,7 @@ class Capture:
     header: dict[str, Any]
     timestamps: np.ndarray  # (F,)
     anchors: np.ndarray  # (F, 16)
-    transforms: np.ndarray  # (F, J, 16)
+    transforms: np.ndarray  # (F, J, 16) float32
     kind: str  # "model" or "local"
     usable: np.ndarray  # (F,) tracked and fully numeric
     joints_tracked: np.ndarray | None  # (F, J)
@@ -68,7 +68,9 @@ class _Frames:
         cap = 256
         self.t = np.empty(cap)
         self.anchor = np.empty((cap, 16))
-        self.tf = np.empty((cap, joints, 16))
+        # ARKit's matrices are float32 (simd_float4x4) and the JSON text carries no more:
+        # float32 keeps them at half the memory of a long take.
+        self.tf = np.empty((cap, joints, 16), dtype=np.float32)
         self.usable = np.empty(cap, dtype=bool)
         self.jt = np.ones((cap, joints), dtype=bool)
         self.scale = np.ones(cap)
@@ -77,14 +79,20 @@ class _Frames:
         self.any_joint_flags = False
         self.null_frames = 0
 
-    def _grow(self) -> None:
+    def _grow(self, capacity: int | None = None) -> None:
         for name in ("t", "anchor", "tf", "usable", "jt", "scale", "line"):
             old = getattr(self, name)
-            new = np.empty((old.shape[0] * 2, *old.shape[1:]), dtype=old.dtype)
+            new = np.empty((capacity or old.shape[0] * 2, *old.shape[1:]), dtype=old.dtype)
             new[: old.shape[0]] = old
             if name in ("jt", "scale"):
                 new[old.shape[0]:] = 1
             setattr(self, name, new)
+
+    def reserve(self, frames: int) -> None:
+        """Make room for ``frames`` in one step (pages are only touched as frames arrive),
+        so a long take is not copied by repeated doubling."""
+        while self.t.shape[0] < frames:
+            self._grow(frames)
 
     def slot(self) -> int:
         if self.count == self.t.shape[0]:
@@ -251,8 +259,10 @@ def _check_header(path: Path, header: Any, line: int) -> dict[str, Any]:
     return header
 
 
-def _iter_jsonl(path: Path, text: io.TextIOBase, first: str) -> Iterator[tuple[int, Any]]:
-    """(line number, decoded frame) for every frame line; stops at a truncated end."""
+def _iter_jsonl(path: Path, text: io.TextIOBase, first: str
+                ) -> Iterator[tuple[int, Any, int]]:
+    """(line number, decoded frame, line length) for every frame line; stops at a
+    truncated end."""
     pending_error: tuple[int, str] | None = None
     line_no = 1
     try:
@@ -263,7 +273,7 @@ def _iter_jsonl(path: Path, text: io.TextIOBase, first: str) -> Iterator[tuple[i
             if not line.strip():
                 continue
             try:
-                yield line_no, _loads(line)
+                yield line_no, _loads(line), len(line)
             except _DECODE_ERRORS as exc:
                 pending_error = (line_no, str(exc)[:80])
     except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
@@ -388,7 +398,9 @@ def read_capture(path: Path, joint_count: int | None = None) -> Capture:
             total = None if _is_gzip(path) else path.stat().st_size
             with progress.bar(total, f"reading {path.name}", unit="B", scale=True) as advance:
                 done = 0
-                for line_no, frame in _iter_jsonl(path, text, first):
+                for line_no, frame, length in _iter_jsonl(path, text, first):
+                    if frames.count == 0 and total:  # frame lines are of about one length
+                        frames.reserve(int(1.1 * (total - len(first)) / max(length, 1)) + 16)
                     _add_frame(frames, frame, path, line_no)
                     if line_no % 256 == 0:  # about 4 MB of text between updates
                         advance(text.buffer.tell() - done if total else 256)

@@ -87,8 +87,8 @@ def _local_transforms(cap: Capture, parents: np.ndarray, frames: np.ndarray
     trans = np.empty((*flat.shape[:2], 3))
     for lo in range(0, len(flat), _FRAMES_PER_BLOCK):
         block = slice(lo, lo + _FRAMES_PER_BLOCK)
-        q[block], trans[block] = _block_local(cap.kind, parents, _matrices(flat[block]),
-                                              anchors[block])
+        m = _matrices(flat[block].astype(np.float64))
+        q[block], trans[block] = _block_local(cap.kind, parents, m, anchors[block])
     return q, trans
 
 
@@ -161,8 +161,13 @@ def _resample(cap: Capture, times: np.ndarray, q: np.ndarray, tr: np.ndarray, fp
     long_gap = (span > max_gap + 1e-9) & (grid > times[lo] + near) & (grid < times[hi] - near)
     w = np.where(long_gap, 0.0, np.clip((grid - times[lo]) / span, 0.0, 1.0))
     q = rot.make_quaternions_continuous(q)
-    out_q = rot.slerp(q[lo], q[hi], w[:, None])
-    out_t = tr[lo] + (tr[hi] - tr[lo]) * w[:, None, None]
+    out_q = np.empty((count, *q.shape[1:]))
+    out_t = np.empty((count, *tr.shape[1:]))
+    for start in range(0, count, _FRAMES_PER_BLOCK):  # gathered neighbours stay in cache
+        g = slice(start, start + _FRAMES_PER_BLOCK)
+        a, b, t = lo[g], hi[g], w[g, None]
+        out_q[g] = rot.slerp(q[a], q[b], t)
+        out_t[g] = tr[a] + (tr[b] - tr[a]) * t[..., None]
     if long_gap.any():
         starts = np.flatnonzero(long_gap & ~np.r_[False, long_gap[:-1]])
         spans = [f"{times[lo[s]] - t0:.3f}-{times[hi[s]] - t0:.3f} s" for s in starts[:3]]
