@@ -259,6 +259,14 @@ def _check_header(path: Path, header: Any, line: int) -> dict[str, Any]:
     return header
 
 
+def _expected_frames(data_bytes: int, first_line: int, joints: int) -> int:
+    """Frames a JSONL body probably holds, from its first frame line's length (10% spare),
+    never more than it could hold (a frame takes at least two bytes per number)."""
+    estimate = 1.1 * data_bytes / max(first_line, 1)
+    most = data_bytes / (2 * 16 * (joints + 1))
+    return int(min(estimate, most)) + 16
+
+
 def _iter_jsonl(path: Path, text: io.TextIOBase, first: str
                 ) -> Iterator[tuple[int, Any, int]]:
     """(line number, decoded frame, line length) for every frame line; stops at a
@@ -400,7 +408,7 @@ def read_capture(path: Path, joint_count: int | None = None) -> Capture:
                 done = 0
                 for line_no, frame, length in _iter_jsonl(path, text, first):
                     if frames.count == 0 and total:  # frame lines are of about one length
-                        frames.reserve(int(1.1 * (total - len(first)) / max(length, 1)) + 16)
+                        frames.reserve(_expected_frames(total - len(first), length, joints))
                     _add_frame(frames, frame, path, line_no)
                     if line_no % 256 == 0:  # about 4 MB of text between updates
                         advance(text.buffer.tell() - done if total else 256)

@@ -120,3 +120,27 @@ def test_the_standard_library_json_fallback_reads_the_same(tmp_path, monkeypatch
     slow = motionconv.read(path, origin="world")
     assert slow.frame_count == fast.frame_count
     assert abs(slow.rotations - fast.rotations).max() == 0
+
+
+@pytest.mark.parametrize("first", ["null", "padded"])
+def test_frame_count_estimate_from_the_first_line_never_loses_frames(tmp_path, first):
+    # The reader sizes its arrays from the first frame line: a far too short one (a null
+    # frame) or a far too long one (an extra field) must not change what is read.
+    path = write_capture(tmp_path / "long.jsonl", Performance(seed=1), timestamps(10.0, 60.0))
+    lines = path.read_text().splitlines()
+    expected = motionconv.read(path, origin="world")
+    if first == "null":
+        lines.insert(1, "null")
+    else:
+        data = json.loads(lines[1])
+        data["note"] = "x" * 200_000  # the estimate comes out near 40 frames
+        lines[1] = json.dumps(data)
+    path.write_text("\n".join(lines) + "\n")
+    if first == "null":
+        with pytest.warns(motionconv.MotionConvWarning, match="null"):
+            got = motionconv.read(path, origin="world")
+    else:
+        got = motionconv.read(path, origin="world")
+    assert got.frame_count == expected.frame_count == 601
+    assert abs(got.rotations - expected.rotations).max() == 0
+    assert abs(got.translations - expected.translations).max() == 0
