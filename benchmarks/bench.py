@@ -3,9 +3,10 @@
     python benchmarks/bench.py            # everything (about 3 minutes, 2 GB of disk in a temp dir)
     python benchmarks/bench.py --quick    # skip the 10-minute capture and bvhio
 
-Times are the best of ``--repeat`` runs; peak memory is measured in a fresh process per
-step (peak RSS minus the RSS after imports). bvhio is compared only if installed
-(``pip install bvhio``: for the benchmark only, not a dependency).
+Times are the best of ``--repeat`` runs, each row's two sides called in turn; peak memory
+is measured in a fresh process per step (peak RSS minus the RSS after imports). bvhio is
+compared only if installed (``pip install bvhio``: for the benchmark only, not a
+dependency).
 """
 
 from __future__ import annotations
@@ -35,6 +36,18 @@ def best(fn, repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+def best_side_by_side(*fns, repeat: int) -> list[float]:
+    """Best time of each function, calling them in turn (a, b, a, b, ...): a busy spell of
+    the shared machine then slows both sides of a ratio, not just one of them."""
+    times = [[] for _ in fns]
+    for _ in range(repeat):
+        for fn, out in zip(fns, times):
+            start = time.perf_counter()
+            fn()
+            out.append(time.perf_counter() - start)
+    return [min(t) for t in times]
 
 
 def rss_mb() -> float:
@@ -157,8 +170,8 @@ def main() -> int:
                      f"{target} {'met' if ok else 'MISSED'}"))
 
     bvh_mb = files["bvh"].stat().st_size / 2**20
-    t_load = best(lambda: np.loadtxt(files["numbers"]), args.repeat)
-    t_read = best(lambda: motionconv.read(files["bvh"]), args.repeat)
+    t_load, t_read = best_side_by_side(lambda: np.loadtxt(files["numbers"]),
+                                       lambda: motionconv.read(files["bvh"]), repeat=args.repeat)
     row(f"BVH read {bvh_mb:.0f} MB vs np.loadtxt of its numbers", t_read, t_load, "<= 1.5x",
         t_read <= 1.5 * t_load)
     if not args.quick:
@@ -173,8 +186,9 @@ def main() -> int:
             rows.append(("BVH read vs bvhio.readAsBvh", "bvhio not installed", "-", "-"))
     motion = motionconv.read(files["bvh"])
     numbers = np.loadtxt(files["numbers"])
-    t_save = best(lambda: np.savetxt(out / "n.txt", numbers, fmt="%.6f"), args.repeat)
-    t_write = best(lambda: motionconv.write(motion, out / "w.bvh"), args.repeat)
+    t_save, t_write = best_side_by_side(
+        lambda: np.savetxt(out / "n.txt", numbers, fmt="%.6f"),
+        lambda: motionconv.write(motion, out / "w.bvh"), repeat=args.repeat)
     row("BVH write vs np.savetxt(fmt='%.6f')", t_write, t_save, "<= 1.0x",
         t_write <= t_save)
 
@@ -185,14 +199,15 @@ def main() -> int:
             for line in fh:
                 json.loads(line)
 
-    t_json = best(json_lines, args.repeat)
-    t_arkit = best(lambda: motionconv.read(files["capture"]), args.repeat)
+    t_json, t_arkit = best_side_by_side(json_lines, lambda: motionconv.read(files["capture"]),
+                                        repeat=args.repeat)
     row(f"ARKit read 60 s ({cap_mb:.0f} MB) vs json.loads of its lines", t_arkit, t_json,
         "<= 1.5x", t_arkit <= 1.5 * t_json)
     capture = motionconv.read(files["capture"])
-    t_cbvh = best(lambda: motionconv.write(capture, out / "c.bvh"), args.repeat)
-    t_usd = best(lambda: motionconv.write(capture, out / "c.usdc"), args.repeat)
-    t_glb = best(lambda: motionconv.write(capture, out / "c.glb"), args.repeat)
+    t_cbvh, t_usd, t_glb = best_side_by_side(
+        lambda: motionconv.write(capture, out / "c.bvh"),
+        lambda: motionconv.write(capture, out / "c.usdc"),
+        lambda: motionconv.write(capture, out / "c.glb"), repeat=args.repeat)
     row("USD (.usdc) write of the capture vs its BVH write", t_usd, t_cbvh, "<= 0.5x",
         t_usd <= 0.5 * t_cbvh)
     row("GLB write of the capture vs its BVH write", t_glb, t_cbvh, "<= 0.25x",

@@ -31,18 +31,20 @@ def _rotation_from_z(direction: np.ndarray) -> np.ndarray:
     return rot.normalize(q)
 
 
-def bone_mesh(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bone_mesh(skeleton: Skeleton, rest_world: tuple[np.ndarray, np.ndarray] | None = None
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (V, 3) in the rest pose's world space, triangles (T, 3), and the joint each
     vertex is rigidly bound to (V,). A bone runs from a joint to each child and tip; its
-    width is a tenth of its length (at least a thousandth of the skeleton's height)."""
-    rest_rot, rest_pos = ops.rest_world(skeleton)
+    width is a tenth of its length (at least a thousandth of the skeleton's height).
+    ``rest_world`` is ``ops.rest_world(skeleton)`` when the caller has it already."""
+    rest_rot, rest_pos = rest_world if rest_world is not None else ops.rest_world(skeleton)
     child = np.flatnonzero(skeleton.parents >= 0)
     owner = np.concatenate([skeleton.parents[child], skeleton.tip_parents]).astype(np.int64)
     start = rest_pos[owner]
     tips = rest_pos[skeleton.tip_parents] + rot.quat_apply(rest_rot[skeleton.tip_parents],
                                                           skeleton.tip_offsets)
     end = np.concatenate([rest_pos[child], tips])
-    height = max(ops.skeleton_height(skeleton), 1e-6)
+    height = max(float(np.max(np.ptp(np.concatenate([rest_pos, tips]), axis=0))), 1e-6)
     length = np.linalg.norm(end - start, axis=1)
     keep = length >= 1e-6 * height
     template_v, template_f = _template()

@@ -141,8 +141,8 @@ def _add_skinned_mesh(doc: dict[str, Any], buf: _Buffer, motion: Motion) -> None
     from motionconv.bones import bone_mesh
 
     sk = motion.skeleton
-    vertices, faces, owners = bone_mesh(sk)
     rest_r, rest_p = ops.rest_world(sk)
+    vertices, faces, owners = bone_mesh(sk, (rest_r, rest_p))
     inverse = np.linalg.inv(rot.transform_matrices(rest_r, rest_p))
     inverse_bind = np.swapaxes(inverse, -1, -2).reshape(-1, 16)  # column-major
     ibm = buf.add(inverse_bind.astype(np.float32), FLOAT, 16)

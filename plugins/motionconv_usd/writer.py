@@ -112,11 +112,13 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
         else:
             s_attr.Set(Vt.Vec3hArray.FromNumpy(scales[0]))
         count = sk.joint_count
+        set_sample = layer.SetTimeSample
         for attr, values, array in sampled:
             path = attr.GetPath()
             every = array.FromNumpy(values.reshape(-1, values.shape[-1]))
-            for f in range(frames):
-                layer.SetTimeSample(path, float(f), every[f * count:(f + 1) * count])
+            for f, sample in enumerate([every[f * count:(f + 1) * count]
+                                        for f in range(frames)]):
+                set_sample(path, f, sample)
     return stage
 
 
