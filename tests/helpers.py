@@ -39,3 +39,10 @@ def assert_same_positions(a: Motion, b: Motion, rel: float = 1e-6, atol: float =
     err = np.abs(world_positions(a) - world_positions(b)[:, order]).max()
     assert err <= max(rel * height, atol), \
         f"max position error {err:.3g} m > {rel} x height {height:.3g}"
+
+
+def with_growing_scales(motion: Motion) -> Motion:
+    """``motion`` with every joint's scale growing from 1 to 1.5 over the take."""
+    frames, joints = motion.frame_count, motion.skeleton.joint_count
+    grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
+    return motion.replace(scales=grow)

@@ -17,7 +17,7 @@ from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
 from ...conftest import corpus_files
-from ...helpers import assert_same_positions
+from ...helpers import assert_same_positions, with_growing_scales
 
 pygltflib = pytest.importorskip("pygltflib")
 
@@ -233,9 +233,8 @@ def test_motion2gltf_console_script(tmp_path, corpus):
 
 
 def test_animated_scales_and_moving_joints_get_their_own_tracks(tmp_path, arkit_motion):
-    frames, joints = arkit_motion.frame_count, arkit_motion.skeleton.joint_count
-    grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
-    motion = arkit_motion.replace(scales=grow)
+    motion = with_growing_scales(arkit_motion)
+    joints, grow = motion.skeleton.joint_count, motion.scales
     out = tmp_path / "scaled.glb"
     motionconv.write(motion, out)
     assert problems(validate([out])[0]) == []

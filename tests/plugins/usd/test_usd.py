@@ -11,7 +11,7 @@ import motionconv
 from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ...helpers import assert_same_positions, world_positions
+from ...helpers import assert_same_positions, with_growing_scales, world_positions
 
 pxr = pytest.importorskip("pxr")
 from pxr import Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
@@ -240,9 +240,8 @@ def test_motion2usd_console_script(tmp_path, corpus):
 
 
 def test_animated_scales_are_time_sampled_and_read_back(tmp_path, arkit_motion):
-    frames, joints = arkit_motion.frame_count, arkit_motion.skeleton.joint_count
-    grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
-    motion = arkit_motion.replace(scales=grow)
+    motion = with_growing_scales(arkit_motion)
+    frames, grow = motion.frame_count, motion.scales
     out = tmp_path / "scaled.usdc"
     motionconv.write(motion, out)
     stage = Usd.Stage.Open(str(out))
