@@ -1,13 +1,16 @@
 """Operations on a Motion: forward kinematics, rest rebasing, joint subsets, units,
 axes and resampling. Each is vectorised over all frames; loops run over skeleton
-depth levels at most, never over frames.
+depth levels and cache-sized blocks of frames (``motionconv.blocks``), never over frames.
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from . import rotations as rot
+from .blocks import map_blocks, rows_per_block
 from .errors import ModelError
 from .model import Motion, Skeleton
 
@@ -25,9 +28,6 @@ def _depth_levels(parents: np.ndarray) -> list[np.ndarray]:
     return np.split(order, bounds)
 
 
-_FK_ITEMS_PER_BLOCK = 8192  # joint-frames composed at a time: the levels' gathers stay in cache
-
-
 def compose_world(parents: np.ndarray, local_rot: np.ndarray,
                   local_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World rotations and positions from local ones (joint axis is -2 / -2).
@@ -38,19 +38,11 @@ def compose_world(parents: np.ndarray, local_rot: np.ndarray,
     """
     local_rot = np.asarray(local_rot, dtype=np.float64)
     local_pos = np.asarray(local_pos, dtype=np.float64)
-    levels = _depth_levels(parents)
+    compose = functools.partial(_compose_levels, parents, _depth_levels(parents))
     if local_rot.ndim == 3 and local_rot.shape[:2] == local_pos.shape[:2]:
-        frames, joints = local_rot.shape[:2]
-        step = max(1, _FK_ITEMS_PER_BLOCK // max(joints, 1))
-        if frames > step:
-            world_rot = np.empty_like(local_rot)
-            world_pos = np.empty_like(local_pos)
-            for lo in range(0, frames, step):
-                block = slice(lo, lo + step)
-                world_rot[block], world_pos[block] = _compose_levels(
-                    parents, levels, local_rot[block], local_pos[block])
-            return world_rot, world_pos
-    return _compose_levels(parents, levels, local_rot, local_pos)
+        return map_blocks(compose, local_rot, local_pos,
+                          rows=rows_per_block(local_rot.shape[1]))
+    return compose(local_rot, local_pos)
 
 
 def _compose_levels(parents: np.ndarray, levels: list[np.ndarray], local_rot: np.ndarray,

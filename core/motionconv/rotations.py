@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .blocks import map_blocks, rows_per_block
+
 EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 
@@ -21,41 +23,20 @@ def identity_quaternions(shape: tuple[int, ...] = ()) -> np.ndarray:
     return q
 
 
-_BLOCK_ITEMS = 8192  # rotations per block of a many-pass computation (64 kB per array)
-
-
-def _rows_per_block(shape: tuple[int, ...]) -> int:
-    """How many entries of the first axis of ``shape`` make a block of about _BLOCK_ITEMS
-    (the whole array when it has no axis or is small)."""
-    if not shape:
-        return 1
-    per_row = int(np.prod(shape[1:], dtype=np.int64))
-    return max(1, _BLOCK_ITEMS // max(per_row, 1))
-
-
 def _in_blocks(kernel, tails: tuple[int, ...], *arrays: np.ndarray) -> np.ndarray:
-    """``kernel(*arrays)`` computed over blocks of the first broadcast axis.
-
-    Element-wise quaternion maths makes dozens of passes over its inputs; on arrays of
-    many frames each pass would stream through main memory, while a block's temporaries
-    stay in the cache (2-3x faster). ``tails`` gives each input's number of trailing
-    (per-item) axes; inputs that broadcast along the first axis are passed whole.
-    """
+    """``kernel(*arrays)`` over cache-sized blocks of the first broadcast axis (see
+    ``motionconv.blocks``). ``tails`` gives each input's number of trailing (per-item)
+    axes; inputs that broadcast along the first axis are passed whole."""
     arrays = tuple(np.asarray(a, dtype=np.float64) for a in arrays)
     leads = [a.shape[:a.ndim - t] for a, t in zip(arrays, tails)]
     lead = np.broadcast_shapes(*leads)
-    rows = _rows_per_block(lead)
-    if not lead or rows >= lead[0]:
+    if not lead:
         return kernel(*arrays)
-    out = None
-    for lo in range(0, lead[0], rows):
-        block = [a[lo:lo + rows] if len(shape) == len(lead) and shape[0] != 1 else a
-                 for a, shape in zip(arrays, leads)]
-        result = kernel(*block)
-        if out is None:
-            out = np.empty(lead + result.shape[len(lead):])
-        out[lo:lo + rows] = result
-    return out
+    rows = rows_per_block(int(np.prod(lead[1:], dtype=np.int64)))
+    if lead[0] <= rows:
+        return kernel(*arrays)
+    whole = tuple(len(shape) != len(lead) or shape[0] == 1 for shape in leads)
+    return map_blocks(kernel, *arrays, rows=rows, whole=whole)
 
 
 def normalize(q: np.ndarray) -> np.ndarray:
@@ -150,12 +131,15 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     """
     m = np.asarray(m, dtype=np.float64)
     shape = m.shape[:-2]
-    rows = _rows_per_block(shape)
-    if rows < shape[0]:
-        q = np.empty((*shape, 4))
-        for lo in range(0, shape[0], rows):
-            q[lo:lo + rows] = matrix_to_quat(m[lo:lo + rows])
-        return q
+    if shape:
+        rows = rows_per_block(int(np.prod(shape[1:], dtype=np.int64)))
+        if shape[0] > rows:
+            return map_blocks(_matrix_to_quat, m, rows=rows)
+    return _matrix_to_quat(m)
+
+
+def _matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    shape = m.shape[:-2]
     m00, m01, m02 = m[..., 0, 0], m[..., 0, 1], m[..., 0, 2]
     m10, m11, m12 = m[..., 1, 0], m[..., 1, 1], m[..., 1, 2]
     m20, m21, m22 = m[..., 2, 0], m[..., 2, 1], m[..., 2, 2]

@@ -8,12 +8,14 @@ ones), the origin is chosen, joints are selected and, if asked, smoothed.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
 
 from motionconv import ops
 from motionconv import rotations as rot
+from motionconv.blocks import map_blocks, rows_per_block
 from motionconv.errors import ReadError, warn
 from motionconv.model import Motion, Skeleton
 
@@ -74,26 +76,19 @@ def _skeleton_from_header(cap: Capture) -> tuple[tuple[str, ...], np.ndarray,
     return names, parents, rest_r, rest_t
 
 
-_FRAMES_PER_BLOCK = 64  # frames converted together: 91 joints' temporaries stay in cache
-
-
 def _local_transforms(cap: Capture, parents: np.ndarray, frames: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations (F,J,4) and translations (F,J,3) of the usable frames; the root's
     local transform is its world pose (anchor x root model transform)."""
     flat = cap.transforms if frames.size == len(cap.transforms) else cap.transforms[frames]
-    anchors = _matrices(cap.anchors[frames])
-    q = np.empty((*flat.shape[:2], 4))
-    trans = np.empty((*flat.shape[:2], 3))
-    for lo in range(0, len(flat), _FRAMES_PER_BLOCK):
-        block = slice(lo, lo + _FRAMES_PER_BLOCK)
-        m = _matrices(flat[block].astype(np.float64))
-        q[block], trans[block] = _block_local(cap.kind, parents, m, anchors[block])
-    return q, trans
+    block_local = functools.partial(_block_local, cap.kind, parents)
+    return map_blocks(block_local, flat, _matrices(cap.anchors[frames]),
+                      rows=rows_per_block(flat.shape[1]))
 
 
-def _block_local(kind: str, parents: np.ndarray, m: np.ndarray, anchor: np.ndarray
+def _block_local(kind: str, parents: np.ndarray, flat: np.ndarray, anchor: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
+    m = _matrices(flat.astype(np.float64))
     q = rot.matrix_to_quat(m[..., :3, :3])
     trans = m[..., :3, 3].copy()
     if kind == "model":
@@ -161,13 +156,11 @@ def _resample(cap: Capture, times: np.ndarray, q: np.ndarray, tr: np.ndarray, fp
     long_gap = (span > max_gap + 1e-9) & (grid > times[lo] + near) & (grid < times[hi] - near)
     w = np.where(long_gap, 0.0, np.clip((grid - times[lo]) / span, 0.0, 1.0))
     q = rot.make_quaternions_continuous(q)
-    out_q = np.empty((count, *q.shape[1:]))
-    out_t = np.empty((count, *tr.shape[1:]))
-    for start in range(0, count, _FRAMES_PER_BLOCK):  # gathered neighbours stay in cache
-        g = slice(start, start + _FRAMES_PER_BLOCK)
-        a, b, t = lo[g], hi[g], w[g, None]
-        out_q[g] = rot.slerp(q[a], q[b], t)
-        out_t[g] = tr[a] + (tr[b] - tr[a]) * t[..., None]
+
+    def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray):  # gathered in blocks
+        return rot.slerp(q[a], q[b], t[:, None]), tr[a] + (tr[b] - tr[a]) * t[:, None, None]
+
+    out_q, out_t = map_blocks(interpolate, lo, hi, w, rows=rows_per_block(q.shape[1]))
     if long_gap.any():
         starts = np.flatnonzero(long_gap & ~np.r_[False, long_gap[:-1]])
         spans = [f"{times[lo[s]] - t0:.3f}-{times[hi[s]] - t0:.3f} s" for s in starts[:3]]
