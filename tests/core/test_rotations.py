@@ -172,3 +172,9 @@ def test_blocked_quaternion_maths_matches_scipy_under_broadcasting(shape_a, shap
                                ra.apply(np.broadcast_to(v, (*full, 3)).reshape(-1, 3).copy()),
                                atol=1e-12)
     np.testing.assert_allclose(rot.normalize(3.0 * b), b, atol=1e-15)
+
+
+def test_matrix_to_quat_of_one_matrix():
+    np.testing.assert_allclose(rot.matrix_to_quat(np.eye(3)), [0, 0, 0, 1])
+    half_turn = np.diag([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(np.abs(rot.matrix_to_quat(half_turn)), [1, 0, 0, 0], atol=1e-15)
