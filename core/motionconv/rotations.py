@@ -156,7 +156,7 @@ def _matrix_to_quat(m: np.ndarray) -> np.ndarray:
     s01, s02, s12 = m01 + m10, m02 + m20, m12 + m21  # 4xy, 4xz, 4yz
     parts = (pick(d0, tx, s01, s02), pick(d1, s01, ty, s12),  # x, y
              pick(d2, s02, s12, tz), pick(tw, d0, d1, d2))  # z, w
-    norm = parts[0] * parts[0]
+    norm = np.asarray(parts[0] * parts[0])  # (an array also for a single matrix)
     for part in parts[1:]:
         norm += part * part
     np.sqrt(norm, out=norm)
