@@ -119,8 +119,9 @@ def test_sin_cos_from_the_half_tangent_matches_sin_and_cos():
     x = np.concatenate([RNG.uniform(-4 * np.pi, 4 * np.pi, 200_000),
                         np.array([0.0, -0.0, np.pi, -np.pi, np.pi / 2, 2 * np.pi, 1e-300])])
     s, c = rot.sin_cos(x)
-    assert np.abs(s - np.sin(x)).max() <= 4e-16
-    assert np.abs(c - np.cos(x)).max() <= 4e-16
+    # within a few ulp of libm's sin / cos (numpy's tan differs by CPU: SIMD or libm)
+    assert np.abs(s - np.sin(x)).max() <= 1e-15
+    assert np.abs(c - np.cos(x)).max() <= 1e-15
     s, c = rot.sin_cos(np.array([180.0, 90.0, -720.0]), np.pi / 180)
     np.testing.assert_allclose(s, [0, 1, 0], atol=1e-15)
     np.testing.assert_allclose(c, [-1, 0, 1], atol=1e-15)
