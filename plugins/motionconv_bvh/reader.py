@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from motionconv import rotations as rot
+from motionconv.blocks import rows_per_block
 from motionconv.errors import ReadError, warn
 from motionconv.model import Motion, Skeleton, all_finite
 from motionconv.ops import UNIT_METRES
@@ -15,9 +16,6 @@ from .hierarchy import POSITION, ROTATION, Hierarchy, parse_hierarchy
 from .motion_data import parse_frame_time, read_motion_header, read_values, snap_frame_rate
 
 _TYPICAL_HEIGHT_M = 1.7
-# Angles per axis converted at a time: the conversion makes ~30 passes over arrays this
-# size, which stay in the core's L2 cache (64 kB each); 8x larger blocks ran 1.5x slower.
-_ANGLES_PER_BLOCK = 8192
 
 
 def guess_units(height: float) -> str:
@@ -212,7 +210,9 @@ def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
             # anything else is gathered.
             source = [_spaced(cols[:, k]) for k in range(3)]
             target = _spaced(joints)
-            step = max(16, _ANGLES_PER_BLOCK // len(joints))
+            # Blocks of frames (motionconv.blocks' size) keep the conversion's ~30 passes in
+            # cache; the parts are written straight into strided views of ``rotations``.
+            step = rows_per_block(len(joints))
             for lo in range(0, frames, step):
                 hi = min(lo + step, frames)
                 degrees = [values[lo:hi, src] for src in source]

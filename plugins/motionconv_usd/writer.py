@@ -94,7 +94,7 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     binding = UsdSkel.BindingAPI.Apply(skel.GetPrim())
     binding.CreateAnimationSourceRel().SetTargets([anim.GetPath()])
     if mesh:
-        _add_mesh(stage, root_name, skel, sk, scale)
+        _add_mesh(stage, root_name, skel, sk, scale, (rest_world_r, rest_world_p))
     extent = _extent(motion, scale)
     root.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*extent[0]), Gf.Vec3f(*extent[1])]))
     with Sdf.ChangeBlock():
@@ -140,12 +140,13 @@ def _extent(motion: Motion, scale: float) -> np.ndarray:
     return np.stack([roots.min(axis=0) - radius, roots.max(axis=0) + radius]) * scale
 
 
-def _add_mesh(stage, root_name: str, skel, sk, scale: float) -> None:
+def _add_mesh(stage, root_name: str, skel, sk, scale: float,
+              rest_world: tuple[np.ndarray, np.ndarray]) -> None:
     from pxr import Gf, UsdGeom, UsdSkel, Vt
 
     from motionconv.bones import bone_mesh
 
-    vertices, faces, owners = bone_mesh(sk)
+    vertices, faces, owners = bone_mesh(sk, rest_world)
     vertices = vertices * scale
     mesh = UsdGeom.Mesh.Define(stage, f"/{root_name}/Bones")
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(vertices.astype(np.float32)))
