@@ -46,3 +46,15 @@ def with_growing_scales(motion: Motion) -> Motion:
     frames, joints = motion.frame_count, motion.skeleton.joint_count
     grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
     return motion.replace(scales=grow)
+
+
+def assert_read_error(path: Path, content: str | bytes, match: str | None = None) -> None:
+    """Writing ``content`` to ``path`` makes a file that reads as a ReadError (``match``)."""
+    import pytest
+
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    with pytest.raises(motionconv.ReadError, match=match):
+        motionconv.read(path)

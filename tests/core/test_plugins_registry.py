@@ -62,11 +62,13 @@ def test_broken_plugin_is_reported_and_others_keep_working(tmp_path, monkeypatch
     assert "bvh" in [f.name for f in motionconv.formats()]
 
 
+def hook_code(hook: str, body: str) -> str:
+    """Source of a plugin module with one hook implementation taking ``register``."""
+    return f"from motionconv import hookimpl\n@hookimpl\ndef {hook}(register):\n    {body}\n"
+
+
 def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch, capsys):
-    code = ("from motionconv import hookimpl\n"
-            "@hookimpl\n"
-            "def motionconv_register_formats(register):\n"
-            "    raise RuntimeError('bad registration')\n")
+    code = hook_code("motionconv_register_formats", "raise RuntimeError('bad registration')")
     install_plugin(tmp_path, "motionconv_badhook", code, monkeypatch)
     names = [f.name for f in motionconv.formats()]
     assert "bvh" in names and "arkit" in names
@@ -75,10 +77,7 @@ def test_plugin_whose_hook_raises_is_skipped(tmp_path, monkeypatch, capsys):
 
 
 def test_misspelt_hook_is_reported(tmp_path, monkeypatch, capsys):
-    code = ("from motionconv import hookimpl\n"
-            "@hookimpl\n"
-            "def motionconv_register_format(register):\n"
-            "    pass\n")
+    code = hook_code("motionconv_register_format", "pass")  # misspelt: no "s"
     install_plugin(tmp_path, "motionconv_typo", code, monkeypatch)
     main(["plugins"])
     assert re.search(r"typo .*FAILED: .*motionconv_register_format", capsys.readouterr().out)

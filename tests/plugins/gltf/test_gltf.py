@@ -17,7 +17,7 @@ from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
 from ...conftest import corpus_files
-from ...helpers import assert_same_positions, with_growing_scales
+from ...helpers import assert_read_error, assert_same_positions, with_growing_scales
 
 pygltflib = pytest.importorskip("pygltflib")
 
@@ -212,14 +212,9 @@ def test_glb_container_layout(tmp_path, arkit_motion):
 
 
 def test_bad_gltf_is_a_read_error(tmp_path):
-    bad = tmp_path / "bad.glb"
-    bad.write_bytes(b"glTF\x02\x00\x00\x00garbage")
-    with pytest.raises(motionconv.ReadError):
-        motionconv.read(bad)
-    no_skin = tmp_path / "empty.gltf"
-    no_skin.write_text('{"asset": {"version": "2.0"}}')
-    with pytest.raises(motionconv.ReadError, match="no skin and no animated node"):
-        motionconv.read(no_skin)
+    assert_read_error(tmp_path / "bad.glb", b"glTF\x02\x00\x00\x00garbage")
+    assert_read_error(tmp_path / "empty.gltf", '{"asset": {"version": "2.0"}}',
+                      match="no skin and no animated node")
 
 
 def test_motion2gltf_console_script(tmp_path, corpus):

@@ -11,7 +11,12 @@ import motionconv
 from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ...helpers import assert_same_positions, with_growing_scales, world_positions
+from ...helpers import (
+    assert_read_error,
+    assert_same_positions,
+    with_growing_scales,
+    world_positions,
+)
 
 pxr = pytest.importorskip("pxr")
 from pxr import Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
@@ -221,14 +226,9 @@ def test_mesh_option(tmp_path, arkit_motion):
 
 
 def test_reader_errors(tmp_path):
-    empty = tmp_path / "empty.usda"
-    empty.write_text("#usda 1.0\n")
-    with pytest.raises(motionconv.ReadError, match="no UsdSkel Skeleton"):
-        motionconv.read(empty)
-    broken = tmp_path / "broken.usda"
-    broken.write_text("#usda 1.0\ndef Xform {{{\n")
-    with pytest.raises(motionconv.ReadError, match="usd-core cannot open it"):
-        motionconv.read(broken)
+    assert_read_error(tmp_path / "empty.usda", "#usda 1.0\n", match="no UsdSkel Skeleton")
+    assert_read_error(tmp_path / "broken.usda", "#usda 1.0\ndef Xform {{{\n",
+                      match="usd-core cannot open it")
 
 
 def test_motion2usd_console_script(tmp_path, corpus):
