@@ -383,7 +383,8 @@ def read_capture(path: Path, joint_count: int | None = None) -> Capture:
     from .skeleton import builtin
 
     text = _open_text(path)
-    with text:
+    # Numbers beyond float32's range become inf as they are stored; _finish reports them.
+    with text, np.errstate(over="ignore"):
         try:
             first = text.readline()
         except (EOFError, zlib.error, gzip.BadGzipFile, OSError) as exc:
@@ -478,10 +479,16 @@ def _finish(path: Path, header: dict[str, Any], frames: _Frames, truncated: bool
     usable = frames.usable[:n].copy()
     finite = np.isfinite(frames.anchor[:n]).all(axis=1) & \
         np.isfinite(frames.tf[:n]).all(axis=(1, 2))
+    bad = usable & ~finite
+    if bad.any():
+        warn(f"{int(bad.sum())} frame(s) hold numbers that are not finite or beyond float32's "
+             f"range (matrices are float32 on the device); they are gaps", path,
+             line=int(frames.line[np.argmax(bad)]))
     usable &= finite
     return Capture(
         path=path, header=header, timestamps=frames.t[:n].copy(), anchors=frames.anchor[:n],
         transforms=frames.tf[:n], kind=frames.kind or "model", usable=usable,
         joints_tracked=frames.jt[:n] if frames.any_joint_flags else None,
         scale_factors=frames.scale[:n].copy(), lines=frames.line[:n].copy(),
-        untracked=int((~usable).sum()), null_frames=frames.null_frames, truncated=truncated)
+        untracked=int((~usable & ~bad).sum()), null_frames=frames.null_frames,
+        truncated=truncated)

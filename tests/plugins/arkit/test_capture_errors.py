@@ -144,3 +144,17 @@ def test_frame_count_estimate_from_the_first_line_never_loses_frames(tmp_path, f
     assert got.frame_count == expected.frame_count == 601
     assert abs(got.rotations - expected.rotations).max() == 0
     assert abs(got.translations - expected.translations).max() == 0
+
+
+def test_numbers_beyond_float32_make_a_reported_gap(tmp_path, lines, recwarn):
+    # Device matrices are float32: a number beyond its range (or nan) cannot be a pose.
+    path = edited(tmp_path, lines,
+                  edit_frame=lambda f: f["joint_model_transforms"][5].__setitem__(0, 1e39),
+                  frame=3)
+    motion = motionconv.read(path, origin="world")
+    messages = [str(w.message) for w in recwarn]
+    assert not any("overflow" in m for m in messages)  # no raw numpy warning
+    assert any("line 4: 1 frame(s) hold numbers that are not finite or beyond float32" in m
+               for m in messages)
+    assert not any("not tracked" in m for m in messages)
+    assert motion.frame_count == len(lines) - 1  # the gap is interpolated, frames kept
