@@ -35,6 +35,7 @@ class Performance:
     amplitude: float = 1.0
     start: float = 1000.0  # device uptime of the first frame (not 0, as on a device)
     bone_scale: float = 1.0  # rest translations scaled (a header skeleton override)
+    hips_still: bool = False  # hips keep their rest rotation on the root, as ARKit's do
     rest_rotations: np.ndarray = field(default=None)  # type: ignore[assignment]
     rest_translations: np.ndarray = field(default=None)  # type: ignore[assignment]
 
@@ -50,6 +51,8 @@ class Performance:
         joints = len(self.names)
         self.moving = base.tracked.copy()
         self.moving[0] = False  # the root's motion is the anchor's
+        if self.hips_still:
+            self.moving[1] = False
         axes = rng.normal(size=(joints, 2, 3))
         self.axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
         self.amps = rng.uniform(0.15, 0.6, size=(joints, 2)) * self.amplitude
