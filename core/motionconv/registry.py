@@ -171,9 +171,10 @@ class Registry:
         if sniffed:
             sniffed.sort(key=lambda f: -f.matches_extension(path))
             return sniffed[0]
+        # A format with a sniffer is taken by extension too: its reader then says what is
+        # wrong with the file (a damaged .tmocap), rather than "cannot tell".
         by_ext = sorted((f for f in readers if f.matches_extension(path)),
                         key=lambda f: -f.matches_extension(path))
-        by_ext = [f for f in by_ext if f.sniff is None]
         if by_ext:
             return by_ext[0]
         raise UnknownFormatError(f"{path}: cannot tell which format this file is; "

@@ -44,6 +44,7 @@ from . import rotations as rot
 from .model import Skeleton
 
 STRAIGHT_DEGREES = 3.0  # bends below this hold the bend plane of the last clearly bent frame
+CLEARLY_BENT_DEGREES = 15.0  # bends above this give the bend plane, in the natural sense
 _BISECTION_STEPS = 32
 _GRID = 13  # bend angles tried to find a chain's straightest shape
 
@@ -202,7 +203,7 @@ class _State:
         self.world_pos: dict[int, np.ndarray] = {}
         self.hinge_normals: dict[tuple[int, int, int], np.ndarray] = {}
         self.straight = np.sin(np.radians(straight_degrees))
-        self.bent = np.sin(np.radians(2 * straight_degrees))
+        self.bent = np.sin(np.radians(max(CLEARLY_BENT_DEGREES, 2 * straight_degrees)))
 
     def place(self, j: int) -> None:
         p = int(self.sk.parents[j])
@@ -275,20 +276,17 @@ class _State:
         reference = rot.quat_multiply(_shortest_arc(rest_dir, first), reference)
         rel = rot.quat_apply(rot.quat_conjugate(reference), raw / np.maximum(size, 1e-300)[:, None])
         rest_unit = rest_normal / max(float(np.linalg.norm(rest_normal)), 1e-300)
+        # Clearly bent: the natural sign (the bend in the rest pose's sense, as real knees
+        # and elbows bend). Straight: the plane of the nearest clearly bent frame before
+        # (after, at the start). Between: the plane turned to that one's side and blended
+        # towards it, so a limb through straight into a little over-straightening keeps
+        # its twist and bends the other way instead of spinning.
         clear = np.flatnonzero(bend > self.bent)
         if clear.size == 0:
             held = np.broadcast_to(rest_unit, rel.shape)
         else:
-            good = rel[clear]
-            flips = np.zeros(len(good), dtype=np.int8)
-            np.less(np.einsum("fi,fi->f", good[1:], good[:-1]), 0, out=flips[1:],
-                    casting="unsafe")
-            if float(good[0] @ rest_unit) < 0:
-                flips[0] = 1
-            np.bitwise_xor.accumulate(flips, out=flips)
-            good = good * (1.0 - 2.0 * flips)[:, None]
             last = np.clip(np.searchsorted(clear, np.arange(len(rel)), side="right") - 1, 0, None)
-            held = good[last]
+            held = rel[clear[last]]
         aligned = rel * np.where(np.einsum("fi,fi->f", rel, held) < 0, -1.0, 1.0)[:, None]
         weight = np.clip((bend - self.straight) / (self.bent - self.straight), 0.0, 1.0)[:, None]
         mixed = weight * aligned + (1.0 - weight) * held

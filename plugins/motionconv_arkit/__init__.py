@@ -23,14 +23,19 @@ READ_OPTIONS = (
 
 
 def sniff(head: bytes) -> bool:
-    """Recognised by the header's format field, not by the extension."""
-    return b'"arkit-body-capture"' in head[:8192]
+    """Recognised by content, not by the extension: our capture's header format field,
+    a tyraX take's magic number, or a motcap take's layout."""
+    from .motcap import sniff as is_motcap
+
+    return b'"arkit-body-capture"' in head[:8192] or head.startswith(b"TMCP") or \
+        is_motcap(head)
 
 
 @hookimpl
 def motionconv_register_formats(register) -> None:
     register(FormatSpec(
-        name="arkit", extensions=(".jsonl", ".json", ".jsonl.gz", ".json.gz"),
-        description="ARKit body-tracking capture (JSON Lines / JSON, gzip)",
+        name="arkit", extensions=(".jsonl", ".json", ".jsonl.gz", ".json.gz", ".tmocap"),
+        description="ARKit body tracking: our capture (JSON Lines / JSON, gzip), Blender "
+                    "Motion Capture takes (motcap), tyraX takes (.tmocap)",
         reader="motionconv_arkit.reader:read_arkit", sniff=sniff, read_options=READ_OPTIONS,
     ))

@@ -48,7 +48,7 @@ class Capture:
     timestamps: np.ndarray  # (F,)
     anchors: np.ndarray  # (F, 16)
     transforms: np.ndarray  # (F, J, 16) float32
-    kind: str  # "model" or "local"
+    kind: str  # "model", "local" or "solved" (rotations solved from joint positions)
     usable: np.ndarray  # (F,) tracked and fully numeric
     joints_tracked: np.ndarray | None  # (F, J)
     scale_factors: np.ndarray  # (F,)
@@ -57,6 +57,12 @@ class Capture:
     null_frames: int = 0
     truncated: bool = False
     notes: list[str] = field(default_factory=list)
+    # kind "solved": local rotations (F, J, 4) and translations (F or 1, J, 3), the roots'
+    # relative to the anchor, instead of matrices in ``transforms``
+    local_rotations: np.ndarray | None = None
+    local_translations: np.ndarray | None = None
+    nominal_fps: float | None = None  # the recorder's own rate, where it has one
+    meta: dict[str, Any] = field(default_factory=dict)  # what the motion's meta adds
 
 
 class _Frames:

@@ -80,10 +80,25 @@ def _local_transforms(cap: Capture, parents: np.ndarray, frames: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations (F,J,4) and translations (F,J,3) of the usable frames; the root's
     local transform is its world pose (anchor x root model transform)."""
+    anchors = _matrices(cap.anchors[frames])
+    if cap.kind == "solved":
+        roots = np.flatnonzero(parents < 0)
+        q = cap.local_rotations[frames]
+        trans = np.array(np.broadcast_to(cap.local_translations, (*q.shape[:2], 3))
+                         if len(cap.local_translations) == 1 else cap.local_translations[frames])
+        q[:, roots], trans[:, roots] = _on_anchor(anchors, q[:, roots], trans[:, roots])
+        return q, trans
     flat = cap.transforms if frames.size == len(cap.transforms) else cap.transforms[frames]
     block_local = functools.partial(_block_local, cap.kind, parents)
-    return map_blocks(block_local, flat, _matrices(cap.anchors[frames]),
-                      rows=rows_per_block(flat.shape[1]))
+    return map_blocks(block_local, flat, anchors, rows=rows_per_block(flat.shape[1]))
+
+
+def _on_anchor(anchor: np.ndarray, q: np.ndarray, trans: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Root transforms relative to the anchor (F, R, ...) made world: anchor x root."""
+    anchor_q = rot.matrix_to_quat(anchor[:, :3, :3])[:, None]
+    return (rot.quat_multiply(anchor_q, q),
+            rot.quat_apply(anchor_q, trans) + anchor[:, None, :3, 3])
 
 
 def _block_local(kind: str, parents: np.ndarray, flat: np.ndarray, anchor: np.ndarray
@@ -97,10 +112,8 @@ def _block_local(kind: str, parents: np.ndarray, flat: np.ndarray, anchor: np.nd
         inv_parent = rot.quat_conjugate(q[:, par])
         trans[:, child] = rot.quat_apply(inv_parent, trans[:, child] - trans[:, par])
         q[:, child] = rot.normalize(rot.quat_multiply(inv_parent, q[:, child]))
-    anchor_q = rot.matrix_to_quat(anchor[:, :3, :3])[:, None]
     roots = np.flatnonzero(parents < 0)
-    trans[:, roots] = rot.quat_apply(anchor_q, trans[:, roots]) + anchor[:, None, :3, 3]
-    q[:, roots] = rot.quat_multiply(anchor_q, q[:, roots])
+    q[:, roots], trans[:, roots] = _on_anchor(anchor, q[:, roots], trans[:, roots])
     return q, trans
 
 
@@ -249,7 +262,7 @@ def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin
     still = non_root[jitter <= NOISE_TOLERANCE_M]
     tr[:, still] = rest_t[still]
 
-    capture_rate = nominal_rate(path, cap.timestamps)
+    capture_rate = cap.nominal_fps or nominal_rate(path, cap.timestamps)
     rate = float(fps) if fps else capture_rate
     if not np.isfinite(rate) or rate <= 0:
         raise ReadError(path, f"fps must be positive, got {fps!r}")
@@ -267,7 +280,7 @@ def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin
         "source_format": "arkit", "units": "m", "origin": origin,
         "time_offset": float(grid[0]), "capture_frames": int(len(cap.timestamps)),
         "capture_rate_hz": float(1 / np.median(np.diff(times))) if len(times) > 1 else None,
-        "transforms": cap.kind, **notes,
+        "transforms": cap.kind, **notes, **cap.meta,
     }
     for key in ("device", "started_at"):
         if key in cap.header:

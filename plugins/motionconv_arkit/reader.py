@@ -6,9 +6,13 @@ from pathlib import Path
 
 from motionconv.errors import ReadError
 from motionconv.model import Motion
+from motionconv.registry import read_head
 
 from .capture import read_capture
 from .convert import capture_to_motion
+from .motcap import read_motcap
+from .motcap import sniff as is_motcap
+from .tmocap import MAGIC, read_tmocap
 
 
 def read_arkit(path: Path, *, fps: float | None = None, max_gap: float = 0.25,
@@ -20,7 +24,17 @@ def read_arkit(path: Path, *, fps: float | None = None, max_gap: float = 0.25,
         raise ReadError(path, f"max_gap must not be negative, got {max_gap}")
     if smooth_min_cutoff <= 0:
         raise ReadError(path, f"smooth_min_cutoff must be positive, got {smooth_min_cutoff}")
-    capture = read_capture(Path(path))
+    capture = _read_any(Path(path))
     return capture_to_motion(capture, fps=fps, max_gap=max_gap, origin=origin, joints=joints,
                              smooth=smooth, smooth_min_cutoff=smooth_min_cutoff,
                              smooth_beta=smooth_beta, scale_factor=scale_factor)
+
+
+def _read_any(path: Path):
+    """Our capture format, a motcap take or a tyraX take, told apart by content."""
+    head = read_head(path)
+    if head.startswith(MAGIC) or path.suffix.lower() == ".tmocap":
+        return read_tmocap(path)
+    if is_motcap(head):
+        return read_motcap(path)
+    return read_capture(path)

@@ -36,6 +36,7 @@ class Performance:
     start: float = 1000.0  # device uptime of the first frame (not 0, as on a device)
     bone_scale: float = 1.0  # rest translations scaled (a header skeleton override)
     hips_still: bool = False  # hips keep their rest rotation on the root, as ARKit's do
+    hinges: bool = False  # knees and elbows bend about one axis (their rest bend's), as real ones
     rest_rotations: np.ndarray = field(default=None)  # type: ignore[assignment]
     rest_translations: np.ndarray = field(default=None)  # type: ignore[assignment]
 
@@ -55,6 +56,13 @@ class Performance:
             self.moving[1] = False
         axes = rng.normal(size=(joints, 2, 3))
         self.axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+        self.hinge_sense = np.zeros(joints)  # hinges: +-1, the rest bend's sense about z
+        if self.hinges:
+            for j, name in enumerate(self.names):
+                if name.endswith(("_leg_joint", "_forearm_joint")):
+                    self.axes[j] = (0.0, 0.0, 1.0)
+                    self.hinge_sense[j] = np.sign(self.rest_rotations[j, 2] *
+                                                  self.rest_rotations[j, 3])
         self.amps = rng.uniform(0.15, 0.6, size=(joints, 2)) * self.amplitude
         self.freqs = rng.uniform(0.25, 1.3, size=(joints, 2))
         self.phases = rng.uniform(0, 2 * np.pi, size=(joints, 2))
@@ -66,6 +74,14 @@ class Performance:
         s = np.asarray(t, dtype=np.float64) - self.start
         angle = self.amps[None] * np.sin(2 * np.pi * self.freqs[None] * s[:, None, None]
                                          + self.phases[None])  # (F, J, 2)
+        hinge = np.flatnonzero(self.hinge_sense)
+        if hinge.size:  # from 3 degrees over-straightened to 40-70 degrees bent, one way
+            rest_bend = 2 * np.arcsin(np.abs(self.rest_rotations[hinge, 2]))
+            wave = 0.5 - 0.5 * np.cos(2 * np.pi * self.freqs[hinge, 0] * s[:, None]
+                                      + self.phases[hinge, 0])
+            bend = np.radians(-3.0) + (0.7 + self.amps[hinge, 0]) * wave
+            angle[:, hinge, 0] = self.hinge_sense[hinge] * (bend - rest_bend)
+            angle[:, hinge, 1] = 0.0
         swing = rot.quat_multiply(rot.axis_angle_to_quat(self.axes[None, :, 0], angle[..., 0]),
                                   rot.axis_angle_to_quat(self.axes[None, :, 1], angle[..., 1]))
         swing = np.where(self.moving[None, :, None], swing, rot.identity_quaternions())

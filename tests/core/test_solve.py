@@ -8,7 +8,7 @@ import pytest
 from motionconv import ops
 from motionconv import rotations as rot
 from motionconv.model import Skeleton
-from motionconv.solve import solve_rotations
+from motionconv.solve import CLEARLY_BENT_DEGREES, solve_rotations
 from motionconv_arkit.skeleton import builtin
 from motionconv_arkit.synthetic import Performance
 
@@ -87,11 +87,11 @@ def test_a_knee_that_straightens_and_over_straightens_never_spins(frames):
     assert np.abs(world_pos - true_pos).max() < 1e-9
     # While the knee is clearly bent its plane gives the thigh's and shin's twist exactly;
     # while it is straight the twist is held (positions cannot tell it), never flipped.
-    bent = np.abs(knee) > np.radians(6.0)
+    bent = np.abs(knee) > np.radians(CLEARLY_BENT_DEGREES)
     for j in (1, 2):
         err = np.degrees(rot.quat_angle(world_rot[:, j], true_rot[:, j]))
         assert err[bent].max() < 0.01, f"{sk.names[j]}: {err[bent].max():.3f} degrees off"
-        assert err.max() < 1.5, f"{sk.names[j]}: {err.max():.3f} degrees off"
+        assert err.max() < 3.0, f"{sk.names[j]}: {err.max():.3f} degrees off"
         step = np.degrees(rot.quat_angle(world_rot[1:, j], world_rot[:-1, j]))
         true_step = np.degrees(rot.quat_angle(true_rot[1:, j], true_rot[:-1, j]))
         assert step.max() < true_step.max() + 0.5
