@@ -64,7 +64,9 @@ class FormatSpec:
 
     ``reader`` and ``writer`` may be ``"module:function"`` strings, imported only when
     the format is used, so heavy libraries load lazily. ``sniff(head: bytes) -> bool``
-    looks at the first bytes of a file (gzip already undone). ``cannot_hold`` lists what
+    looks at the first bytes of a file (gzip already undone); a file it does not recognise
+    is still read by this format when its extension is one the format ``claims`` (only its
+    own, such as ``.tmocap``), and otherwise never by extension. ``cannot_hold`` lists what
     the format loses (for example ``"per-joint scale"``) so a conversion can warn.
     """
 
@@ -78,6 +80,7 @@ class FormatSpec:
     write_options: tuple[Option, ...] = ()
     cannot_hold: tuple[str, ...] = ()
     extra: str | None = None  # the pip extra that installs this format's libraries
+    claims: tuple[str, ...] = ()  # extensions only this format uses: read even unsniffed
     plugin: str = field(default="", compare=False)
 
     def missing_library(self, path: os.PathLike | str, exc: ImportError) -> Exception:
@@ -118,6 +121,11 @@ class FormatSpec:
         for name, value in given.items():
             out[name] = specs[name].coerce(value, self.name)
         return out
+
+    def claims_extension(self, path: os.PathLike | str) -> bool:
+        """Whether the path ends with an extension this format claims as its own."""
+        name = Path(path).name.lower()
+        return any(name.endswith(e.lower()) for e in self.claims)
 
     def matches_extension(self, path: os.PathLike | str) -> int:
         """Length of the longest registered extension the path ends with (0 if none)."""
@@ -171,10 +179,11 @@ class Registry:
         if sniffed:
             sniffed.sort(key=lambda f: -f.matches_extension(path))
             return sniffed[0]
-        # A format with a sniffer is taken by extension too: its reader then says what is
-        # wrong with the file (a damaged .tmocap), rather than "cannot tell".
         by_ext = sorted((f for f in readers if f.matches_extension(path)),
                         key=lambda f: -f.matches_extension(path))
+        # A sniffing format is taken by extension only for extensions it claims as its own,
+        # so that its reader says what is wrong with a damaged file (a bad .tmocap magic).
+        by_ext = [f for f in by_ext if f.sniff is None or f.claims_extension(path)]
         if by_ext:
             return by_ext[0]
         raise UnknownFormatError(f"{path}: cannot tell which format this file is; "

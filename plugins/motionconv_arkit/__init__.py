@@ -38,4 +38,5 @@ def motionconv_register_formats(register) -> None:
         description="ARKit body tracking: our capture (JSON Lines / JSON, gzip), Blender "
                     "Motion Capture takes (motcap), tyraX takes (.tmocap)",
         reader="motionconv_arkit.reader:read_arkit", sniff=sniff, read_options=READ_OPTIONS,
+        claims=(".tmocap",),
     ))

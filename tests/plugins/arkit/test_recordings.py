@@ -219,7 +219,8 @@ def test_tmocap_takes_convert_exactly(tmp_path):
 @pytest.mark.parametrize("damage, match", [
     (lambda d: b"TMCQ" + d[4:], "not a tyraX take: magic"),
     (lambda d: d[:4] + (2).to_bytes(4, "little") + d[8:], "version 2 is not supported"),
-    (lambda d: d[:16] + (99999).to_bytes(4, "little") + d[20:], "joint table|rest pose|frames|parent"),
+    (lambda d: d[:16] + (99999).to_bytes(4, "little") + d[20:],
+     "joint table|rest pose|frames|parent"),
     (lambda d: d[:20] + (1000).to_bytes(4, "little") + d[24:], "says 1000 frames"),
     (lambda d: d[:-100], "ends after"),
     (lambda d: d[:20], "28-byte header"),
