@@ -27,6 +27,7 @@ NOMINAL_RATES = (24.0, 25.0, 30.0, 50.0, 60.0, 120.0)
 NOISE_TOLERANCE_M = 1e-4  # per-frame bone translation jitter treated as float noise
 BONE_TOLERANCE_M = 1e-3
 GRID_TOLERANCE = 1e-3  # frames: timestamps are rounded (microseconds) by recorders
+MAX_FRAMES_PER_SAMPLE = 1000  # a timeline this much longer than its samples is damaged
 
 
 def _matrices(flat: np.ndarray) -> np.ndarray:
@@ -158,7 +159,12 @@ def _resample(cap: Capture, times: np.ndarray, q: np.ndarray, tr: np.ndarray, fp
               max_gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Slerp/lerp onto ``t0 + k / fps``; gaps longer than max_gap hold the last pose."""
     t0 = float(times[0])
-    count = int(np.floor((times[-1] - t0) * fps + GRID_TOLERANCE)) + 1
+    span = (float(times[-1]) - t0) * fps
+    if span > MAX_FRAMES_PER_SAMPLE * len(times) + fps * 60:
+        raise ReadError(cap.path, f"the timestamps span {span / fps:.3g} s for {len(times)} "
+                        f"usable frame(s): far more frames than the take holds (a damaged "
+                        f"time?)", field="timestamp")
+    count = int(np.floor(span + GRID_TOLERANCE)) + 1
     grid = t0 + np.arange(count) / fps
     if len(times) == 1:
         return grid, np.repeat(q, count, 0), np.repeat(tr, count, 0), np.ones(count, bool)

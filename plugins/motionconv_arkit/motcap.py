@@ -32,6 +32,7 @@ TRIPLETS = 17
 JOINTS = (3, 4, 8, 9, 18, 19, 20, 21, 22, 47, 51, 63, 64, 65, 66)  # ARKit indices, triplets 0-14
 ANCHOR_POSITION, ANCHOR_ANGLES = 15, 16
 POSITION_SCALE_14, ANGLE_SCALE_14 = 1e-5, 1e-2  # version 1.4's integers to metres, radians
+MAX_JUMP = int(RATE * 3600)  # frame indices further apart than an hour are damaged
 SNAP_WINDOW = 9  # samples around each one whose median heading it is compared with
 SNAP_DEGREES = 15.0  # farther than this from that median (and back): a glitch, a gap
 
@@ -172,6 +173,11 @@ def _frame_indices(path: Path, frame_index: Any, count: int) -> np.ndarray:
         raise ReadError(path, f"frame index {frames[k]} is less than the one before "
                         f"({frames[k - 1]}); frame indices must not go back",
                         field=f"frame, sample {k}")
+    jump = np.flatnonzero(np.diff(frames) > MAX_JUMP)
+    if jump.size:
+        k = int(jump[0]) + 1
+        raise ReadError(path, f"frame index jumps from {frames[k - 1]} to {frames[k]} (over an "
+                        f"hour without a sample): a damaged index?", field=f"frame, sample {k}")
     if frames[0] < 0:
         raise ReadError(path, f"frame index {frames[0]} is negative", field="frame, sample 0")
     return frames

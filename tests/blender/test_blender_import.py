@@ -117,3 +117,44 @@ def test_blender_builds_an_armature_from_our_gltf_following_the_true_positions(t
     idx = [perf.names.index(n) for n in names]
     assert len(heads) == len(times)
     assert np.abs(heads - truth[:, idx]).max() < 1e-4
+
+
+def rigid_fit_residuals(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances (N,) from points ``a`` to ``b`` (N, 3) after one best rotation and shift."""
+    ca, cb = a.mean(axis=0), b.mean(axis=0)
+    u, _, vt = np.linalg.svd((a - ca).T @ (b - cb))
+    d = np.sign(np.linalg.det(vt.T @ u.T))
+    r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+    return np.linalg.norm((a - ca) @ r.T + cb - b, axis=1)
+
+
+@pytest.mark.parametrize("version", ["1.3", "1.4"])
+def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path, version):
+    """``arkit2bvh motcap.json take.bvh`` as a user runs it (floor origin, 28 joints): in
+    Blender the 15 recorded joints lie on the recorded world positions after one rigid
+    alignment of the whole take."""
+    from motionconv_arkit.cli import main as arkit2bvh
+    from motionconv_arkit.synthetic import Performance
+    from motionconv_arkit.synthetic_takes import write_motcap
+
+    from ..plugins.arkit.test_recordings import RECORDED, first_of_each_frame, recorded_world
+
+    take_path = tmp_path / "motcap.json"
+    take = write_motcap(take_path, Performance(seed=0, hips_still=True, hinges=True), 20.0,
+                        version=version)
+    out = tmp_path / "take.bvh"
+    assert arkit2bvh([str(take_path), str(out)]) == 0
+    names, heads, fps = blender_bone_heads(out, tmp_path)
+    assert fps == 24
+    count = len(take.times) if take.frames is None else take.frames[-1] + 1
+    assert len(heads) >= count  # the importer's scene range may end one frame later
+    heads = heads[:count]
+    samples = np.arange(count) if take.frames is None else first_of_each_frame(take.frames,
+                                                                               count)
+    recorded = blender_axes(recorded_world(take_path)[samples])
+    ours = heads[:, [names.index(n) for n in RECORDED]]
+    err = rigid_fit_residuals(ours.reshape(-1, 3), recorded.reshape(-1, 3))
+    print(f"motcap {version}: median {np.median(err) * 1000:.4f} mm, p99 "
+          f"{np.percentile(err, 99) * 1000:.4f} mm, max {err.max() * 1000:.4f} mm")
+    assert np.median(err) < 1e-3 and np.percentile(err, 99) < 5e-3, \
+        f"median {np.median(err) * 1000:.3f} mm, p99 {np.percentile(err, 99) * 1000:.3f} mm"

@@ -34,6 +34,23 @@ def _capture_seed() -> bytes:
 
 CAPTURE_SEED = _capture_seed()
 
+
+def _take_seeds() -> dict[str, bytes]:
+    from motionconv_arkit.synthetic_takes import update_times, write_motcap, write_tmocap
+
+    perf = Performance(seed=0, hips_still=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        seeds = {}
+        for version in ("1.3", "1.4"):
+            write_motcap(Path(tmp) / "m.json", perf, 0.5, version=version)
+            seeds[version] = (Path(tmp) / "m.json").read_bytes()
+        write_tmocap(Path(tmp) / "t.tmocap", perf, update_times(0.1, start=perf.start))
+        seeds["tmocap"] = (Path(tmp) / "t.tmocap").read_bytes()
+        return seeds
+
+
+TAKE_SEEDS = _take_seeds()
+
 byte_edit = st.tuples(st.sampled_from(["delete", "duplicate", "replace", "truncate"]),
                       st.floats(0, 1), st.integers(1, 64), st.integers(0, 255))
 token_edit = st.tuples(st.sampled_from(["delete", "duplicate", "replace"]), st.floats(0, 1),
@@ -104,6 +121,18 @@ def test_mutated_json_capture_raises_only_motionconv_errors(byte_edits):
     text = CAPTURE_SEED.decode().splitlines()
     container = ('{"header": ' + text[0] + ', "frames": [' + ",".join(text[1:]) + "]}").encode()
     read_mutated(mutate(container, byte_edits, []), "m.json", "arkit")
+
+
+@SETTINGS
+@given(st.sampled_from(["1.3", "1.4"]), st.lists(byte_edit, min_size=1, max_size=4))
+def test_mutated_motcap_takes_raise_only_motionconv_errors(version, byte_edits):
+    read_mutated(mutate(TAKE_SEEDS[version], byte_edits, []), "motcap.json", "arkit")
+
+
+@SETTINGS
+@given(st.lists(byte_edit, min_size=1, max_size=4))
+def test_mutated_tmocap_takes_raise_only_motionconv_errors(byte_edits):
+    read_mutated(mutate(TAKE_SEEDS["tmocap"], byte_edits, []), "take.tmocap", "arkit")
 
 
 names = st.text(alphabet="abcXYZ019:._-左 ", min_size=1, max_size=10).filter(

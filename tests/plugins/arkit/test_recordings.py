@@ -177,6 +177,10 @@ def test_no_limb_spins_about_itself(tmp_path):
      "'frame' must hold one index per sample"),
     (json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[2]], [[1]]]}),
      "frame, sample 2: frame index 1 is less than the one before"),
+    (json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[1]], [[10 ** 15]]]}),
+     "frame, sample 2: frame index jumps from 1 to 1000000000000000"),
+    (json.dumps({"moto": [[[1, 2, 3]] * 17] * 2, "frame": [[[0]], [[1.5]]]}),
+     "frame, sample 1: a frame index must be one whole number"),
 ])
 def test_bad_takes_get_one_line_naming_the_sample_and_triplet(tmp_path, content, match, capsys):
     path = tmp_path / "motcap.json"
@@ -204,6 +208,8 @@ def test_a_truncated_take_names_the_sample_and_triplet_it_ends_in(tmp_path, perf
 
 # -- tyraX ------------------------------------------------------------------------------
 
+LAST_FRAME = 4 + 64 * 92  # bytes of one frame of a 91-joint take
+
 
 def test_tmocap_takes_convert_exactly(tmp_path):
     perf = Performance(seed=1)
@@ -224,6 +230,8 @@ def test_tmocap_takes_convert_exactly(tmp_path):
     (lambda d: d[:20] + (1000).to_bytes(4, "little") + d[24:], "says 1000 frames"),
     (lambda d: d[:-100], "ends after"),
     (lambda d: d[:20], "28-byte header"),
+    (lambda d: d[:-LAST_FRAME] + np.float32(1e9).tobytes() + d[-LAST_FRAME + 4:],
+     "timestamps span 1e\\+09 s"),
 ])
 def test_bad_tmocap_takes_are_refused_in_one_line(tmp_path, damage, match):
     perf = Performance(seed=1)
