@@ -36,17 +36,21 @@ bisection steps, never over frames.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import rotations as rot
+from .blocks import map_blocks
 from .model import Skeleton
 
 STRAIGHT_DEGREES = 3.0  # bends below this hold the bend plane of the last clearly bent frame
 CLEARLY_BENT_DEGREES = 15.0  # bends above this give the bend plane, in the natural sense
-_BISECTION_STEPS = 32
-_GRID = 13  # bend angles tried to find a chain's straightest shape
+_HALVINGS = 6  # bisection steps for a chain's bend, then regula falsi steps to float noise
+_SEARCH_STEPS = 5
+CHAIN_BLOCK = 4096  # frames per block of the bend search (cache-sized)
+_GRID = 10  # bend angles tried to find a chain's straightest shape
 
 
 @dataclass(frozen=True)
@@ -330,27 +334,9 @@ class _State:
         bend_axis -= np.einsum("fi,fi->f", bend_axis, rest_span)[:, None] * rest_span
         bend_axis = _unit(bend_axis)
         count = len(joints)
-        twist_each = rot.axis_angle_to_quat(rest_span, twist / count)
-
-        def per_joint(angle: np.ndarray) -> np.ndarray:
-            return rot.quat_multiply(rot.axis_angle_to_quat(bend_axis, angle / count),
-                                     twist_each)
-
-        def reach(angle: np.ndarray) -> np.ndarray:
-            return _powers_applied(per_joint(angle), segments).sum(axis=1)
-
-        grid = np.linspace(-0.5 * np.pi, np.pi, _GRID)
-        spans = np.stack([np.linalg.norm(reach(np.full(len(start), g)), axis=-1)
-                          for g in grid], axis=1)
-        straightest = grid[np.argmax(spans, axis=1)]
-        lo, hi = straightest.copy(), np.full(len(start), np.pi)
-        for _ in range(_BISECTION_STEPS):
-            mid = 0.5 * (lo + hi)
-            longer = np.linalg.norm(reach(mid), axis=-1) > wanted_length
-            lo = np.where(longer, mid, lo)
-            hi = np.where(longer, hi, mid)
-        angle = 0.5 * (lo + hi)
-        each = per_joint(angle)
+        angle = map_blocks(functools.partial(_bend_angle, count), segments, wanted_length,
+                           bend_axis, rest_span, twist, rows=CHAIN_BLOCK)
+        each = _per_joint(bend_axis, rest_span, angle, twist, count)
         moved = _powers_applied(each, segments)
         turn = _shortest_arc(moved.sum(axis=1), wanted_dir)
         reached = np.cumsum(rot.quat_apply(turn[:, None], moved), axis=1)
@@ -359,6 +345,46 @@ class _State:
             self.world_rot[k] = rot.quat_multiply(turn, rot.quat_multiply(power, rest_rot[i]))
             if i:
                 self.world_pos[k] = start + reached[:, i - 1]
+
+
+def _per_joint(bend_axis: np.ndarray, span: np.ndarray, angle: np.ndarray, twist: np.ndarray,
+               count: int) -> np.ndarray:
+    """The turn each chain joint adds: its share of the bend after its share of the twist."""
+    return rot.quat_multiply(rot.axis_angle_to_quat(bend_axis, angle / count),
+                             rot.axis_angle_to_quat(span, twist / count))
+
+
+def _bend_angle(count: int, segments: np.ndarray, wanted_length: np.ndarray,
+                bend_axis: np.ndarray, span: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """The bend (F,) that makes the chain's span the wanted length, between its straightest
+    shape (the longest span among a few bends) and the most bent."""
+    def reach(angle: np.ndarray) -> np.ndarray:
+        each = _per_joint(bend_axis, span, angle, twist, count)
+        return np.linalg.norm(_powers_applied(each, segments, sum_only=True), axis=-1)
+
+    grid = np.linspace(-0.5 * np.pi, np.pi, _GRID)
+    spans = np.stack([reach(np.full(len(twist), g)) for g in grid], axis=1)
+    best = np.argmax(spans, axis=1)
+    # Between the straightest shape and the most bent the span falls smoothly with the
+    # bend: halvings narrow the bracket, then regula falsi (Illinois) reaches float noise.
+    a, fa = grid[best], spans[np.arange(len(best)), best] - wanted_length
+    b, fb = np.full(len(twist), grid[-1]), spans[:, -1] - wanted_length
+    done = (fa <= 0) | (fb >= 0)  # too short even straight, or too long even most bent
+    result = np.where(fa <= 0, a, b)
+    for _ in range(_HALVINGS):  # first narrow the bracket, where the span is nearly linear
+        x = 0.5 * (a + b)
+        fx = reach(x) - wanted_length
+        longer = fx > 0
+        a, fa = np.where(longer, x, a), np.where(longer, fx, fa)
+        b, fb = np.where(longer, b, x), np.where(longer, fb, fx)
+    for _ in range(_SEARCH_STEPS):
+        gap = fb - fa  # a and b keep the root between them, either way round
+        x = np.where(gap != 0, b - fb * (b - a) / np.where(gap != 0, gap, 1.0), b)
+        fx = reach(x) - wanted_length
+        same = np.sign(fx) == np.sign(fb)
+        a, fa = np.where(same, a, b), np.where(same, 0.5 * fa, fb)
+        b, fb = x, fx
+    return np.where(done, result, b)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -403,11 +429,16 @@ def _power(q: np.ndarray, n: int) -> np.ndarray:
     return rot.axis_angle_to_quat(axis, n * angle)
 
 
-def _powers_applied(q: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """Segment i (F, k, 3) turned by ``q`` applied i + 1 times."""
+def _powers_applied(q: np.ndarray, segments: np.ndarray, sum_only: bool = False
+                    ) -> np.ndarray:
+    """Segment i (F, k, 3) turned by ``q`` applied i + 1 times (Rodrigues' formula about
+    q's axis), or just their sum (F, 3): the chain's span."""
     vector = _rotation_vector(q)
     angle = np.linalg.norm(vector, axis=-1)
     axis = vector / np.maximum(angle, 1e-300)[..., None]
-    times = np.arange(1, segments.shape[1] + 1)
-    powers = rot.axis_angle_to_quat(axis[:, None], angle[:, None] * times[None])
-    return rot.quat_apply(powers, segments)
+    turns = angle[:, None] * np.arange(1, segments.shape[1] + 1)  # (F, k)
+    cos, sin = np.cos(turns)[..., None], np.sin(turns)[..., None]
+    along = np.einsum("fi,fki->fk", axis, segments)[..., None] * axis[:, None]
+    across = np.cross(axis[:, None], segments)
+    turned = segments * cos + across * sin + along * (1.0 - cos)
+    return turned.sum(axis=1) if sum_only else turned
