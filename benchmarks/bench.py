@@ -81,7 +81,8 @@ def make_data(work: Path, long_take: bool) -> dict[str, Path]:
     from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
     files = {"bvh": work / "tiled_01_01.bvh", "numbers": work / "tiled_numbers.txt",
-             "capture": work / "sixty_seconds.jsonl", "long": work / "ten_minutes.jsonl"}
+             "capture": work / "sixty_seconds.jsonl", "long": work / "ten_minutes.jsonl",
+             "motcap": work / "ten_minutes_motcap.json"}
     if not files["bvh"].exists():
         text = (CORPUS / "cmu-cgspeed" / "01_01.bvh").read_text()
         head, motion = text.split("MOTION", 1)
@@ -95,6 +96,12 @@ def make_data(work: Path, long_take: bool) -> dict[str, Path]:
     if long_take and not files["long"].exists():
         write_capture(files["long"], Performance(seed=0),
                       timestamps(600.0, 60.0, jitter=0.002, drop_every=97))
+    if long_take and not files["motcap"].exists():
+        from motionconv_arkit.synthetic_takes import write_motcap
+
+        # Version 1.4 keeps every ~60 Hz update: 36,000 samples of 15 joint positions.
+        write_motcap(files["motcap"], Performance(seed=0, hips_still=True), 600.0,
+                     version="1.4")
     return files
 
 
@@ -212,6 +219,19 @@ def main() -> int:
         t_usd <= 0.5 * t_cbvh)
     row("GLB write of the capture vs its BVH write", t_glb, t_cbvh, "<= 0.25x",
         t_glb <= 0.25 * t_cbvh)
+
+    if not args.quick:
+        import orjson
+
+        take_mb = files["motcap"].stat().st_size / 2**20
+        t_orjson, t_take = best_side_by_side(
+            lambda: orjson.loads(files["motcap"].read_bytes()),
+            lambda: motionconv.convert(files["motcap"], out / "take.bvh", force=True,
+                                       read_options={"joints": "tracked"}),
+            repeat=min(args.repeat, 3))
+        rows.append((f"10-minute motcap 1.4 take ({take_mb:.0f} MB) to BVH vs orjson.loads",
+                     f"{t_take:.3f} s vs {t_orjson:.3f} s", f"{t_take / t_orjson:.1f}x",
+                     "(rotations solved from positions)"))
 
     memory: list[tuple[str, str, str, str]] = []
     sizes = {"bvh_read": bvh_mb, "arkit_read": cap_mb, "bvh_write": bvh_mb,

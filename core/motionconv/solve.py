@@ -47,10 +47,10 @@ from .model import Skeleton
 
 STRAIGHT_DEGREES = 3.0  # bends below this hold the bend plane of the last clearly bent frame
 CLEARLY_BENT_DEGREES = 15.0  # bends above this give the bend plane, in the natural sense
-_HALVINGS = 6  # bisection steps for a chain's bend, then regula falsi steps to float noise
+_HALVINGS = 5  # bisection steps for a chain's bend, then regula falsi steps to float noise
 _SEARCH_STEPS = 5
 CHAIN_BLOCK = 4096  # frames per block of the bend search (cache-sized)
-_GRID = 10  # bend angles tried to find a chain's straightest shape
+_GRID = 7  # bend angles tried to find a chain's straightest shape
 
 
 @dataclass(frozen=True)

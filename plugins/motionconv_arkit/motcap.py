@@ -73,9 +73,13 @@ def read_motcap(path: Path) -> Capture:
         values[:, :ANCHOR_ANGLES] *= POSITION_SCALE_14
         values[:, ANCHOR_ANGLES] *= ANGLE_SCALE_14
         times = _spread_times(frames)
+        update_rate = len(frames) * RATE / (frames[-1] + 1 - frames[0])
     else:
         times = np.arange(len(values)) / RATE
-    return _capture(path, version, values, times)
+        update_rate = RATE
+    capture = _capture(path, version, values, times)
+    capture.meta["capture_rate_hz"] = float(update_rate)  # the updates the app kept, per s
+    return capture
 
 
 def _parse(path: Path) -> Any:
