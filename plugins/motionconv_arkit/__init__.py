@@ -6,7 +6,8 @@ from motionconv import FormatSpec, Option, hookimpl
 
 READ_OPTIONS = (
     Option("fps", float, None, "resample onto exactly t0 + k/fps; default: the capture's "
-           "nominal rate (median interval snapped to 24, 25, 30, 50, 60 or 120)"),
+           "nominal rate (median interval snapped to 24, 25, 30, 50, 60 or 120; 24 for "
+           "motcap takes)"),
     Option("max_gap", float, 0.25, "seconds of missing or untracked frames to interpolate; "
            "longer gaps hold the last pose and are reported"),
     Option("origin", str, "floor", "floor: first frame's hips above the origin facing +Z, "
@@ -18,7 +19,8 @@ READ_OPTIONS = (
     Option("smooth_min_cutoff", float, 3.0, "One Euro cutoff at rest, Hz (lower: smoother)"),
     Option("smooth_beta", float, 10.0, "One Euro speed coefficient (higher: less lag)"),
     Option("scale_factor", str, "apply", "estimated_scale_factor: scale the bones by its "
-           "median, or ignore it", ("apply", "ignore")),
+           "median, or ignore it (our captures only: recorder apps do not store it)",
+           ("apply", "ignore")),
 )
 
 

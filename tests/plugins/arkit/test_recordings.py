@@ -104,6 +104,32 @@ def test_info_names_the_recorder_version_samples_rate_and_duration(tmp_path, per
     assert abs(data["duration_s"] - take.frames[-1] / 24) < 1e-9
 
 
+def test_reader_options_apply_to_takes(tmp_path):
+    perf = Performance(seed=0, hips_still=True, amplitude=0.4)
+    path = tmp_path / "motcap.json"
+    take = write_motcap(path, perf, 6.0, version="1.4", broken_angles=(60, 61, 62, 63))
+    names = [builtin().names.index(n) for n in RECORDED]
+    sixty = motionconv.read(path, origin="world", fps=60, joints="tracked")
+    last = take.frames[-1]
+    shared = int((take.frames == last).sum())  # the last index's samples fill its 1/24 s
+    assert sixty.fps == 60
+    assert sixty.frame_count == int((last + (shared - 1) / shared) / 24 * 60 + 1e-3) + 1
+    grid = take.times[0] + np.arange(sixty.frame_count) / 60
+    err = np.linalg.norm(positions_of(sixty, RECORDED) - perf.world_positions(grid)[:, names],
+                         axis=-1)
+    assert np.median(err) < 0.01  # between samples, within the 1/60 s the times are known to
+    smooth = motionconv.read(path, origin="world", smooth=True, joints="tracked")
+    plain = motionconv.read(path, origin="world", joints="tracked")
+    shake = [np.abs(np.diff(positions_of(m, RECORDED), 2, axis=0)).mean() for m in (smooth,
+                                                                                  plain)]
+    assert shake[0] < shake[1]
+    with pytest.warns(MotionConvWarning, match="longer than max_gap=0.01 s held"):
+        motionconv.read(path, origin="world", max_gap=0.01)
+    floor = motionconv.read(path, joints="tracked")
+    assert abs(positions_of(floor, RECORDED)[0, :, 1].min()) > 0.01  # moved onto the floor
+    assert np.abs(positions_of(floor, RECORDED) - positions_of(plain, RECORDED)).max() > 0.1
+
+
 def test_the_euler_branch_changes_of_a_turning_body_never_show(tmp_path, perf):
     path = tmp_path / "motcap.json"
     write_motcap(path, perf, 6.0, version="1.3")
