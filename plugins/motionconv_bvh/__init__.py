@@ -32,6 +32,8 @@ WRITE_OPTIONS = (
     Option("keep_partial_rotations", bool, False, "write a BVH source's 1- and 2-axis "
            "rotation channel lists as they are (Blender's importer cannot read them; by "
            "default they become 3 axes)"),
+    Option("safe_names", bool, False, "replace ': . / [ ]' and spaces in joint names with "
+           "'_' (three.js cannot animate joints named like mixamorig:Hips)"),
 )
 
 

@@ -1,14 +1,16 @@
 """Write the neutral model as BVH.
 
 BVH needs rest orientations that are identity; a skeleton whose rest rotations are not
-is rebased first (world positions unchanged). Position channels are written absolute
-(they include the OFFSET), as Blender's importer and most tools read them. Euler angles
+is rebased first (world positions unchanged). A joint with position channels has OFFSET 0
+and channels that hold its whole translation: Blender's importer reads channels as
+absolute and three.js adds them to the OFFSET, and with a zero OFFSET both agree. Euler angles
 are continuous across frames, and the frame time carries enough digits that the frame
 rate reads back exactly.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +41,25 @@ def frame_time_text(fps: float) -> str:
     return repr(t)
 
 
+_UNBINDABLE = re.compile(r"[\s\[\].:/]")  # three.js cannot bind tracks to these
+
+
+def web_safe_names(names: list[str]) -> list[str]:
+    """Names three.js can bind animation tracks to: ``[ ] . : /`` and white space become
+    ``_`` (``mixamorig:Hips`` -> ``mixamorig_Hips``), kept unique with a number."""
+    out: list[str] = []
+    taken: set[str] = set()
+    for name in names:
+        safe = _UNBINDABLE.sub("_", name)
+        candidate, n = safe, 1
+        while candidate in taken:
+            n += 1
+            candidate = f"{safe}_{n}"
+        taken.add(candidate)
+        out.append(candidate)
+    return out
+
+
 def _rotation_channels(order: str) -> list[str]:
     return [f"{axis}rotation" for axis in order]
 
@@ -65,7 +86,13 @@ def plan_channels(motion: Motion, rotation_order: str | None, positions: str,
         is_root = sk.parents[j] < 0
         layout = layouts.get(name) if layouts else None
         if layout is not None:
-            plans.append(_repair_layout(motion, j, layout, moves[j], keep_partial_rotations))
+            plan = _repair_layout(motion, j, layout, moves[j], keep_partial_rotations)
+            if any(c.endswith("position") for c in plan):
+                # Written with OFFSET 0 (see _hierarchy_text): a still non-root joint needs
+                # no position channels, and a moving one (or a root) needs all three.
+                rotations = [c for c in plan if c.endswith("rotation")]
+                plan = rotations if not (is_root or moves[j]) else _FULL_POSITION + rotations
+            plans.append(plan)
             continue
         wants_position = is_root or (positions in ("auto", "moving") and moves[j])
         if not wants_position and moves[j]:
@@ -120,28 +147,9 @@ def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool,
     return out
 
 
-def _zero_offset_roots(motion: Motion, plans: list[list[str]]) -> set[int]:
-    """Roots whose OFFSET is written as 0 0 0: those whose first frame sits (nearly) at the
-    origin while their rest offset does not, which readers guessing absolute vs additive
-    position channels from frame 0 would take for additive. Positions are unchanged
-    (the channels are absolute); only the file's rest pose puts that root at the origin."""
-    sk = motion.skeleton
-    out = set()
-    if motion.frame_count == 0:
-        return out
-    for r in sk.roots:
-        if not any(c.endswith("position") for c in plans[r]):
-            continue
-        rest = float(np.linalg.norm(sk.rest_translations[r]))
-        if rest > 0 and np.linalg.norm(motion.translations[0, r]) <= 0.02 * rest:
-            out.add(r)
-    return out
-
-
 def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precision: int,
                     names: list[str]) -> str:
     sk = motion.skeleton
-    zero_offset = _zero_offset_roots(motion, plans)
     fmt = f"{{:.{precision}f}}"
 
     def vec(v: np.ndarray) -> str:
@@ -166,7 +174,11 @@ def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precis
         keyword = "ROOT" if sk.parents[j] < 0 else "JOINT"
         lines.append(f"{pad}{keyword} {names[j]}")
         lines.append(f"{pad}{{")
-        offset = np.zeros(3) if j in zero_offset else sk.rest_translations[j]
+        # A joint with position channels gets OFFSET 0 0 0: Blender's importer takes the
+        # channels as the joint's whole translation, three.js adds them to the OFFSET, and
+        # only a zero OFFSET reads the same in both (the channels hold the translation).
+        has_position = any(c.endswith("position") for c in plans[j])
+        offset = np.zeros(3) if has_position else sk.rest_translations[j]
         lines.append(f"{pad}\tOFFSET {vec(offset)}")
         plan = plans[j]
         lines.append(f"{pad}\tCHANNELS {len(plan)}" + "".join(" " + c for c in plan))
@@ -264,7 +276,8 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
 
 def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
               rotation_order: str | None = None, positions: str = "auto",
-              precision: int | None = None, keep_partial_rotations: bool = False) -> None:
+              precision: int | None = None, keep_partial_rotations: bool = False,
+              safe_names: bool = False) -> None:
     """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
     if precision is not None and (precision < 0 or precision > 17):
         raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
@@ -289,6 +302,8 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
     plans = plan_channels(motion, rotation_order, positions, keep_partial_rotations)
     renamed = motion.meta.get("original_names") or {}
     names = [renamed.get(n, n) for n in motion.skeleton.names]
+    if safe_names:
+        names = web_safe_names(names)
     for n in names:
         if "\n" in n or not n.strip():
             raise WriteError(path, f"joint name {n!r} cannot be written to BVH")

@@ -143,7 +143,7 @@ def test_motion2bvh_console_script_with_flags(tmp_path, corpus):
                          capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     text = out.read_text()
-    assert "Zrotation Yrotation Xrotation" in text and "OFFSET 0.00000000 1.03511000" in text
+    assert "Zrotation Yrotation Xrotation" in text and "OFFSET -0.10781300 -0.03445210" in text
     assert_same_positions(motionconv.read(src), motionconv.read(out, units="m"))
 
 

@@ -81,12 +81,20 @@ def expected_layouts(motion):
     """The source layout, as written: unknown channels gone, 1- and 2-axis rotation lists
     completed to three axes (Blender cannot import them)."""
     out = {}
+    sk = motion.skeleton
     for name, layout in motion.meta["bvh_channels"].items():
         known = [c for c in layout if "scale" not in c.lower()]
         axes = "".join(c[0] for c in known if c.endswith("rotation"))
         if 0 < len(axes) < 3:
             full = axes + "".join(a for a in "XYZ" if a not in axes)
             known = [c for c in known if c.endswith("position")] + [f"{a}rotation" for a in full]
+        rotations = [c for c in known if c.endswith("rotation")]
+        if len(rotations) < len(known):  # position channels: all three, or none if still
+            j = sk.index(name)
+            still = np.abs(motion.translations[:, j] - sk.rest_translations[j]).max(
+                initial=0.0) < 1e-9 * ops.skeleton_height(sk)
+            known = rotations if still and sk.parents[j] >= 0 else \
+                ["Xposition", "Yposition", "Zposition"] + rotations
         out[name] = known
     return out
 

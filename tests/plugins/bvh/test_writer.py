@@ -102,7 +102,9 @@ def test_units_option_writes_centimetres(tmp_path):
 def test_source_units_are_the_default(tmp_path, corpus):
     motion = motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh")
     motionconv.write(motion, tmp_path / "w.bvh")
-    assert "OFFSET 0.000000 103.511000 0.000000" in (tmp_path / "w.bvh").read_text()
+    text = (tmp_path / "w.bvh").read_text()
+    assert "OFFSET 0.000000 0.000000 0.000000" in text  # the root: its channels hold it
+    assert "OFFSET -10.781300 -3.445210 -0.550249" in text  # centimetres, as the source
 
 
 def test_precision_option(tmp_path):

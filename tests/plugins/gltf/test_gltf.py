@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import struct
 import subprocess
 from pathlib import Path
@@ -16,23 +14,16 @@ import motionconv
 from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
+from ...clients import NODE_DIR, require
 from ...conftest import corpus_files
 from ...helpers import assert_read_error, assert_same_positions, with_growing_scales
 
 pygltflib = pytest.importorskip("pygltflib")
 
-VALIDATOR = Path(__file__).with_name("validator")
-NODE = shutil.which("node")
-
-
 def validate(paths: list[Path]) -> list[dict]:
     """Khronos glTF-Validator reports, one per file (one Node.js run for all)."""
-    if not NODE or not (VALIDATOR / "node_modules" / "gltf-validator").is_dir():
-        if os.environ.get("CI"):
-            pytest.fail("the glTF validator is not installed (npm ci --prefix "
-                        "tests/plugins/gltf/validator)")
-        pytest.skip("glTF validator not installed: npm ci --prefix tests/plugins/gltf/validator")
-    out = subprocess.run([NODE, str(VALIDATOR / "validate.mjs"), *map(str, paths)],
+    node = require("gltf-validator")
+    out = subprocess.run([node, str(NODE_DIR / "validate.mjs"), *map(str, paths)],
                          capture_output=True, text=True, check=True, timeout=300)
     return json.loads(out.stdout)
 

@@ -1,0 +1,50 @@
+// Play a BVH or glTF file in three.js (BVHLoader / GLTFLoader, AnimationMixer) and print
+// every joint's world position at every frame, as JSON:
+//   {"names": [...], "fps": F, "positions": [[[x, y, z], ...joints], ...frames]}
+// Usage: node positions.mjs FILE [FPS]   (FPS: the frame rate to sample a glTF clip at)
+import { readFile } from "node:fs/promises";
+import path from "node:path";
+import * as THREE from "three";
+import { BVHLoader } from "three/examples/jsm/loaders/BVHLoader.js";
+import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
+
+const [file, fpsArg] = process.argv.slice(2);
+const data = await readFile(file);
+let root, bones, clip, fps;
+
+if (file.toLowerCase().endsWith(".bvh")) {
+  const result = new BVHLoader().parse(data.toString("utf8"));
+  bones = result.skeleton.bones;
+  root = new THREE.Group();
+  root.add(bones[0]);
+  clip = result.clip;
+  const frameTime = Number(/Frame Time:\s*([-+0-9.eE]+)/i.exec(data.toString("utf8"))[1]);
+  fps = 1 / frameTime;
+} else {
+  const buffer = data.buffer.slice(data.byteOffset, data.byteOffset + data.byteLength);
+  const gltf = await new Promise((resolve, reject) =>
+    new GLTFLoader().parse(buffer, path.dirname(path.resolve(file)) + "/", resolve, reject));
+  root = gltf.scene;
+  bones = [];
+  root.traverse((o) => { if (o.isBone) bones.push(o); });
+  if (!bones.length) root.traverse((o) => { if (o !== root && !o.isMesh) bones.push(o); });
+  clip = gltf.animations[0];
+  fps = Number(fpsArg);
+}
+
+const mixer = new THREE.AnimationMixer(root);
+if (clip) {
+  const action = mixer.clipAction(clip);
+  action.setLoop(THREE.LoopOnce);  // the last frame is the clip's end, not its start again
+  action.clampWhenFinished = true;
+  action.play();
+}
+const frames = clip ? Math.round(clip.duration * fps) + 1 : 1;
+const positions = [];
+const v = new THREE.Vector3();
+for (let i = 0; i < frames; i++) {
+  mixer.setTime(i / fps);
+  root.updateMatrixWorld(true);
+  positions.push(bones.map((b) => b.getWorldPosition(v).toArray()));
+}
+process.stdout.write(JSON.stringify({ names: bones.map((b) => b.name), fps, positions }));
