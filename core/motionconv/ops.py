@@ -232,13 +232,22 @@ def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
         rest_translations=rest_pos, rest_rotations=rest_rot,
         tip_parents=np.array(tip_parents, dtype=np.int64),
         tip_offsets=np.array(tip_offsets, dtype=np.float64).reshape(-1, 3))
-    meta = dict(motion.meta)
-    if "bvh_channels" in meta:
-        meta["bvh_channels"] = [meta["bvh_channels"][i] for i in idx]
+    meta = _per_joint_meta(motion.meta, sk.names, skeleton.names)
     return motion.replace(
         skeleton=skeleton, rotations=loc_rot, translations=loc_pos,
         scales=None if motion.scales is None else motion.scales[:, idx],
         valid=None if motion.valid is None else motion.valid[:, idx], meta=meta)
+
+
+def _per_joint_meta(meta: dict, names: tuple[str, ...], kept: tuple[str, ...]) -> dict:
+    """``meta`` with every per-joint entry (a dict keyed by joint names) cut to the kept
+    joints, whichever format put it there."""
+    all_names, keep = set(names), set(kept)
+    out = dict(meta)
+    for key, value in meta.items():
+        if isinstance(value, dict) and value and set(value) <= all_names:
+            out[key] = {n: v for n, v in value.items() if n in keep}
+    return out
 
 
 def depth_first_order(skeleton: Skeleton) -> np.ndarray:

@@ -206,3 +206,17 @@ def test_with_unit_rotations_fills_defaults_and_rejects_unknown_fields():
     with pytest.raises(TypeError, match="fps"):
         Motion.with_unit_rotations(skeleton=sk, rotations=fields["rotations"],
                                    translations=fields["translations"])
+
+
+def test_subset_of_a_motion_read_from_bvh_keeps_its_channel_layouts(corpus, tmp_path):
+    import motionconv
+
+    motion = motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh")
+    legs = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot"]
+    part = ops.subset(motion, legs)
+    assert list(part.meta["bvh_channels"]) == legs
+    motionconv.write(part, tmp_path / "legs.bvh")
+    back = motionconv.read(tmp_path / "legs.bvh", units="cm")  # as written: the source unit
+    assert back.skeleton.names == tuple(legs)
+    full = ops.forward_kinematics(motion)[0][:, [motion.skeleton.index(n) for n in legs]]
+    assert np.abs(ops.forward_kinematics(back)[0] - full).max() < 1e-6
