@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .errors import MotionConvError, MotionConvWarning, OptionError
+from .errors import MotionConvError, MotionConvWarning, OptionError, WriteError
 
 PROG = "motionconv"
 
@@ -207,6 +207,8 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     from .preview import preview
 
     src, out = Path(args.input), Path(args.output)
+    if out.suffix.lower() not in (".png", ".gif", ".mp4"):  # before reading the input
+        raise WriteError(out, "a preview must end in .png, .gif or .mp4")
     check_output(out, force=args.force, inputs=(src,))
     motion = read(src, args.from_format, **_parse_pairs(args.read_option, "-r"))
     with atomic_path(out) as tmp:

@@ -63,6 +63,7 @@ class WriteError(MotionConvError):
 
     def __init__(self, path: os.PathLike | str | None, message: str) -> None:
         self.path = None if path is None else str(path)
+        self.detail = message
         super().__init__(f"{path}: {message}" if path is not None else message)
 
 

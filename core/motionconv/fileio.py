@@ -47,6 +47,12 @@ def atomic_path(path: Path) -> Iterator[Path]:
         yield tmp
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
         os.replace(tmp, path)
+    except WriteError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if exc.path == str(tmp):  # name the output the user asked for, not our temporary
+            raise WriteError(path, exc.detail) from exc
+        raise
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()

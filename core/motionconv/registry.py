@@ -190,9 +190,18 @@ class Registry:
                                  f"name it with --from", [f.name for f in readers])
 
     def for_writing(self, path: os.PathLike | str, name: str | None = None) -> FormatSpec:
-        """The format to write ``path`` in: explicit name, else extension."""
+        """The format to write ``path`` in: explicit name, else extension. A named format
+        refuses a path whose extension is another's (BVH text in a ``.glb``)."""
         if name:
-            return self._require(self.get(name), "write", path)
+            spec = self._require(self.get(name), "write", path)
+            suffix = Path(path).suffix
+            if suffix and not spec.matches_extension(path):
+                from .errors import WriteError
+
+                raise WriteError(path, f"the {spec.name} format writes "
+                                 f"{' or '.join(spec.extensions)} files, not {suffix}; "
+                                 f"change the extension or the format")
+            return spec
         writers = sorted((f for f in self.all() if f.can_write and f.matches_extension(path)),
                          key=lambda f: -f.matches_extension(path))
         if writers:

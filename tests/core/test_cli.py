@@ -150,3 +150,37 @@ def test_motion2bvh_console_script_with_flags(tmp_path, corpus):
 def test_library_errors_are_exceptions_not_exits(tmp_path):
     with pytest.raises(motionconv.ReadError):
         motionconv.read(tmp_path / "missing.bvh")
+
+
+@pytest.mark.parametrize("argv", [
+    ["motion2bvh", "IN", "OUT/out.glb"],
+    ["motionconv", "convert", "IN", "OUT/x.glb", "--to", "bvh"],
+    ["motion2gltf", "IN", "OUT/out.usda"],
+    ["motion2usd", "IN", "OUT/out.bvh"],
+])
+def test_a_writer_refuses_an_extension_not_its_own_before_reading(tmp_path, argv, capsys):
+    from motionconv_bvh.cli import main as motion2bvh
+    from motionconv_gltf.cli import main as motion2gltf
+    from motionconv_usd.cli import main as motion2usd
+
+    scripts = {"motion2bvh": motion2bvh, "motionconv": main, "motion2gltf": motion2gltf,
+               "motion2usd": motion2usd}
+    missing = tmp_path / "never-read.bvh"  # refused before the input is even looked at
+    args = [a.replace("IN", str(missing)).replace("OUT", str(tmp_path)) for a in argv[1:]]
+    assert scripts[argv[0]](args) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and args[-1 if argv[0] != "motionconv" else 2] in err[0]
+    assert "not ." in err[0] and "never-read" not in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_errors_name_the_output_not_the_temporary_file(tmp_path, corpus, capsys):
+    src = corpus / "bvh-toolbox" / "walk01.bvh"
+    out = tmp_path / "take.png"
+    assert main(["preview", str(src), "-o", str(out), "--size", "10x10"]) == 1
+    err = capsys.readouterr().err
+    assert f"{out}: preview size must be at least" in err and ".tmp" not in err
+    with pytest.raises(motionconv.WriteError) as caught:
+        motionconv.write(motionconv.read(src), tmp_path / "w.bvh", precision=99)
+    assert caught.value.path == str(tmp_path / "w.bvh") and ".tmp" not in str(caught.value)
+    assert list(tmp_path.iterdir()) == []
