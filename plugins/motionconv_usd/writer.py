@@ -9,6 +9,8 @@ Arrays reach USD through ``Vt.*Array.FromNumpy`` inside one ``Sdf.ChangeBlock``.
 
 from __future__ import annotations
 
+import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -177,17 +179,64 @@ def write_usd(motion: Motion, path: Path, *, units: str = "m", mesh: str = "auto
     stage = build_stage(motion, units=units, mesh=with_mesh, root_name=ROOT_NAME)
     layer = stage.GetRootLayer()
     if suffix != ".usdz":
-        if not layer.Export(str(path), args={"format": "usda" if suffix == ".usda" else "usdc"}):
-            raise WriteError(path, "usd-core could not write the layer")
+        _usd_write(path, "could not write the layer", layer.Export, str(path),
+                   args={"format": "usda" if suffix == ".usda" else "usdc"})
         return
     from pxr import UsdUtils
 
     tmpdir = Path(tempfile.mkdtemp(prefix="motionconv-usdz-"))
     try:
         inner = tmpdir / f"{ROOT_NAME}.usdc"
-        if not layer.Export(str(inner)):
-            raise WriteError(path, "usd-core could not write the package's layer")
-        if not UsdUtils.CreateNewARKitUsdzPackage(str(inner), str(path)):
-            raise WriteError(path, "usd-core could not create the .usdz package")
+        _usd_write(path, "could not write the package's layer", layer.Export, str(inner))
+        _usd_write(path, "could not create the .usdz package",
+                   UsdUtils.CreateNewARKitUsdzPackage, str(inner), str(path))
+        _check_package(path, inner)
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
+
+
+def _check_package(path: Path, inner: Path) -> None:
+    """usd-core reports success on a .usdz cut short by a full disk: check that the package
+    is a whole zip holding the whole layer, else name the operating system's reason."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as package:
+            sizes = [info.file_size for info in package.infolist()]
+    except (zipfile.BadZipFile, OSError):
+        sizes = []
+    if inner.stat().st_size not in sizes:
+        raise WriteError(path, f"cannot write: {_os_reason(path.parent)}")
+
+
+def _os_reason(folder: Path) -> str:
+    """Why the folder takes no more data (a probe write), for a library that does not say."""
+    try:
+        with tempfile.TemporaryFile(dir=folder) as probe:
+            probe.write(b"\0" * (1 << 20))
+            probe.flush()
+            os.fsync(probe.fileno())
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return "the package came out incomplete"
+
+
+_OS_REASON = re.compile(r"Error occurred writing file: ([^'\n]+)")
+
+
+def _usd_write(path: Path, what: str, call, *args, **kwargs) -> None:
+    """Run a usd-core write; a failure becomes one line naming the output and the
+    operating system's reason (usd-core raises thousands of lines on a full disk)."""
+    from pxr import Tf
+
+    try:
+        ok = call(*args, **kwargs)
+    except Tf.ErrorException as exc:
+        text = str(exc)
+        found = _OS_REASON.search(text)
+        reason = found.group(1).strip() if found else \
+            next((ln.split(" : ", 1)[-1].strip(" '") for ln in text.splitlines() if ln.strip()),
+                 "usd-core error")
+        raise WriteError(path, f"cannot write: {reason}") from None
+    if not ok:
+        raise WriteError(path, f"usd-core {what}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 import zipfile
 
 import numpy as np
@@ -251,3 +252,28 @@ def test_animated_scales_are_time_sampled_and_read_back(tmp_path, arkit_motion):
     assert back.scales is not None
     np.testing.assert_allclose(back.scales, grow, atol=2e-3)  # stored as half floats
     assert validation_errors(out) == []
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 64 kB tmpfs: writes of a real take fill it."""
+    folder = tmp_path / "tiny"
+    folder.mkdir()
+    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)],
+                           capture_output=True)
+    if mount.returncode:
+        pytest.skip("cannot mount a tmpfs here (needs root)")
+    yield folder
+    subprocess.run(["umount", str(folder)], check=False)
+
+
+@pytest.mark.parametrize("ext", [".usdc", ".usda", ".usdz"])
+def test_a_full_disk_is_one_line_naming_the_output_and_leaves_nothing(full_disk, corpus, ext,
+                                                                      capsys):
+    from motionconv.cli import main
+
+    out = full_disk / f"take{ext}"
+    assert main(["convert", str(corpus / "cmu-cgspeed" / "01_01.bvh"), str(out), "-q"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"motionconv: error: {out}: cannot write: No space left on device"]
+    assert list(full_disk.iterdir()) == []
