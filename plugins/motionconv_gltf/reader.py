@@ -8,8 +8,10 @@ are sampled at their keyframe values (tangents dropped), with a warning.
 from __future__ import annotations
 
 import base64
-from pathlib import Path
+import binascii
+from pathlib import Path, PureWindowsPath
 from typing import Any
+from urllib.parse import unquote
 
 import numpy as np
 
@@ -47,13 +49,38 @@ def _buffers(gltf, path: Path) -> list[bytes]:
                 raise ReadError(path, f"buffer {i} has no data", field=f"buffers[{i}]")
             out.append(bytes(blob))
         elif uri.startswith("data:"):
-            out.append(base64.b64decode(uri.split(",", 1)[1]))
+            head, comma, data = uri.partition(",")
+            try:
+                if not comma:
+                    raise ValueError("no comma")
+                out.append(base64.b64decode(data, validate=True) if head.endswith(";base64")
+                           else unquote(data).encode("latin-1"))
+            except (ValueError, binascii.Error, UnicodeEncodeError):
+                raise ReadError(path, "a data: URI that does not decode",
+                                field=f"buffers[{i}].uri") from None
         else:
-            ext = path.parent / uri
-            if not ext.exists():
-                raise ReadError(path, f"buffer file {uri!r} is missing", field=f"buffers[{i}]")
-            out.append(ext.read_bytes())
+            out.append(_buffer_file(path, uri, i))
     return out
+
+
+def _buffer_file(path: Path, uri: str, i: int) -> bytes:
+    """A buffer file beside the glTF: never an absolute path, a URL or a path that leaves
+    the file's folder (``/etc/passwd``, ``../x.bin``), never a special file."""
+    rel = unquote(uri)
+    field = f"buffers[{i}].uri"
+    if "://" in rel or rel.startswith(("/", "\\")) or PureWindowsPath(rel).drive:
+        raise ReadError(path, f"buffer URI {uri!r} is an absolute path or URL; only files in "
+                        f"the glTF's own folder are read", field=field)
+    folder = path.parent.resolve()
+    target = (folder / rel).resolve()
+    if folder not in target.parents:
+        raise ReadError(path, f"buffer URI {uri!r} leaves the glTF's folder; only files in it "
+                        f"are read", field=field)
+    if not target.exists():
+        raise ReadError(path, f"buffer file {uri!r} is missing", field=field)
+    if not target.is_file():
+        raise ReadError(path, f"buffer {uri!r} is not a regular file", field=field)
+    return target.read_bytes()
 
 
 def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:

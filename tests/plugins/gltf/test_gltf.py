@@ -232,3 +232,41 @@ def test_animated_scales_and_moving_joints_get_their_own_tracks(tmp_path, arkit_
     moving = np.flatnonzero(ops.translation_deviation(motion) > 1e-7)
     assert sorted(n for n, p in paths if p == "translation") == moving.tolist()
     assert len([p for _, p in paths if p == "scale"]) == joints
+
+
+@pytest.mark.parametrize("uri, match", [
+    ("/etc/passwd", "absolute path or URL"),
+    ("/dev/zero", "absolute path or URL"),
+    ("../outside.bin", "leaves the glTF's folder"),
+    ("sub/../../outside.bin", "leaves the glTF's folder"),
+    ("file:///etc/passwd", "absolute path or URL"),
+    ("C:%5Cx.bin", "absolute path or URL"),
+    ("data:application/octet-stream;base64", "data: URI that does not decode"),
+    ("data:application/octet-stream;base64,@@@", "data: URI that does not decode"),
+])
+def test_buffer_uris_outside_the_folder_are_refused(tmp_path, arkit_motion, uri, match):
+    folder = tmp_path / "take"
+    folder.mkdir()
+    out = folder / "t.gltf"
+    motionconv.write(arkit_motion, out)
+    (tmp_path / "outside.bin").write_bytes((folder / "t.bin").read_bytes())
+    doc = json.loads(out.read_text())
+    doc["buffers"][0]["uri"] = uri
+    out.write_text(json.dumps(doc))
+    with pytest.raises(motionconv.ReadError, match=match) as caught:
+        motionconv.read(out)
+    assert "buffers[0].uri" in str(caught.value)
+
+
+def test_buffer_files_in_the_folder_and_data_uris_stay_fine(tmp_path, arkit_motion):
+    out = tmp_path / "t.gltf"
+    motionconv.write(arkit_motion, out)
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "t.bin").rename(tmp_path / "sub" / "my data.bin")
+    doc = json.loads(out.read_text())
+    doc["buffers"][0]["uri"] = "sub/my%20data.bin"
+    out.write_text(json.dumps(doc))
+    assert_same_positions(arkit_motion, motionconv.read(out), rel=1e-5)
+    embedded = tmp_path / "e.gltf"
+    motionconv.write(arkit_motion, embedded, embed=True)
+    assert_same_positions(arkit_motion, motionconv.read(embedded), rel=1e-5)
