@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from motionconv import FormatSpec, Option, hookimpl
 
+from .smoothing import SMOOTH_BETA, SMOOTH_MIN_CUTOFF_HZ
+
 READ_OPTIONS = (
     Option("fps", float, None, "resample onto exactly t0 + k/fps; default: the capture's "
            "nominal rate (median interval snapped to 24, 25, 30, 50, 60 or 120; 24 for "
@@ -16,8 +18,9 @@ READ_OPTIONS = (
     Option("joints", str, "all", "all 91 joints, body (no fingers or face), or the 28 "
            "tracked joints ARKit solves", ("all", "body", "tracked")),
     Option("smooth", bool, False, "One Euro filter on rotations and root position"),
-    Option("smooth_min_cutoff", float, 3.0, "One Euro cutoff at rest, Hz (lower: smoother)"),
-    Option("smooth_beta", float, 10.0, "One Euro speed coefficient (higher: less lag)"),
+    Option("smooth_min_cutoff", float, SMOOTH_MIN_CUTOFF_HZ,
+           "One Euro cutoff at rest, Hz (lower: smoother)"),
+    Option("smooth_beta", float, SMOOTH_BETA, "One Euro speed coefficient (higher: less lag)"),
     Option("scale_factor", str, "apply", "estimated_scale_factor: scale the bones by its "
            "median, or ignore it (our captures only: recorder apps do not store it)",
            ("apply", "ignore")),

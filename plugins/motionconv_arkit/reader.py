@@ -12,12 +12,13 @@ from .capture import read_capture
 from .convert import capture_to_motion
 from .motcap import read_motcap
 from .motcap import sniff as is_motcap
+from .smoothing import SMOOTH_BETA, SMOOTH_MIN_CUTOFF_HZ
 from .tmocap import MAGIC, read_tmocap
 
 
 def read_arkit(path: Path, *, fps: float | None = None, max_gap: float = 0.25,
                origin: str = "floor", joints: str = "all", smooth: bool = False,
-               smooth_min_cutoff: float = 3.0, smooth_beta: float = 10.0,
+               smooth_min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ, smooth_beta: float = SMOOTH_BETA,
                scale_factor: str = "apply") -> Motion:
     """Read ``path``; see the plugin's option help for each option."""
     if max_gap < 0:

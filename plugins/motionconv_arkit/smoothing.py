@@ -38,7 +38,12 @@ def one_euro(x: np.ndarray, rate: float, min_cutoff: float = 1.0, beta: float = 
     return out
 
 
-def smooth_motion(motion: Motion, min_cutoff: float = 1.0, beta: float = 0.3) -> Motion:
+SMOOTH_MIN_CUTOFF_HZ = 3.0  # the One Euro filter's cutoff at rest (the option's default)
+SMOOTH_BETA = 10.0  # how fast the cutoff opens with speed (the option's default)
+
+
+def smooth_motion(motion: Motion, min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ,
+                  beta: float = SMOOTH_BETA) -> Motion:
     """Smooth every joint's rotation and the roots' positions."""
     q = rot.make_quaternions_continuous(motion.rotations)
     q = rot.normalize(one_euro(q, motion.fps, min_cutoff, beta))

@@ -323,3 +323,13 @@ def test_a_json_capture_is_recognised_by_content(tmp_path, perf):
     other.write_text('{"hello": "world"}')
     with pytest.raises(motionconv.UnknownFormatError):
         motionconv.read(other)
+
+
+def test_smoothing_has_one_set_of_defaults(tmp_path, perf):
+    from motionconv_arkit.smoothing import smooth_motion
+
+    capture = write_capture(tmp_path / "c.jsonl", perf, timestamps(1.0, 60.0),
+                            rotation_noise=0.02)
+    by_option = motionconv.read(capture, smooth=True)
+    by_function = smooth_motion(motionconv.read(capture))
+    assert np.abs(world_positions(by_option) - world_positions(by_function)).max() < 1e-12
