@@ -7,8 +7,9 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .errors import MotionConvError, ReadError, WriteError
+from .errors import MotionConvError, ReadError, WriteError, warn
 from .fileio import atomic_path, check_output
+from .losses import losses
 from .model import Motion
 from .plugins import registry
 from .registry import FormatSpec
@@ -49,6 +50,9 @@ def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
     spec = registry().for_writing(path, format)
     opts = spec.check_options(options, "write")
     check_output(path, force=force, inputs=tuple(Path(p) for p in inputs))
+    lost = losses(motion, spec.cannot_hold)
+    if lost:
+        warn(f"{spec.name} cannot hold {'; '.join(lost)}: not written", path)
     try:
         writer = spec.load_writer()
     except ImportError as exc:

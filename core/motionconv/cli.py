@@ -118,10 +118,13 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
 def describe(motion: Any, fmt: str) -> dict[str, Any]:
     """What ``info`` shows, as plain data."""
+    from . import ops
+
     sk = motion.skeleton
     meta = {k: v for k, v in motion.meta.items() if k not in ("bvh_channels", "source_path")}
     return {
         "format": fmt,
+        "height_m": round(ops.standing_height(sk), 4),
         "joints": sk.joint_count,
         "frames": motion.frame_count,
         "fps": motion.fps,
@@ -152,7 +155,8 @@ def _cmd_info(args: argparse.Namespace) -> int:
         print(json.dumps(data, indent=2, default=str))
         return 0
     print(f"file:      {args.files[0]}")
-    for key in ("format", "joints", "frames", "fps", "duration_s", "units", "tips"):
+    for key in ("format", "joints", "frames", "fps", "duration_s", "height_m", "units",
+                "tips"):
         value = data[key]
         print(f"{key + ':':<10} {value:g}" if isinstance(value, float) else
               f"{key + ':':<10} {value}")
@@ -180,7 +184,8 @@ def _info_many(args: argparse.Namespace, read_options: dict[str, str]) -> int:
         rows.append({"file": name, **data})
         if not args.json:
             print(f"{name}: {data['format']}, {data['joints']} joints, {data['frames']} frames "
-                  f"at {data['fps']:g} fps, {data['duration_s']:.2f} s, {data['units']}")
+                  f"at {data['fps']:g} fps, {data['duration_s']:.2f} s, {data['units']}, "
+                  f"{data['height_m']:.2f} m tall")
             if args.tree:
                 print("\n".join(_tree_lines(motion)))
     if args.json:

@@ -14,7 +14,9 @@ from .blocks import map_blocks, rows_per_block
 from .errors import ModelError
 from .model import Motion, Skeleton
 
-UNIT_METRES = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254}
+# Length units a file may use, in metres. "cmu": the CMU motion database's ASF unit
+# (1/0.45 inch), kept by its widely used BVH conversions.
+UNIT_METRES = {"m": 1.0, "dm": 0.1, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.0254 / 0.45}
 
 
 def _depth_levels(parents: np.ndarray) -> list[np.ndarray]:
@@ -130,6 +132,17 @@ def skeleton_height(skeleton: Skeleton) -> float:
                                                         skeleton.tip_offsets)
         points = np.concatenate([wp, tips])
     return float(np.max(np.ptp(points, axis=0)))
+
+
+def standing_height(skeleton: Skeleton) -> float:
+    """The rest pose's extent along +Y (joints and tips), in the model's units: how tall
+    the figure stands."""
+    wr, wp = rest_world(skeleton)
+    points = wp
+    if skeleton.tip_parents.size:
+        points = np.concatenate([wp, wp[skeleton.tip_parents] + rot.quat_apply(
+            wr[skeleton.tip_parents], skeleton.tip_offsets)])
+    return float(np.ptp(points[:, 1])) if len(points) else 0.0
 
 
 def translation_deviation(motion: Motion) -> np.ndarray:

@@ -67,7 +67,9 @@ class FormatSpec:
     looks at the first bytes of a file (gzip already undone); a file it does not recognise
     is still read by this format when its extension is one the format ``claims`` (only its
     own, such as ``.tmocap``), and otherwise never by extension. ``cannot_hold`` lists what
-    the format loses (for example ``"per-joint scale"``) so a conversion can warn.
+    the format loses, as keys of ``motionconv.losses.CHECKS`` (``"scale"``,
+    ``"tracking flags"``, ``"timestamps"``, ``"joint translations"``, ``"multiple roots"``):
+    a write of a motion that has any of them warns once, naming what is lost.
     """
 
     name: str

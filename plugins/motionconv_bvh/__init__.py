@@ -4,11 +4,16 @@ from __future__ import annotations
 
 from motionconv import FormatSpec, Option, hookimpl
 
-UNITS = ("auto", "m", "cm", "mm", "in")
+UNITS = ("auto", "m", "dm", "cm", "mm", "in", "cmu")
 
 READ_OPTIONS = (
-    Option("units", str, "auto", "length unit of the file; auto guesses from the rest "
-           "skeleton's height", UNITS),
+    Option("units", str, "auto", "length unit of the file (cmu: the CMU database's 1/0.45 "
+           "inch); auto: CMU or MakeHuman skeletons by their joint names, else the unit that "
+           "makes the rest skeleton about a person's height", UNITS),
+    Option("scale", float, None, "metres per file unit, for any other unit (overrides "
+           "units)"),
+    Option("up", str, "auto", "the file's up axis; auto: Z when the hips-to-head direction "
+           "of the rest pose is +Z (MakeHuman, AnimatedDrawings), else Y", ("auto", "Y", "Z")),
     Option("position_channels", str, "auto", "position channel values include the OFFSET "
            "(absolute) or are added to it (additive); auto decides from frame 0",
            ("auto", "absolute", "additive")),
@@ -32,6 +37,8 @@ WRITE_OPTIONS = (
     Option("keep_partial_rotations", bool, False, "write a BVH source's 1- and 2-axis "
            "rotation channel lists as they are (Blender's importer cannot read them; by "
            "default they become 3 axes)"),
+    Option("up", str, "auto", "the up axis to write: auto keeps a BVH source's own (a Z-up "
+           "file stays Z-up), else Y", ("auto", "Y", "Z")),
     Option("safe_names", bool, False, "replace ': . / [ ]' and spaces in joint names with "
            "'_' (three.js cannot animate joints named like mixamorig:Hips)"),
 )
@@ -48,5 +55,5 @@ def motionconv_register_formats(register) -> None:
         name="bvh", extensions=(".bvh",), description="Biovision Hierarchy motion capture",
         reader="motionconv_bvh.reader:read_bvh", writer="motionconv_bvh.writer:write_bvh",
         sniff=None, read_options=READ_OPTIONS, write_options=WRITE_OPTIONS,
-        cannot_hold=("non-identity rest orientations (rebased)", "per-joint scale"),
+        cannot_hold=("scale", "tracking flags", "timestamps"),
     ))

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from motionconv import ops
 from motionconv import rotations as rot
 from motionconv.blocks import rows_per_block
 from motionconv.errors import ReadError, warn
@@ -18,11 +19,54 @@ from .motion_data import parse_frame_time, read_motion_header, read_values, snap
 _TYPICAL_HEIGHT_M = 1.7
 
 
-def guess_units(height: float) -> str:
-    """The unit that makes the rest skeleton closest to a person's height (log scale)."""
+_CMU_NAMES = {"LHipJoint", "RHipJoint", "LowerBack"}
+_MAKEHUMAN_NAMES = {"UpArm_L", "LoArm_L", "UpLeg_L", "LoLeg_L", "Clavicle_L"}
+_COMMON_UNITS = ("m", "cm", "mm", "in")  # what auto picks by height alone
+
+
+def guess_units(height: float, names: tuple[str, ...] | list[str] = ()) -> tuple[str, str]:
+    """The file's unit and why: the CMU skeleton (its names, a span of 15-40 units) is in
+    the CMU database's 1/0.45 inch, MakeHuman's rig in decimetres; otherwise the common
+    unit that makes the rest skeleton closest to a person's height (log scale)."""
+    known = set(names)
+    if len(known & _CMU_NAMES) >= 2 and 15 <= height <= 40:
+        return "cmu", "the CMU skeleton (LHipJoint, LowerBack) in its 1/0.45-inch unit"
+    if len(known & _MAKEHUMAN_NAMES) >= 2 and 8 <= height <= 30:
+        return "dm", "MakeHuman's rig, in decimetres"
     if height <= 0:
-        return "m"
-    return min(UNIT_METRES, key=lambda u: abs(np.log(height * UNIT_METRES[u] / _TYPICAL_HEIGHT_M)))
+        return "m", "no rest extent to judge by"
+    unit = min(_COMMON_UNITS,
+               key=lambda u: abs(np.log(height * UNIT_METRES[u] / _TYPICAL_HEIGHT_M)))
+    return unit, f"the unit that makes the rest skeleton ({height:.4g} file units) about a " \
+                 f"person's height"
+
+
+def guess_up(skeleton: Skeleton) -> str:
+    """Z when the rest pose's hips-to-head direction is mostly +Z, else Y."""
+    names = [n.lower() for n in skeleton.names]
+    head = next((i for i, n in enumerate(names) if n.endswith("head")), None)
+    if head is None:
+        head = next((i for i, n in enumerate(names) if "head" in n), None)
+    if head is None:
+        return "Y"
+    pos = ops.rest_world(skeleton)[1]
+    d = pos[head] - pos[0]
+    size = float(np.linalg.norm(d))
+    return "Z" if size > 0 and d[2] > 0.7 * size else "Y"
+
+
+def _upright(path: Path, motion: Motion, up: str) -> Motion:
+    """The motion Y-up, as the model wants; a Z-up file is turned (and says so)."""
+    axis = guess_up(motion.skeleton) if up == "auto" else up.upper()
+    motion.meta["up_axis"] = axis
+    if axis == "Y":
+        return motion
+    if up == "auto":
+        warn("the rest pose's spine runs along +Z: read as a Z-up file and turned Y-up "
+             "(-r up=Y reads it as it is)", path)
+    turned = ops.convert_up_axis(motion, "Z", "Y")
+    turned.meta["up_axis"] = axis
+    return turned
 
 
 def _unique_names(path: Path, names: list[str]) -> tuple[list[str], dict[str, str]]:
@@ -53,16 +97,21 @@ def _unique_names(path: Path, names: list[str]) -> tuple[list[str], dict[str, st
     return out, renamed
 
 
+def _rest_positions(h: Hierarchy) -> np.ndarray:
+    """Rest positions of the joints in file units (rest rotations are identity)."""
+    pos = np.zeros((len(h.joints), 3))
+    for j, (node, p) in enumerate(zip(h.joints, h.parents)):
+        pos[j] = np.asarray(node.offset) + (pos[p] if p >= 0 else 0.0)
+    return pos
+
+
 def _rest_height(h: Hierarchy) -> float:
-    """Extent of the rest joints in file units (rest rotations are identity).
+    """Extent of the rest joints in file units.
 
     End Sites are left out: writers add them to bare leaves, and the guess must not
     change when a file is written and read again.
     """
-    pos = np.zeros((len(h.joints), 3))
-    for j, (node, p) in enumerate(zip(h.joints, h.parents)):
-        pos[j] = np.asarray(node.offset) + (pos[p] if p >= 0 else 0.0)
-    return float(np.max(np.ptp(pos, axis=0)))
+    return float(np.max(np.ptp(_rest_positions(h), axis=0)))
 
 
 def _interpolate_nan(path: Path, values: np.ndarray, labels: list[str]) -> np.ndarray:
@@ -82,20 +131,25 @@ def _interpolate_nan(path: Path, values: np.ndarray, labels: list[str]) -> np.nd
     return out
 
 
-def read_bvh(path: Path, *, units: str = "auto", position_channels: str = "auto",
+def read_bvh(path: Path, *, units: str = "auto", scale: float | None = None,
+             up: str = "auto", position_channels: str = "auto",
              nan: str = "error", fps: float | None = None) -> Motion:
     """Read ``path``; see the plugin's option help for what each option does."""
     path = Path(path)
+    if scale is not None and (not np.isfinite(scale) or scale <= 0):
+        raise ReadError(path, f"option scale must be a positive number of metres per file "
+                        f"unit, got {scale}")
     encoding = _probe_encoding(path)
     try:
         with open(path, encoding=encoding, newline=None) as fh:
-            return _read_open(path, fh, units, position_channels, nan, fps)
+            motion = _read_open(path, fh, units, scale, position_channels, nan, fps)
     except UnicodeDecodeError:
         if encoding == "latin-1":
             raise
         warn("not UTF-8; read as Latin-1 (joint names may differ)", path)
         with open(path, encoding="latin-1", newline=None) as fh:
-            return _read_open(path, fh, units, position_channels, nan, fps)
+            motion = _read_open(path, fh, units, scale, position_channels, nan, fps)
+    return _upright(path, motion, up)
 
 
 def _probe_encoding(path: Path) -> str:
@@ -136,8 +190,8 @@ def _read_hierarchy_lines(path: Path, fh) -> list[str]:
         lines.append(text)
 
 
-def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
-               fps: float | None) -> Motion:
+def _read_open(path: Path, fh, units: str, scale: float | None, position_channels: str,
+               nan: str, fps: float | None) -> Motion:
     hier_lines = _read_hierarchy_lines(path, fh)
     motion_line = len(hier_lines) + 1
     hierarchy = parse_hierarchy(path, hier_lines)
@@ -234,8 +288,17 @@ def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
     rotations[:, ~covered] = rot.identity_quaternions()
 
     height = _rest_height(hierarchy)
-    unit = guess_units(height) if units == "auto" else units
-    scale = UNIT_METRES[unit]
+    if scale is not None:
+        unit, why = "scale", f"given: {scale:g} m per file unit"
+    elif units == "auto":
+        unit, why = guess_units(height, names)
+        if unit not in ("m", "cm"):
+            warn(f"units=auto: read as {unit} ({why}), the figure "
+                 f"{height * UNIT_METRES[unit]:.2f} m across; -r units=... or -r scale=... "
+                 f"overrides", path)
+    else:
+        unit, why = units, "given"
+    scale = scale if scale is not None else UNIT_METRES[unit]
 
     # Translations, in metres: the OFFSET, with position channels absolute or added to it.
     translations = np.broadcast_to(offsets * scale, (frames, count, 3)).copy()
@@ -244,6 +307,10 @@ def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
         pj, pa, pc = (np.array(x) for x in zip(*pos_cols))
         if mode == "auto":
             mode = _decide_position_mode(values, offsets, pj, pa, pc)
+            if mode == "additive":
+                warn("position channels read as additive (frame 0 is at zero while the "
+                     "OFFSET is not); Blender reads them as absolute, which "
+                     "-r position_channels=absolute keeps", path)
         channel = values[:, pc] + (offsets[pj, pa] if mode == "additive" else 0)
         channel *= scale
         translations[:, pj, pa] = channel
@@ -259,8 +326,8 @@ def _read_open(path: Path, fh, units: str, position_channels: str, nan: str,
     meta = {
         "source_format": "bvh",
         "units": unit,
-        "units_detected": f"auto (rest height {height:.4g} file units)" if units == "auto"
-        else "given",
+        "units_detected": why,
+        "metres_per_unit": scale,
         "position_channels": mode if pos_cols else f"{mode} (no position channels)",
         "frame_time": frame_time_text,
         "bvh_channels": {name: layout for name, layout in zip(names, layouts)},

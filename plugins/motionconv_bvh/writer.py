@@ -277,7 +277,7 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
 def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
               rotation_order: str | None = None, positions: str = "auto",
               precision: int | None = None, keep_partial_rotations: bool = False,
-              safe_names: bool = False) -> None:
+              safe_names: bool = False, up: str = "auto") -> None:
     """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
     if precision is not None and (precision < 0 or precision > 17):
         raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
@@ -286,10 +286,13 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
         if rotation_order not in rot.EULER_ORDERS:
             raise WriteError(path, f"rotation_order must be one of "
                              f"{', '.join(rot.EULER_ORDERS)}, got {rotation_order!r}")
-    if motion.scales is not None and np.abs(motion.scales - 1.0).max(initial=0.0) > 1e-9:
-        warn("BVH cannot hold per-joint scale; scales are not written", path)
+    if up == "auto":
+        up = motion.meta.get("up_axis", "Y") if motion.meta.get("source_format") == "bvh" \
+            else "Y"
     if not ops.has_identity_rest(motion.skeleton):
         motion = ops.rebase_rest(motion)
+    if up.upper() != "Y":  # a Z-up source stays Z-up (identity rest orientations stay so)
+        motion = ops.convert_up_axis(motion, "Y", up)
     # BVH lists joints depth-first, and the MOTION columns follow that listing.
     motion = ops.reorder(motion, ops.depth_first_order(motion.skeleton))
     if units == "auto":

@@ -23,5 +23,5 @@ def motionconv_register_formats(register) -> None:
         description="glTF 2.0 skinned animation (pygltflib)",
         reader="motionconv_gltf.reader:read_gltf", writer="motionconv_gltf.writer:write_gltf",
         read_options=READ_OPTIONS, write_options=WRITE_OPTIONS, extra="gltf",
-        cannot_hold=("sample times other than the frame grid",),
+        cannot_hold=("timestamps", "tracking flags"),
     ))

@@ -21,5 +21,5 @@ def motionconv_register_formats(register) -> None:
         description="Universal Scene Description, UsdSkel (usd-core)",
         reader="motionconv_usd.reader:read_usd", writer="motionconv_usd.writer:write_usd",
         read_options=READ_OPTIONS, write_options=WRITE_OPTIONS, extra="usd",
-        cannot_hold=(),
+        cannot_hold=("timestamps", "tracking flags"),
     ))
