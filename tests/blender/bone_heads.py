@@ -1,8 +1,9 @@
 """Run inside Blender's Python (bpy): import a BVH, dump every bone head per frame.
 
-Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf) OUT.npz [SCENE_FPS]
+Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf) OUT.npz [SCENE_FPS] [UP]
 Positions are in the file's units with the importer's default axis conversion
-(Y-up file -> Blender Z-up: x, y, z -> x, -z, y).
+(Y-up file -> Blender Z-up: x, y, z -> x, -z, y); UP=Z imports a Z-up BVH as it is (the
+importer's up-axis setting for such files).
 """
 
 import sys
@@ -11,15 +12,16 @@ import bpy
 import numpy as np
 
 
-def main(src: str, dst: str, fps: str | None = None) -> None:
+def main(src: str, dst: str, fps: str | None = None, up: str | None = None) -> None:
     bpy.ops.wm.read_factory_settings(use_empty=True)
     if fps:  # glTF keys are placed on the scene's frame rate
         bpy.context.scene.render.fps = int(round(float(fps)))
         bpy.context.scene.render.fps_base = round(float(fps)) / float(fps)
     ext = src.lower().rsplit(".", 1)[-1]
     if ext == "bvh":
+        axes = {"axis_forward": "Y", "axis_up": "Z"} if up == "Z" else {}
         bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, use_fps_scale=False,
-                                update_scene_fps=True, update_scene_duration=True)
+                                update_scene_fps=True, update_scene_duration=True, **axes)
     elif ext.startswith("usd"):
         bpy.ops.wm.usd_import(filepath=src, set_frame_range=True)
     else:
@@ -41,4 +43,4 @@ def main(src: str, dst: str, fps: str | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main(*sys.argv[1:5])

@@ -27,9 +27,10 @@ OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
            "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
 
 
-def blender_bone_heads(bvh: Path, tmp_path: Path) -> tuple[list[str], np.ndarray, float]:
+def blender_bone_heads(bvh: Path, tmp_path: Path, up: str = "Y"
+                       ) -> tuple[list[str], np.ndarray, float]:
     out = tmp_path / "heads.npz"
-    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(bvh), str(out)], check=True,
+    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(bvh), str(out), "", up], check=True,
                    capture_output=True, timeout=300)
     data = np.load(out)
     return list(data["names"]), data["heads"], float(data["fps"])
@@ -41,7 +42,9 @@ def blender_axes(p: np.ndarray) -> np.ndarray:
 
 
 def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) -> float:
-    names, heads, fps = blender_bone_heads(bvh, tmp_path)
+    # A Z-up source is written Z-up: imported with Blender's up-axis setting for such
+    # files, its bones land where a Y-up file's would after the default conversion.
+    names, heads, fps = blender_bone_heads(bvh, tmp_path, source.meta.get("up_axis", "Y"))
     ours = blender_axes(ops.forward_kinematics(source)[0] / ops.UNIT_METRES[units])
     # Blender turns spaces in bone names into underscores.
     ours_names = [n.replace(" ", "_") for n in source.skeleton.names]
@@ -158,3 +161,25 @@ def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path
           f"{np.percentile(err, 99) * 1000:.4f} mm, max {err.max() * 1000:.4f} mm")
     assert np.median(err) < 1e-3 and np.percentile(err, 99) < 5e-3, \
         f"median {np.median(err) * 1000:.3f} mm, p99 {np.percentile(err, 99) * 1000:.3f} mm"
+
+
+@pytest.mark.parametrize("rel", ALL_CORPUS or ["bvh-toolbox/walk01.bvh"])
+def test_blender_plays_corpus_files_converted_to_gltf_at_our_positions(rel, corpus, tmp_path):
+    """The same check as three.js's (tests/core/test_threejs.py), in Blender's glTF importer."""
+    pytest.importorskip("pygltflib")
+    source = motionconv.read(corpus / rel, **OPTIONS.get(Path(rel).name, {}))
+    if source.frame_count < 2:
+        pytest.skip("Blender imports no animation from fewer than two frames")
+    out = tmp_path / "out.glb"
+    motionconv.write(source, out)
+    data = tmp_path / "heads.npz"
+    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(out), str(data), repr(source.fps)],
+                   check=True, capture_output=True, timeout=300)
+    result = np.load(data)
+    names, heads = list(result["names"]), result["heads"]
+    ours = blender_axes(ops.forward_kinematics(source)[0])
+    idx = [source.skeleton.names.index(n) for n in names]
+    assert len(heads) >= source.frame_count
+    height = ops.skeleton_height(source.skeleton)
+    err = np.abs(heads[:source.frame_count] - ours[:, idx]).max()
+    assert err < 1e-4 * height, f"{err:.3g} m"
