@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CORPUS = ROOT.parent / "shared" / "corpus" / "bvh"
+CORPUS = ROOT / "tests" / "data" / "bvh"
 TILES = 15
 
 

@@ -16,13 +16,13 @@ import pytest
 import motionconv
 from motionconv import ops
 
+from ..conftest import corpus_file, corpus_files
+
 BLENDER_PYTHON = os.environ.get("MOTIONCONV_BLENDER_PYTHON")
 pytestmark = [pytest.mark.blender,
               pytest.mark.skipif(not BLENDER_PYTHON, reason="set MOTIONCONV_BLENDER_PYTHON")]
 SCRIPT = Path(__file__).with_name("bone_heads.py")
-CORPUS = Path(__file__).resolve().parents[2].parent / "shared" / "corpus" / "bvh"
-ALL_CORPUS = sorted(str(p.relative_to(CORPUS)) for p in CORPUS.rglob("*.bvh")) \
-    if CORPUS.is_dir() else []
+ALL_CORPUS = [f"{p.parent.name}/{p.name}" for p in corpus_files()]
 OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
            "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
 
@@ -60,7 +60,7 @@ def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) ->
                                  "makehuman/walk1.bvh", "secondlife-opencollar/StiffNeck.bvh",
                                  "cmu-cgspeed/01_01.bvh"])
 def test_blender_opens_converted_corpus_files_at_the_original_positions(rel, corpus, tmp_path):
-    source = motionconv.read(corpus / rel, **OPTIONS.get(Path(rel).name, {}))
+    source = motionconv.read(corpus_file(rel), **OPTIONS.get(Path(rel).name, {}))
     if source.frame_count == 0:
         pytest.skip("no frames to compare")
     out = tmp_path / "out.bvh"
@@ -167,7 +167,7 @@ def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path
 def test_blender_plays_corpus_files_converted_to_gltf_at_our_positions(rel, corpus, tmp_path):
     """The same check as three.js's (tests/core/test_threejs.py), in Blender's glTF importer."""
     pytest.importorskip("pygltflib")
-    source = motionconv.read(corpus / rel, **OPTIONS.get(Path(rel).name, {}))
+    source = motionconv.read(corpus_file(rel), **OPTIONS.get(Path(rel).name, {}))
     if source.frame_count < 2:
         pytest.skip("Blender imports no animation from fewer than two frames")
     out = tmp_path / "out.glb"

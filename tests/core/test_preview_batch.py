@@ -158,8 +158,8 @@ def library(tmp_path) -> Path:
     (folder / "walks").mkdir(parents=True)
     for rel in ("bvh-toolbox/walk01.bvh", "biovision-example-bvhio/example.bvh"):
         (folder / Path(rel).name).write_bytes((CORPUS / rel).read_bytes())
-    (folder / "walks" / "mixamo.bvh").write_bytes(
-        (CORPUS / "mixamo" / "test_freebvh.bvh").read_bytes())
+    (folder / "walks" / "pfnn.bvh").write_bytes(
+        (CORPUS / "pfnn-fairmotion" / "pfnn_hierarchy.bvh").read_bytes())
     (folder / "broken.bvh").write_text("HIERARCHY\nROOT a\n{\nOFFSET 0 0\n}\n")
     return folder
 
@@ -173,7 +173,7 @@ def test_batch_converts_the_rest_and_names_the_failures(tmp_path, library, capsy
     assert code == 1
     assert "converted 3 of 4 file(s); 1 failed" in err and str(library / "broken.bvh") in err
     assert "OFFSET expects 3 numbers" in err
-    for rel in ("walk01.bvh", "example.bvh", "walks/mixamo.bvh"):
+    for rel in ("walk01.bvh", "example.bvh", "walks/pfnn.bvh"):
         back = motionconv.read(out / rel, units="m")
         source = motionconv.read(library / rel)
         np.testing.assert_allclose(motionconv.ops.forward_kinematics(back)[0],

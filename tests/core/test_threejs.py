@@ -12,7 +12,7 @@ from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
 from ..clients import threejs_positions
-from ..conftest import corpus_files
+from ..conftest import corpus_file, corpus_files
 
 OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
            "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
@@ -85,7 +85,7 @@ def test_arkit_captures_play_the_same_in_threejs(tmp_path, ext):
 def test_colon_names_stay_at_rest_in_threejs_unless_made_safe(tmp_path, corpus):
     """three.js cannot bind BVH tracks to names with a colon (``mixamorig:Hips``): those
     joints stay in their rest pose there. ``-w safe_names=true`` writes ``mixamorig_Hips``."""
-    motion = motionconv.read(corpus / "mixamo" / "test_freebvh.bvh")
+    motion = motionconv.read(corpus_file("mixamo/test_freebvh.bvh"))
     unit = ops.UNIT_METRES[motion.meta["units"]]
     plain = tmp_path / "plain.bvh"
     motionconv.write(motion, plain)

@@ -24,7 +24,7 @@ REAL = [p for p in corpus_files() if "synthetic-quirks" not in str(p)
 
 
 def ids(paths):
-    return [str(p.relative_to(CORPUS)) for p in paths]
+    return [f"{p.parent.name}/{p.name}" for p in paths]
 
 
 def read(path, **extra):

@@ -8,6 +8,7 @@ import pytest
 import motionconv
 from motionconv import MotionConvWarning, ReadError, ops
 
+from ...conftest import corpus_file
 from ...helpers import world_positions
 
 QUIRKS = "synthetic-quirks"
@@ -126,7 +127,7 @@ def test_odd_joint_names_are_kept_verbatim(corpus):
 
 
 def test_trailing_text_after_data_stops_with_a_warning(corpus):
-    path = corpus / "secondlife-opencollar" / "tilde-00_trailing_text.bvh"
+    path = corpus_file("secondlife-opencollar/tilde-00_trailing_text.bvh")
     with pytest.warns(MotionConvWarning, match=r"line \d+: text after the motion data"):
         motion = motionconv.read(path)
     assert motion.frame_count == 2  # the two data lines before the text
@@ -206,7 +207,7 @@ def test_position_channels_absolute_or_additive(corpus):
 
 
 def test_position_channels_on_a_non_root_joint(corpus):
-    motion = motionconv.read(corpus / "secondlife-opencollar" / "StiffNeck.bvh")
+    motion = motionconv.read(corpus_file("secondlife-opencollar/StiffNeck.bvh"))
     neck = motion.skeleton.index("neck")
     assert motion.meta["bvh_channels"]["neck"][:3] == ["Xposition", "Yposition", "Zposition"]
     # Frame 0 repeats the OFFSET (absolute): the neck sits at its rest offset.
@@ -225,7 +226,7 @@ def test_units_option_scales_into_metres(corpus, units, factor):
 
 
 def test_units_auto_gives_a_person_sized_skeleton(corpus):
-    for rel, unit in [("bvh-toolbox/walk01.bvh", "cm"), ("mixamo/test_freebvh.bvh", "cm"),
+    for rel, unit in [("bvh-toolbox/walk01.bvh", "cm"), ("assimp-testmodels/Boxing_Toes.bvh", "cm"),
                       ("pfnn-fairmotion/pfnn_hierarchy.bvh", "m"), (BASE, "in")]:
         motion = motionconv.read(corpus / rel)
         assert motion.meta["units"] == unit, rel

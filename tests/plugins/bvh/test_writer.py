@@ -12,6 +12,7 @@ import motionconv
 from motionconv import Motion, MotionConvWarning, Skeleton, ops
 from motionconv.rotations import identity_quaternions
 
+from ...conftest import corpus_file
 from ...helpers import assert_same_positions, roundtrip, world_positions
 
 
@@ -65,7 +66,7 @@ def test_default_order_is_xyz_for_non_bvh_sources(tmp_path):
 
 
 def test_source_per_joint_orders_are_kept(tmp_path, corpus):
-    src = corpus / "secondlife-opencollar" / "tilde-00_trailing_text.bvh"
+    src = corpus_file("secondlife-opencollar/tilde-00_trailing_text.bvh")
     motion = motionconv.read(src)
     back = roundtrip(motion, tmp_path / "mixed.bvh")
     assert back.meta["bvh_channels"] == motion.meta["bvh_channels"]

@@ -12,6 +12,7 @@ import motionconv
 from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
+from ...conftest import corpus_file
 from ...helpers import (
     assert_read_error,
     assert_same_positions,
@@ -70,7 +71,7 @@ def test_usdskel_evaluates_arkit_motion_to_the_models_positions(tmp_path, arkit_
 
 @pytest.mark.parametrize("rel", BVH_FILES)
 def test_usdskel_evaluates_corpus_bvh_to_the_models_positions(tmp_path, corpus, rel):
-    motion = motionconv.read(corpus / rel)
+    motion = motionconv.read(corpus_file(rel))
     out = tmp_path / "bvh.usdc"
     motionconv.write(motion, out, mesh="on")
     usd_pos, _ = usd_world_positions(out)
@@ -81,7 +82,7 @@ def test_usdskel_evaluates_corpus_bvh_to_the_models_positions(tmp_path, corpus, 
 
 @pytest.mark.parametrize("rel", BVH_FILES)
 def test_bvh_to_usd_to_bvh_keeps_names_frames_fps_positions(tmp_path, corpus, rel):
-    motion = motionconv.read(corpus / rel)
+    motion = motionconv.read(corpus_file(rel))
     motionconv.write(motion, tmp_path / "a.usda")
     via_usd = motionconv.read(tmp_path / "a.usda")
     assert via_usd.fps == motion.fps
@@ -137,7 +138,7 @@ def test_invalid_joint_names_become_valid_paths_and_come_back(tmp_path, corpus):
         for part in str(path).split("/"):
             assert part.replace("_", "a").isalnum() and part.isascii() and not part[0].isdigit()
     assert motionconv.read(out).skeleton.names == motion.skeleton.names
-    mixamo = motionconv.read(corpus / "mixamo" / "test_freebvh.bvh")
+    mixamo = motionconv.read(corpus_file("mixamo/test_freebvh.bvh"))
     motionconv.write(mixamo, tmp_path / "mixamo.usda")
     assert "mixamorig_x003A_Hips" in (tmp_path / "mixamo.usda").read_text()
     assert motionconv.read(tmp_path / "mixamo.usda").skeleton.names == mixamo.skeleton.names
