@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MotionConvError, UnknownFormatError
+from .install import pip_install
 
 
 @dataclass
@@ -151,8 +152,7 @@ def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None]) -
     try:
         from distributed import Client, as_completed
     except ImportError:
-        raise MotionConvError("--dask-scheduler needs Dask: pip install 'motionconv[dask]'") \
-            from None
+        raise MotionConvError(f"--dask-scheduler needs Dask: {pip_install('dask')}") from None
     try:
         client = Client(address, timeout=30)
     except (OSError, TimeoutError) as exc:

@@ -13,6 +13,7 @@ import numpy as np
 
 from . import ops
 from .errors import MotionConvError, WriteError
+from .install import pip_install
 from .model import Motion
 
 FIGURE_COLOUR = "#c0641e"
@@ -24,8 +25,7 @@ def _pyplot():
     try:
         import matplotlib
     except ImportError:
-        raise MotionConvError("previews need matplotlib: pip install 'motionconv[preview]'") \
-            from None
+        raise MotionConvError(f"previews need matplotlib: {pip_install('preview')}") from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -170,8 +170,8 @@ def animation(motion: Motion, path: Path, title: str, fps: float | None = None,
         try:
             import imageio_ffmpeg
         except ImportError:
-            raise MotionConvError("MP4 previews need imageio-ffmpeg: pip install "
-                                  "'motionconv[preview]'") from None
+            raise MotionConvError(f"MP4 previews need imageio-ffmpeg: "
+                                  f"{pip_install('preview')}") from None
         plt.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
         writer = mpl_animation.FFMpegWriter(fps=rate, codec="libx264",
                                             extra_args=["-pix_fmt", "yuv420p"])

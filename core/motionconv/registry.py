@@ -88,8 +88,9 @@ class FormatSpec:
     def missing_library(self, path: os.PathLike | str, exc: ImportError) -> Exception:
         """The one-line error for a library this format needs but cannot import."""
         from .errors import MotionConvError
+        from .install import pip_install
 
-        hint = f": pip install 'motionconv[{self.extra}]'" if self.extra else ""
+        hint = f": {pip_install(self.extra)}" if self.extra else ""
         return MotionConvError(f"{path}: the {self.name} format needs the "
                                f"{exc.name or 'missing'} module{hint}")
 

@@ -136,7 +136,31 @@ def test_a_missing_optional_library_is_a_clear_error(tmp_path, monkeypatch, corp
 
     monkeypatch.setattr(builtins, "__import__", no_pxr)
     motion = motionconv.read(corpus / "bvh_anim-rust" / "test_simple.bvh")
+    from motionconv.install import pip_install
+
     with pytest.raises(motionconv.MotionConvError,
-                       match=r"usd format needs the pxr module: pip install 'motionconv\[usd\]'"):
+                       match=r"usd format needs the pxr module: " + re.escape(pip_install("usd"))):
         motionconv.write(motion, tmp_path / "x.usda")
     assert not list(tmp_path.iterdir())
+
+
+def test_install_hints_fit_where_motionconv_was_installed(monkeypatch):
+    from motionconv import install
+
+    install._source.cache_clear()
+    monkeypatch.setattr(install, "_source", lambda: ("/home/me/motionconv", True))
+    assert install.pip_install("usd") == "pip install -e '/home/me/motionconv[usd]'"
+    monkeypatch.setattr(install, "_source", lambda: ("/home/me/motionconv", False))
+    assert install.pip_install("usd") == "pip install '/home/me/motionconv[usd]'"
+    monkeypatch.setattr(install, "_source", lambda: (None, False))
+    assert install.pip_install("usd") == "pip install 'motionconv[usd]'"
+
+
+def test_this_checkouts_install_hint_names_its_folder():
+    from motionconv import install
+
+    install._source.cache_clear()
+    hint = install.pip_install("usd")
+    root = Path(__file__).resolve().parents[2]
+    # Installed from this checkout (the README's commands): the hint names its folder.
+    assert hint.endswith(f"'{root}[usd]'") or hint == "pip install 'motionconv[usd]'"
