@@ -43,9 +43,10 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
 
 
 def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
-          force: bool = True, inputs: tuple[os.PathLike | str, ...] = (),
+          force: bool = False, inputs: tuple[os.PathLike | str, ...] = (),
           **options: Any) -> Path:
-    """Write a motion atomically; with ``force=False`` an existing file is kept."""
+    """Write a motion atomically. Like ``convert`` (and the command line), an existing file
+    is kept unless ``force=True``."""
     path = Path(path)
     spec = registry().for_writing(path, format)
     opts = spec.check_options(options, "write")

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import MotionConvError, UnknownFormatError
+from .errors import MotionConvError
 from .install import pip_install
 
 
@@ -71,15 +71,17 @@ def plan(items: Iterable[str], out_dir: Path, to_format: str, *, from_format: st
     """One job per input; each output is named after its input, with the format's extension."""
     from .plugins import registry
 
-    spec = registry().get(to_format)
-    if not spec.can_write:
-        raise UnknownFormatError(f"format {to_format!r} cannot write",
-                                 [f.name for f in registry().all() if f.can_write])
-    ext = extension or spec.extensions[0]
+    spec, named_ext = registry().target(to_format)
+    ext = extension or named_ext or spec.extensions[0]
     if not ext.startswith("."):
         ext = "." + ext
-    if not out_dir.is_dir():
-        raise MotionConvError(f"{out_dir}: the output folder does not exist")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise MotionConvError(f"{out_dir}: the output folder is a file")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)  # like mkdir -p
+    except OSError as exc:
+        raise MotionConvError(f"{out_dir}: cannot create the output folder: "
+                              f"{exc.strerror or exc}") from None
     jobs, seen = [], {}
     for src, rel in expand_inputs(items):
         name = src.name
@@ -146,17 +148,23 @@ def run_local(jobs: list[Job], workers: int, on_done: Callable[[Result], None]) 
     return [results[i] for i in range(len(jobs))]
 
 
-def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None]) -> list[Result]:
+def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None],
+             timeout: float = 5.0, say: Callable[[str], None] = lambda text: None
+             ) -> list[Result]:
     """The same jobs on a Dask distributed cluster: one task reads one input and writes
-    one output (the workers must see the same files, e.g. a shared file system)."""
+    one output (the workers must see the same files, e.g. a shared file system). An
+    unreachable scheduler fails after ``timeout`` seconds."""
     try:
         from distributed import Client, as_completed
     except ImportError:
         raise MotionConvError(f"--dask-scheduler needs Dask: {pip_install('dask')}") from None
+    say(f"connecting to the Dask scheduler at {address} (up to {timeout:g} s)")
     try:
-        client = Client(address, timeout=30)
-    except (OSError, TimeoutError) as exc:
-        raise MotionConvError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise MotionConvError(f"cannot reach the Dask scheduler at {address} within "
+                              f"{timeout:g} s ({type(exc).__name__}); is it running? "
+                              f"--dask-timeout gives it longer") from None
     try:
         futures = client.map(convert_job, jobs, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}

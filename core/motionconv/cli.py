@@ -42,9 +42,12 @@ def _warning_printer(prog: str) -> Callable[..., None]:
 
 def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
     """Run a command: MotionConvError -> one line and exit 1; no traceback unless debug."""
+    from .errors import command_line
+
     with warnings.catch_warnings():
         warnings.simplefilter("always", MotionConvWarning)
         warnings.showwarning = _warning_printer(prog)
+        token = command_line(True)
         try:
             return func()
         except BrokenPipeError:  # output piped into `head` and closed: not an error
@@ -65,20 +68,35 @@ def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
             print(f"{prog}: internal error: {type(exc).__name__}: {exc} "
                   f"(run with --debug for the traceback)", file=sys.stderr)
             return 1
+        finally:
+            from .errors import _COMMAND_LINE
+
+            _COMMAND_LINE.reset(token)
+
+
+def _success_line(dst: Any, motion: Any) -> str:
+    joints = motion.meta.get("joints")
+    which = f" ({joints} joint set)" if joints else ""
+    return (f"{dst}: {motion.skeleton.joint_count} joints{which}, {motion.frame_count} "
+            f"frames at {motion.fps:g} fps")
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .api import convert
 
     if args.out_dir or args.dask_scheduler:
         return _cmd_batch(args)
     src, dst = args.paths
+    if Path(dst).is_dir() or dst.endswith(("/", os.sep)):
+        raise OptionError(f"{dst} is a folder: name an output file, or convert into a folder "
+                          f"with --out-dir {dst} --to FORMAT")
     motion = convert(src, dst, from_format=args.from_format, to_format=args.to_format,
                      read_options=_parse_pairs(args.read_option, "-r"),
                      write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
     if not args.quiet:
-        print(f"{dst}: {motion.skeleton.joint_count} joints, {motion.frame_count} "
-              f"frames at {motion.fps:g} fps", file=sys.stderr)
+        print(_success_line(dst, motion), file=sys.stderr)
     return 0
 
 
@@ -95,24 +113,35 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                       from_format=args.from_format, extension=args.ext,
                       read_options=_parse_pairs(args.read_option, "-r"),
                       write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
+    kept = [j for j in jobs if args.skip_existing and not args.force and Path(j.dst).exists()]
+    jobs = [j for j in jobs if j not in kept]
     with progress.bar(len(jobs), "converting", unit="file") as advance:
         def done(result: batch.Result) -> None:
             advance(1)
-            for message in result.warnings:
-                print(f"{PROG}: warning: {message}", file=sys.stderr)
+            for message in result.warnings:  # through the bar, never into it
+                progress.echo(f"{PROG}: warning: {message}")
             if not result.ok:
-                print(f"{PROG}: error: {result.message}", file=sys.stderr)
+                progress.echo(f"{PROG}: error: {result.message}")
             elif not args.quiet:
-                print(f"{result.dst}: {result.message}", file=sys.stderr)
+                progress.echo(f"{result.dst}: {result.message}")
 
-        if args.dask_scheduler:
-            results = batch.run_dask(jobs, args.dask_scheduler, done)
+        def say(text: str) -> None:
+            if not args.quiet:
+                progress.echo(f"{PROG}: {text}")
+
+        if not jobs:
+            results = []
+        elif args.dask_scheduler:
+            results = batch.run_dask(jobs, args.dask_scheduler, done,
+                                     timeout=args.dask_timeout, say=say)
         else:
             results = batch.run_local(jobs, args.jobs or batch.default_workers(), done)
     failed = [r for r in results if not r.ok]
-    print(f"{PROG}: converted {len(results) - len(failed)} of {len(results)} file(s)"
-          + (f"; {len(failed)} failed: {', '.join(r.src for r in failed)}" if failed else ""),
-          file=sys.stderr)
+    if failed or not args.quiet:
+        print(f"{PROG}: converted {len(results) - len(failed)} of {len(results)} file(s)"
+              + (f"; kept {len(kept)} that already existed (--skip-existing)" if kept else "")
+              + (f"; {len(failed)} failed: {', '.join(r.src for r in failed)}" if failed
+                 else ""), file=sys.stderr)
     return 1 if failed else 0
 
 
@@ -269,59 +298,86 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog=PROG, description="Convert skeletal motion between "
                                      "formats (ARKit body captures, BVH, ...).")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    parser.add_argument("-q", "--quiet", action="store_true",
+                        help="nothing on success (errors still go to stderr), no progress bar")
     parser.add_argument("--version", action="version", version="%(prog)s 0.1.0")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    # Each subcommand takes --debug and -q too (before or after it: both work); SUPPRESS
+    # keeps a subcommand from resetting what was given before it.
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                        help="show tracebacks")
+    common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                        help="nothing on success (errors still go to stderr), no progress bar")
 
-    conv = sub.add_parser("convert", help="convert IN to OUT, or many inputs to a folder")
+    conv = sub.add_parser("convert", help="convert IN to OUT, or many inputs to a folder",
+                          parents=[common])
     conv.add_argument("paths", nargs="+", metavar="PATH",
                       help="IN OUT, or IN... (files, globs, folders) with --out-dir")
-    conv.add_argument("--from", dest="from_format", metavar="F", help="input format name")
-    conv.add_argument("--to", dest="to_format", metavar="F", help="output format name")
+    conv.add_argument("--from", dest="from_format", metavar="F", help="input format name "
+                      "(default: recognised by content or extension)")
+    conv.add_argument("--to", dest="to_format", metavar="F", help="output format name or "
+                      "extension (bvh, usd, usda, usdz, gltf, glb; default: OUT's extension)")
     conv.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
                       help="reader option (repeatable; see `motionconv formats`)")
     conv.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
                       help="writer option (repeatable)")
     conv.add_argument("--force", action="store_true", help="replace existing outputs")
-    conv.add_argument("-q", "--quiet", action="store_true", help="no summary, no progress bar")
-    conv.add_argument("--out-dir", metavar="DIR", help="batch: write every output here")
+    conv.add_argument("--skip-existing", action="store_true", help="batch: keep outputs that "
+                      "already exist and count them as done (a rerun exits 0)")
+    conv.add_argument("--out-dir", metavar="DIR", help="batch: write every output here "
+                      "(created if missing)")
     conv.add_argument("--ext", metavar="EXT", help="batch: output extension (default: the "
                       "format's first, e.g. .bvh, .usda, .glb)")
     conv.add_argument("-j", "--jobs", type=int, metavar="N", help="batch: parallel processes "
                       "(default: one per core)")
     conv.add_argument("--dask-scheduler", metavar="ADDRESS", help="batch: run on this Dask "
-                      "distributed scheduler (pip install 'motionconv[dask]')")
+                      "distributed scheduler (needs the dask extra)")
+    conv.add_argument("--dask-timeout", type=float, default=5.0, metavar="SECONDS",
+                      help="batch: how long to try to reach the scheduler (default: 5)")
     conv.set_defaults(func=_cmd_convert)
 
-    info = sub.add_parser("info", help="describe motion files")
+    info = sub.add_parser("info", help="describe motion files", parents=[common])
     info.add_argument("files", nargs="+", metavar="FILE")
-    info.add_argument("--from", dest="from_format", metavar="F")
-    info.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE")
-    info.add_argument("--json", action="store_true")
+    info.add_argument("--from", dest="from_format", metavar="F", help="input format name "
+                      "(default: recognised by content or extension)")
+    info.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
+                      help="reader option (repeatable; see `motionconv formats`)")
+    info.add_argument("--json", action="store_true", help="machine-readable JSON")
     info.add_argument("--tree", action="store_true", help="with several files: their trees too")
-    info.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     info.set_defaults(func=_cmd_info)
 
-    prev = sub.add_parser("preview", help="a PNG contact sheet or a GIF / MP4 animation")
+    prev = sub.add_parser("preview", help="a PNG contact sheet or a GIF / MP4 animation",
+                          parents=[common])
     prev.add_argument("input", metavar="IN")
     prev.add_argument("-o", "--output", required=True, metavar="OUT",
                       help=".png (contact sheet), .gif or .mp4 (animation)")
-    prev.add_argument("--from", dest="from_format", metavar="F")
-    prev.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE")
+    prev.add_argument("--from", dest="from_format", metavar="F", help="input format name "
+                      "(default: recognised by content or extension)")
+    prev.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
+                      help="reader option (repeatable; see `motionconv formats`)")
     prev.add_argument("--fps", type=float, help="animation rate (default: the motion's)")
     prev.add_argument("--size", type=_size, metavar="WxH",
-                      help="pixels (default 1600x800 for .png, 960x540 for animations)")
+                      help="pixels, 256x256 and up (default 1600x800 for .png, 960x540 for "
+                      "animations)")
     prev.add_argument("--frames", type=int, default=8, help="frames on a contact sheet")
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
-    prev.add_argument("-q", "--quiet", action="store_true")
     prev.set_defaults(func=_cmd_preview)
 
-    fmts = sub.add_parser("formats", help="list formats and their options")
-    fmts.add_argument("--json", action="store_true")
+    fmts = sub.add_parser("formats", help="list formats and their options", parents=[common])
+    fmts.add_argument("--json", action="store_true", help="machine-readable JSON")
     fmts.set_defaults(func=_cmd_formats)
 
-    plg = sub.add_parser("plugins", help="list plugins, including those that failed to load")
+    plg = sub.add_parser("plugins", help="list plugins, including those that failed to load",
+                         parents=[common])
     plg.set_defaults(func=_cmd_plugins)
     return parser
+
+
+def subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    """The parser of one subcommand (for its own usage in errors)."""
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices[name]
 
 
 def _add_plugin_commands(sub: Any) -> None:
@@ -347,7 +403,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     if args.command == "convert" and not (args.out_dir or args.dask_scheduler) and \
             len(args.paths) != 2:
-        parser.error("convert takes IN OUT, or several inputs with --out-dir DIR --to FORMAT")
+        subcommand(parser, "convert").error(
+            "convert takes IN OUT, or several inputs with --out-dir DIR --to FORMAT")
     from . import progress
 
     progress.enable(not getattr(args, "quiet", False))
@@ -366,10 +423,13 @@ def add_option_flags(parser: Any, options: Sequence[Any], dest_prefix: str,
     for opt in options:
         flag = "--" + opt.name.replace("_", "-")
         default = (defaults or {}).get(opt.name, opt.default)
+        shown = "" if default is None else f" (default: {default})"
         kwargs: dict[str, Any] = {"dest": dest_prefix + opt.name, "default": None,
-                                  "help": f"{opt.help} (default: {default})"}
+                                  "help": f"{opt.help}{shown}"}
         if opt.choices:
+            folded = {str(c).lower(): str(c) for c in opt.choices}
             kwargs["choices"] = [str(c) for c in opt.choices]
+            kwargs["type"] = lambda text, folded=folded: folded.get(text.lower(), text)
         if opt.type is bool:
             kwargs["action"] = argparse.BooleanOptionalAction
             kwargs["help"] = f"{opt.help} (default: {'on' if default else 'off'})"
@@ -432,8 +492,7 @@ def convert_script(prog: str, description: str, to_format: str,
                              to_format=to_format, read_options=read_opts,
                              write_options=write_opts, force=args.force)
             if not args.quiet:
-                print(f"{args.output}: {motion.skeleton.joint_count} joints, "
-                      f"{motion.frame_count} frames at {motion.fps:g} fps", file=sys.stderr)
+                print(_success_line(args.output, motion), file=sys.stderr)
             return 0
 
         from . import progress

@@ -6,8 +6,24 @@ file, where in it (line, frame or field) and what was expected.
 
 from __future__ import annotations
 
+import contextvars
 import os
 import warnings
+
+# Whether the command line is running: messages then name its flags (--force), else the
+# library's keyword arguments (force=True).
+_COMMAND_LINE: contextvars.ContextVar[bool] = contextvars.ContextVar("command_line",
+                                                                     default=False)
+
+
+def flag(command_line: str, library: str) -> str:
+    """How to say an option in a message: the CLI flag, or the library's keyword."""
+    return command_line if _COMMAND_LINE.get() else library
+
+
+def command_line(on: bool = True) -> contextvars.Token:
+    """Mark the current context as the command line (``run`` does)."""
+    return _COMMAND_LINE.set(on)
 
 
 class MotionConvError(Exception):

@@ -8,7 +8,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .errors import WriteError
+from .errors import WriteError, flag
 
 
 def check_output(path: Path, *, force: bool, inputs: tuple[Path, ...] = ()) -> None:
@@ -24,7 +24,7 @@ def check_output(path: Path, *, force: bool, inputs: tuple[Path, ...] = ()) -> N
         if source.resolve() == path.resolve():
             raise WriteError(path, "is the input file; refusing to overwrite it")
     if path.exists() and not force:
-        raise WriteError(path, "already exists (use --force to replace it)")
+        raise WriteError(path, f"already exists ({flag('--force', 'force=True')} replaces it)")
 
 
 def _umask() -> int:

@@ -18,7 +18,7 @@ from .model import Motion
 
 FIGURE_COLOUR = "#c0641e"
 PATH_COLOUR = "#3b7dd8"
-MIN_SHEET = (1200, 600)
+MIN_SIZE = (256, 256)  # thumbnails and up
 
 
 def _pyplot():
@@ -96,12 +96,14 @@ def _check_size(size: tuple[int, int], minimum: tuple[int, int], path: Path) -> 
 def contact_sheet(motion: Motion, path: Path, title: str, size: tuple[int, int] = (1600, 800),
                   count: int = 8) -> None:
     """Evenly spaced frames, front view above side view, with frame numbers and times."""
-    _check_size(size, MIN_SHEET, path)
+    _check_size(size, MIN_SIZE, path)
     if motion.frame_count == 0:
         raise WriteError(path, "the motion has no frames to show")
     plt = _pyplot()
     pos, segments = _segments(motion)
-    count = max(1, min(count, motion.frame_count))
+    # A thumbnail holds fewer panels and smaller text: about 150 px a panel, 8 pt a line.
+    count = max(1, min(count, motion.frame_count, max(2, size[0] // 150)))
+    text = min(1.0, size[0] / 1200)
     picks = np.unique(np.linspace(0, motion.frame_count - 1, count).round().astype(int))
     floor = float(pos[..., 1].min())
     # Each panel centred on its frame's figure, all at one scale (the largest pose).
@@ -117,11 +119,14 @@ def contact_sheet(motion: Motion, path: Path, title: str, size: tuple[int, int] 
             ax = axes[row, col]
             _draw(ax, segments[frame], pos[frame], horizontal, limits, floor)
             if row == 0:
-                ax.set_title(f"frame {frame}\n{frame / motion.fps:.2f} s", fontsize=9)
-        axes[0, 0].set_ylabel("front")
-        axes[1, 0].set_ylabel("side")
-    fig.suptitle(f"{title}: {motion.skeleton.joint_count} joints, {motion.frame_count} frames "
-                 f"at {motion.fps:g} fps, {motion.duration:.2f} s", fontsize=12)
+                ax.set_title(f"frame {frame}\n{frame / motion.fps:.2f} s",
+                             fontsize=max(5.0, 9 * text))
+        axes[0, 0].set_ylabel("front", fontsize=max(5.0, 10 * text))
+        axes[1, 0].set_ylabel("side", fontsize=max(5.0, 10 * text))
+    caption = f"{title}: {motion.skeleton.joint_count} joints, {motion.frame_count} frames " \
+              f"at {motion.fps:g} fps, {motion.duration:.2f} s"
+    fig.suptitle(caption if size[0] >= 600 else f"{motion.frame_count} frames, "
+                 f"{motion.duration:.1f} s", fontsize=max(6.0, 12 * text))
     fig.savefig(path, dpi=dpi, format="png")
     plt.close(fig)
 
@@ -130,7 +135,7 @@ def animation(motion: Motion, path: Path, title: str, fps: float | None = None,
               size: tuple[int, int] = (960, 540)) -> None:
     """The motion played at ``fps`` (default: its own rate) as GIF (Pillow) or MP4
     (ffmpeg from imageio-ffmpeg), front and side views with the floor and the root path."""
-    _check_size(size, (320, 180), path)
+    _check_size(size, MIN_SIZE, path)
     if motion.frame_count == 0:
         raise WriteError(path, "the motion has no frames to show")
     plt = _pyplot()

@@ -12,6 +12,7 @@ import sys
 from collections.abc import Callable, Iterator
 
 _enabled = False
+_bars: list = []  # the tqdm bars shown now (innermost last)
 
 
 def enable(on: bool = True) -> None:
@@ -40,4 +41,16 @@ def bar(total: float, desc: str, unit: str = "it", scale: bool = False
         return
     with tqdm(total=total, desc=desc, unit=unit, unit_scale=scale, delay=_delay(),
               file=sys.stderr, leave=False, dynamic_ncols=True) as progress:
-        yield progress.update
+        _bars.append(progress)
+        try:
+            yield progress.update
+        finally:
+            _bars.remove(progress)
+
+
+def echo(text: str) -> None:
+    """Print a line on stderr above any bar shown now (not into it)."""
+    if _bars:
+        _bars[-1].write(text, file=sys.stderr)
+    else:
+        print(text, file=sys.stderr)

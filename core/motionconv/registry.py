@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import OptionError, UnknownFormatError
+from .errors import OptionError, UnknownFormatError, flag
 
 SNIFF_BYTES = 8192
 _TRUE = {"1", "true", "yes", "on"}
@@ -46,6 +46,10 @@ class Option:
             raise OptionError(f"{fmt} option {self.name!r} expects {self.type.__name__}, "
                               f"got {value!r}") from None
         if self.choices is not None and value not in self.choices:
+            # Case carries no meaning in these names (zxy, CM, y): take the listed spelling.
+            folded = {str(c).lower(): c for c in self.choices}
+            if isinstance(value, str) and value.lower() in folded:
+                return folded[value.lower()]
             raise OptionError(f"{fmt} option {self.name!r} must be one of "
                               f"{', '.join(map(str, self.choices))}; got {value!r}")
         return value
@@ -190,13 +194,30 @@ class Registry:
         if by_ext:
             return by_ext[0]
         raise UnknownFormatError(f"{path}: cannot tell which format this file is; "
-                                 f"name it with --from", [f.name for f in readers])
+                                 f"name it with "
+                                 f"{flag('--from', 'format= (read) or from_format= (convert)')}",
+                                 [f.name for f in readers])
+
+    def target(self, name_or_extension: str) -> tuple[FormatSpec, str | None]:
+        """A writable format named by its name (``usd``) or one of its extensions (``glb``,
+        ``.usdz``), and that extension when one was given."""
+        key = name_or_extension.lower().strip()
+        if key in self._formats and self._formats[key].can_write:
+            return self._formats[key], None
+        ext = key if key.startswith(".") else "." + key
+        for spec in self.all():
+            if spec.can_write and ext in spec.extensions:
+                return spec, ext
+        writable = [f.name for f in self.all() if f.can_write]
+        raise UnknownFormatError(f"unknown output format or extension {name_or_extension!r}",
+                                 writable)
 
     def for_writing(self, path: os.PathLike | str, name: str | None = None) -> FormatSpec:
         """The format to write ``path`` in: explicit name, else extension. A named format
         refuses a path whose extension is another's (BVH text in a ``.glb``)."""
         if name:
-            spec = self._require(self.get(name), "write", path)
+            spec = self._require(self.target(name)[0] if name.lower() not in self._formats
+                                 else self.get(name), "write", path)
             suffix = Path(path).suffix
             if suffix and not spec.matches_extension(path):
                 from .errors import WriteError
@@ -209,7 +230,8 @@ class Registry:
                          key=lambda f: -f.matches_extension(path))
         if writers:
             return writers[0]
-        raise UnknownFormatError(f"{path}: no writer for this extension; name one with --to",
+        raise UnknownFormatError(f"{path}: no writer for this extension; name one with "
+                                 f"{flag('--to', 'format= (write) or to_format= (convert)')}",
                                  [f.name for f in self.all() if f.can_write])
 
     def _require(self, spec: FormatSpec, mode: str, path: os.PathLike | str) -> FormatSpec:

@@ -15,8 +15,9 @@ READ_OPTIONS = (
     Option("origin", str, "floor", "floor: first frame's hips above the origin facing +Z, "
            "lowest foot joint on y=0; first-frame: first frame's root at the origin facing "
            "+Z; world: ARKit's world coordinates", ("floor", "first-frame", "world")),
-    Option("joints", str, "all", "all 91 joints, body (no fingers or face), or the 28 "
-           "tracked joints ARKit solves", ("all", "body", "tracked")),
+    Option("joints", str, "tracked", "the 28 tracked joints ARKit solves (every command's "
+           "default), body (all but fingers and face), or all 91",
+           ("tracked", "body", "all")),
     Option("smooth", bool, False, "One Euro filter on rotations and root position"),
     Option("smooth_min_cutoff", float, SMOOTH_MIN_CUTOFF_HZ,
            "One Euro cutoff at rest, Hz (lower: smoother)"),

@@ -6,5 +6,4 @@ from motionconv.cli import convert_script
 
 main = convert_script(
     "arkit2bvh", "Convert an ARKit body-tracking capture to BVH (Blender, MotionBuilder, "
-    "Unity, Unreal).", to_format="bvh", from_format="arkit",
-    read_defaults={"joints": "tracked"})
+    "Unity, Unreal).", to_format="bvh", from_format="arkit")

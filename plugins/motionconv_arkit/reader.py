@@ -17,7 +17,7 @@ from .tmocap import MAGIC, read_tmocap
 
 
 def read_arkit(path: Path, *, fps: float | None = None, max_gap: float = 0.25,
-               origin: str = "floor", joints: str = "all", smooth: bool = False,
+               origin: str = "floor", joints: str = "tracked", smooth: bool = False,
                smooth_min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ, smooth_beta: float = SMOOTH_BETA,
                scale_factor: str = "apply") -> Motion:
     """Read ``path``; see the plugin's option help for each option."""

@@ -58,10 +58,26 @@ def test_existing_output_is_kept_without_force(tmp_path, simple, capsys):
     out = tmp_path / "out.bvh"
     out.write_text("keep me")
     assert main(["convert", str(simple), str(out)]) == 1
-    assert "already exists (use --force" in capsys.readouterr().err
+    assert "already exists (--force replaces it)" in capsys.readouterr().err
     assert out.read_text() == "keep me"
     assert main(["convert", str(simple), str(out), "--force"]) == 0
     assert out.read_text().startswith("HIERARCHY")
+
+
+def test_the_library_keeps_existing_outputs_too_and_names_its_keyword(tmp_path, simple):
+    out = tmp_path / "out.bvh"
+    out.write_text("keep me")
+    motion = motionconv.read(simple)
+    for attempt in (lambda: motionconv.write(motion, out),
+                    lambda: motionconv.convert(simple, out)):
+        with pytest.raises(motionconv.WriteError, match=r"already exists \(force=True "
+                                                          r"replaces it\)"):
+            attempt()
+    assert out.read_text() == "keep me"
+    motionconv.write(motion, out, force=True)
+    assert out.read_text().startswith("HIERARCHY")
+    with pytest.raises(motionconv.UnknownFormatError, match="to_format="):
+        motionconv.convert(simple, tmp_path / "x.weird")
 
 
 def test_the_input_is_never_overwritten(tmp_path, simple, capsys):

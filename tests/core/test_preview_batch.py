@@ -74,9 +74,12 @@ def test_png_size_option_and_minimum(tmp_path, inputs, capsys):
     assert main(["preview", str(inputs["bvh"]), "-o", str(out), "--size", "2000x900",
                  "--frames", "5", "-q"]) == 0
     assert PIL.open(out).size == (2000, 900)
+    assert main(["preview", str(inputs["bvh"]), "-o", str(tmp_path / "t.png"), "--size",
+                 "256x256", "-q"]) == 0  # a thumbnail
+    assert PIL.open(tmp_path / "t.png").size == (256, 256)
     assert main(["preview", str(inputs["bvh"]), "-o", str(tmp_path / "s.png"), "--size",
-                 "800x400"]) == 1
-    assert "at least 1200x600" in capsys.readouterr().err
+                 "200x400"]) == 1
+    assert "at least 256x256" in capsys.readouterr().err
     assert not (tmp_path / "s.png").exists()
 
 

@@ -21,7 +21,7 @@ def perf():
 
 
 def to_bvh_and_back(tmp_path, capture, name="out.bvh", read=None, write=None):
-    read = {"origin": "world", **(read or {})}
+    read = {"origin": "world", "joints": "all", **(read or {})}
     out = tmp_path / name
     motionconv.convert(capture, out, read_options=read, write_options=write or {}, force=True)
     return motionconv.read(out)
@@ -102,7 +102,7 @@ def test_euler_channels_never_jump_a_full_turn_through_long_turning_takes(tmp_pa
     times = timestamps(12.0, 60.0)
     capture = write_capture(tmp_path / "spin.jsonl", perf, times)
     out = tmp_path / "spin.bvh"
-    motionconv.convert(capture, out, read_options={"origin": "world"})
+    motionconv.convert(capture, out, read_options={"origin": "world", "joints": "all"})
     text = out.read_text()
     data = np.loadtxt(text.split("Frame Time:")[1].split("\n", 1)[1].splitlines())
     channels = [ln.split()[2:] for ln in text.splitlines() if "CHANNELS" in ln]
@@ -125,7 +125,7 @@ def test_truncated_capture_keeps_its_complete_frames(tmp_path, perf):
     for name in ("cut.jsonl", "cut.json"):
         capture = write_capture(tmp_path / name, perf, times, truncate=True)
         with pytest.warns(MotionConvWarning, match="complete frame"):
-            motion = motionconv.read(capture, origin="world")
+            motion = motionconv.read(capture, joints="all", origin="world")
         assert motion.frame_count == len(times) - 1
         truth = perf.world_positions(times[:-1])
         assert np.abs(world_positions(motion) - truth).max() < TENTH_MM
@@ -137,7 +137,7 @@ def test_truncated_gzip_capture_keeps_its_complete_frames(tmp_path, perf):
     data = capture.read_bytes()
     capture.write_bytes(data[: int(len(data) * 0.7)])
     with pytest.warns(MotionConvWarning, match="ends early"):
-        motion = motionconv.read(capture, origin="world")
+        motion = motionconv.read(capture, joints="all", origin="world")
     assert 10 < motion.frame_count < len(times)
     truth = perf.world_positions(times[: motion.frame_count])
     assert np.abs(world_positions(motion) - truth).max() < TENTH_MM
@@ -162,21 +162,21 @@ def test_long_gaps_are_held_and_reported_short_ones_interpolated(tmp_path, perf)
     times = timestamps(3.0, 60.0)
     capture = write_capture(tmp_path / "g.jsonl", perf, times, untracked=(1.0, 1.5))
     with pytest.warns(MotionConvWarning, match="longer than max_gap=0.25 s held"):
-        held = motionconv.read(capture, origin="world")
+        held = motionconv.read(capture, joints="all", origin="world")
     k = np.arange(held.frame_count)
     inside = (k / 60 > 0.99) & (k / 60 < 1.51)  # untracked frames 1.0 s ... 1.5 s
     pos = world_positions(held)
     # Held: every frame inside the gap repeats the last tracked pose.
     assert np.abs(np.diff(pos[inside], axis=0)).max() < 1e-12
     assert not held.valid[inside].any() and held.valid[~inside].all()
-    interpolated = motionconv.read(capture, origin="world", max_gap=1.0)
+    interpolated = motionconv.read(capture, joints="all", origin="world", max_gap=1.0)
     assert np.abs(np.diff(world_positions(interpolated)[inside], axis=0)).max() > 1e-4
 
 
 def test_origin_floor_first_frame_and_world(tmp_path, perf):
     times = timestamps(2.0, 60.0)
     capture = write_capture(tmp_path / "o.jsonl", perf, times)
-    floor = motionconv.read(capture)  # the default
+    floor = motionconv.read(capture, joints="all")  # the default origin
     p = world_positions(floor)
     root = floor.skeleton.index("root")
     np.testing.assert_allclose(p[0, root, [0, 2]], 0, atol=1e-9)
@@ -184,9 +184,9 @@ def test_origin_floor_first_frame_and_world(tmp_path, perf):
     assert abs(forward[0]) < 1e-9 and forward[2] > 0
     feet = [i for i, n in enumerate(floor.skeleton.names) if "foot" in n or "toes" in n]
     assert abs(p[:, feet, 1].min()) < 1e-9
-    first = motionconv.read(capture, origin="first-frame")
+    first = motionconv.read(capture, joints="all", origin="first-frame")
     np.testing.assert_allclose(world_positions(first)[0, root], 0, atol=1e-9)
-    world = motionconv.read(capture, origin="world")
+    world = motionconv.read(capture, joints="all", origin="world")
     assert np.abs(world_positions(world) - perf.world_positions(times)).max() < TENTH_MM
     # The three differ by one rigid motion: distances between joints are the same.
     d = np.linalg.norm(p[:, 5] - p[:, 50], axis=-1)
@@ -198,7 +198,7 @@ def test_origin_floor_first_frame_and_world(tmp_path, perf):
 def test_rotation_order_and_units_options(tmp_path, perf):
     capture = write_capture(tmp_path / "u.jsonl", perf, timestamps(1.0, 60.0))
     out = tmp_path / "zxy_cm.bvh"
-    motionconv.convert(capture, out, read_options={"origin": "world"},
+    motionconv.convert(capture, out, read_options={"origin": "world", "joints": "all"},
                        write_options={"rotation_order": "ZXY", "units": "cm"})
     text = out.read_text()
     assert text.count("Zrotation Xrotation Yrotation") == 91
@@ -224,8 +224,8 @@ def test_smoothing_reduces_jitter(tmp_path):
     times = timestamps(4.0, 60.0)
     capture = write_capture(tmp_path / "noisy.jsonl", perf, times, rotation_noise=0.02)
     truth = perf.world_positions(times)
-    raw = motionconv.read(capture, origin="world")
-    smooth = motionconv.read(capture, origin="world", smooth=True)
+    raw = motionconv.read(capture, joints="all", origin="world")
+    smooth = motionconv.read(capture, joints="all", origin="world", smooth=True)
     assert "one-euro" in smooth.meta["smoothing"]
 
     def jitter(p):  # RMS of the second difference: frame-to-frame shake
@@ -243,10 +243,10 @@ def test_smoothing_reduces_jitter(tmp_path):
 def test_estimated_scale_factor_scales_the_bones(tmp_path, perf):
     times = timestamps(1.0, 60.0)
     capture = write_capture(tmp_path / "s.jsonl", perf, times, scale_factor=1.1)
-    motion = motionconv.read(capture, origin="world")
+    motion = motionconv.read(capture, joints="all", origin="world")
     assert motion.meta["estimated_scale_factor"] == pytest.approx(1.1)
     assert np.abs(world_positions(motion) - perf.world_positions(times, 1.1)).max() < TENTH_MM
-    ignored = motionconv.read(capture, origin="world", scale_factor="ignore")
+    ignored = motionconv.read(capture, joints="all", origin="world", scale_factor="ignore")
     assert np.abs(world_positions(ignored) - perf.world_positions(times)).max() < TENTH_MM
 
 
@@ -256,7 +256,7 @@ def test_header_skeleton_overrides_the_builtin_rest_pose(tmp_path):
     perf = Performance(seed=0, rest_rotations=turned.as_quat())
     times = timestamps(1.0, 60.0)
     capture = write_capture(tmp_path / "h.jsonl", perf, times, header_skeleton=True)
-    motion = motionconv.read(capture, origin="world")
+    motion = motionconv.read(capture, joints="all", origin="world")
     dots = np.abs(np.sum(motion.skeleton.rest_rotations * perf.rest_rotations, axis=1))
     assert dots.min() > 1 - 1e-9
     assert np.abs(world_positions(motion) - perf.world_positions(times)).max() < TENTH_MM
@@ -267,7 +267,7 @@ def test_bone_lengths_are_validated_and_the_capture_wins(tmp_path):
     times = timestamps(1.0, 60.0)
     capture = write_capture(tmp_path / "long.jsonl", perf, times)
     with pytest.warns(MotionConvWarning, match="bone length.*differ.*using the capture's"):
-        motion = motionconv.read(capture, origin="world")
+        motion = motionconv.read(capture, joints="all", origin="world")
     assert np.abs(world_positions(motion) - perf.world_positions(times)).max() < TENTH_MM
 
 
@@ -276,7 +276,7 @@ def test_null_frames_and_per_joint_flags(tmp_path, perf):
     capture = write_capture(tmp_path / "null.jsonl", perf, times, null_frames=(10, 11),
                             joint_flags=True)
     with pytest.warns(MotionConvWarning, match="not tracked or not filled"):
-        motion = motionconv.read(capture, origin="world")
+        motion = motionconv.read(capture, joints="all", origin="world")
     assert motion.frame_count == len(times)
     err = np.abs(world_positions(motion) - perf.world_positions(times)).max(axis=(1, 2))
     assert err[[10, 11]].max() < 0.01  # interpolated over the two null frames
@@ -296,7 +296,7 @@ def test_a_93_joint_layout_is_read_with_its_own_names(tmp_path, perf):
     lines[0] = json.dumps(header)
     capture.write_text("\n".join(lines))
     with pytest.warns(MotionConvWarning, match="differs from ARKit's built-in"):
-        motion = motionconv.read(capture, origin="world")
+        motion = motionconv.read(capture, joints="all", origin="world")
     assert "left_toes_joint_beta" in motion.skeleton.names
 
 

@@ -38,7 +38,7 @@ def problems(report: dict) -> list[str]:
 def arkit_motion(tmp_path_factory):
     path = write_capture(tmp_path_factory.mktemp("gltf") / "cap.jsonl", Performance(seed=0),
                          timestamps(1.0, 60.0, jitter=0.002))
-    return motionconv.read(path, origin="world")
+    return motionconv.read(path, origin="world", joints="all")
 
 
 def test_arkit_outputs_pass_the_validator_and_read_back(tmp_path, arkit_motion):

@@ -32,7 +32,7 @@ BVH_FILES = ["cmu-cgspeed/01_01.bvh", "mixamo/test_freebvh.bvh", "makehuman/walk
 def arkit_motion(tmp_path_factory):
     path = write_capture(tmp_path_factory.mktemp("usd") / "cap.jsonl", Performance(seed=0),
                          timestamps(1.0, 60.0))
-    return motionconv.read(path, origin="world")
+    return motionconv.read(path, origin="world", joints="all")
 
 
 def usd_world_positions(path, metres_per_unit=None) -> tuple[np.ndarray, list[str]]:
