@@ -40,12 +40,13 @@ def _warning_printer(prog: str) -> Callable[..., None]:
     return show
 
 
-def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
-    """Run a command: MotionConvError -> one line and exit 1; no traceback unless debug."""
+def run(func: Callable[[], int], debug: bool, prog: str = PROG, quiet: bool = False) -> int:
+    """Run a command: MotionConvError -> one line and exit 1; no traceback unless debug.
+    ``quiet``: nothing on success, warnings included (errors are still printed)."""
     from .errors import command_line
 
     with warnings.catch_warnings():
-        warnings.simplefilter("always", MotionConvWarning)
+        warnings.simplefilter("ignore" if quiet else "always", MotionConvWarning)
         warnings.showwarning = _warning_printer(prog)
         token = command_line(True)
         try:
@@ -75,7 +76,7 @@ def run(func: Callable[[], int], debug: bool, prog: str = PROG) -> int:
 
 
 def _success_line(dst: Any, motion: Any) -> str:
-    joints = motion.meta.get("joints")
+    joints = motion.meta.get("joint_set")
     which = f" ({joints} joint set)" if joints else ""
     return (f"{dst}: {motion.skeleton.joint_count} joints{which}, {motion.frame_count} "
             f"frames at {motion.fps:g} fps")
@@ -118,7 +119,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     with progress.bar(len(jobs), "converting", unit="file") as advance:
         def done(result: batch.Result) -> None:
             advance(1)
-            for message in result.warnings:  # through the bar, never into it
+            for message in [] if args.quiet else result.warnings:  # above the bar
                 progress.echo(f"{PROG}: warning: {message}")
             if not result.ok:
                 progress.echo(f"{PROG}: error: {result.message}")
@@ -409,7 +410,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     progress.enable(not getattr(args, "quiet", False))
     try:
-        return run(lambda: args.func(args), args.debug)
+        return run(lambda: args.func(args), args.debug, quiet=getattr(args, "quiet", False))
     finally:
         progress.enable(False)
 
@@ -499,7 +500,7 @@ def convert_script(prog: str, description: str, to_format: str,
 
         progress.enable(not args.quiet)
         try:
-            return run(job, args.debug, prog)
+            return run(job, args.debug, prog, quiet=args.quiet)
         finally:
             progress.enable(False)
 

@@ -298,7 +298,7 @@ def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin
         if not keep:
             raise ReadError(path, f"joints={joints} keeps no joint of this skeleton")
         motion = ops.subset(motion, keep)
-    motion.meta["joints"] = joints
+    motion.meta["joint_set"] = joints
     if smooth:
         motion = smooth_motion(motion, min_cutoff=smooth_min_cutoff, beta=smooth_beta)
     return motion
