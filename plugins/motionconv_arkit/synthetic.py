@@ -116,6 +116,87 @@ class Performance:
         return ap[:, None] + rot.quat_apply(aq[:, None], model_pos * scale)
 
 
+class Walk(Performance):
+    """A person walking and turning, for the example capture: the legs alternate, the arms
+    hang and swing against them, the torso stays upright, the head level, the feet reach the
+    floor each step. Every joint's turn is given in model axes (+Y up, facing +Z, left hand
+    +X) and carried into its own rest frame."""
+
+    stride_hz: float = 0.9
+    speed: float = 1.15  # metres a second along the heading
+    turn_rate: float = 0.35  # radians a second of heading
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        from motionconv.ops import rest_world
+
+        self._rest_world = rest_world(self.skeleton_rest())[0]
+        self.moving = builtin().tracked.copy()
+        self.moving[0] = False
+
+    def skeleton_rest(self):
+        from motionconv.model import Skeleton
+
+        return Skeleton(names=self.names, parents=self.parents,
+                        rest_translations=self.rest_translations,
+                        rest_rotations=self.rest_rotations)
+
+    def _deltas(self, s: np.ndarray) -> dict[str, np.ndarray]:
+        """Model-axis turns (F, 4) of the joints that move, at seconds ``s`` into the take."""
+        x, y, z = np.eye(3)
+        phase = 2 * np.pi * self.stride_hz * s
+
+        def turn(axis, angle):
+            return rot.axis_angle_to_quat(axis, np.asarray(angle, dtype=np.float64))
+
+        def both(q1, q2):
+            return rot.quat_multiply(q1, q2)
+
+        out: dict[str, np.ndarray] = {}
+        for side, sign in (("left", 1.0), ("right", -1.0)):
+            p = phase if side == "left" else phase + np.pi
+            swing = -0.42 * np.sin(p)  # about +X: negative swings the leg forward
+            knee = 0.08 + 0.55 * np.clip(np.sin(p - 0.9), 0, None) ** 1.5
+            out[f"{side}_upLeg_joint"] = turn(x, swing)
+            out[f"{side}_leg_joint"] = turn(x, knee)
+            out[f"{side}_foot_joint"] = turn(x, -0.12 * np.clip(np.sin(p - 0.9), 0, None))
+            # Arms hang (about Z), then swing against the same side's leg (about X).
+            out[f"{side}_shoulder_1_joint"] = turn(z, -sign * 0.12 + 0 * s)
+            out[f"{side}_arm_joint"] = both(turn(x, 0.35 * np.sin(p)),
+                                            turn(z, -sign * 1.18 + 0 * s))
+            out[f"{side}_forearm_joint"] = turn(y, -sign * (0.35 + 0.15 * np.sin(p) + 0 * s))
+        out["spine_3_joint"] = turn(y, 0.05 * np.sin(phase))
+        out["spine_6_joint"] = turn(y, -0.08 * np.sin(phase))
+        out["neck_2_joint"] = turn(y, 0.03 * np.sin(phase))
+        return out
+
+    def local(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = np.asarray(t, dtype=np.float64) - self.start
+        q = np.broadcast_to(self.rest_rotations, (len(s), len(self.names), 4)).copy()
+        for name, delta in self._deltas(s).items():
+            j = self.names.index(name)
+            w0 = self._rest_world[j]
+            own = rot.quat_multiply(rot.quat_multiply(rot.quat_conjugate(w0), delta), w0)
+            q[:, j] = rot.quat_multiply(q[:, j], own)
+        trans = np.broadcast_to(self.rest_translations, (len(s), len(self.names), 3)).copy()
+        return rot.normalize(q), trans
+
+    def anchor(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s = np.asarray(t, dtype=np.float64) - self.start
+        heading = 0.3 + self.turn_rate * s
+        q = rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), heading)
+        # Along the heading: integrate (sin, cos) of heading at constant speed.
+        k = self.turn_rate
+        x = 1.2 + self.speed / k * (np.cos(0.3) - np.cos(heading))
+        z = -2.1 + self.speed / k * (np.sin(heading) - np.sin(0.3))
+        # The hips ride at the height that puts the lower ankle 9 cm above the floor: the
+        # standing foot stays on the ground (the body only turns about +Y).
+        model = Performance.model(self, t)[1]
+        feet = [self.names.index("left_foot_joint"), self.names.index("right_foot_joint")]
+        y = 0.09 - model[:, feet, 1].min(axis=1)
+        return q, np.stack([x, y, z], axis=1)
+
+
 def timestamps(seconds: float, rate: float = 60.0, start: float = 1000.0, jitter: float = 0.0,
                drop_every: int = 0, seed: int = 1) -> np.ndarray:
     """Frame times: ``start + k / rate``, optionally jittered (seconds, uniform +-) and with
@@ -226,8 +307,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jitter", type=float, default=0.002, help="timestamp jitter, s")
     parser.add_argument("--drop-every", type=int, default=47, help="drop every N-th frame")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--motion", choices=("walk", "random"), default="walk",
+                        help="walk: a person walking and turning (the example); random: every "
+                        "tracked joint swinging about its own axes (what the tests use)")
     args = parser.parse_args(argv)
-    perf = Performance(seed=args.seed)
+    perf = Walk(seed=args.seed) if args.motion == "walk" else Performance(seed=args.seed)
     times = timestamps(args.seconds, args.rate, jitter=args.jitter, drop_every=args.drop_every)
     write_capture(args.output, perf, times)
     print(f"{args.output}: {len(times)} frames, {args.seconds:g} s")
