@@ -21,7 +21,18 @@ from .hookspecs import hookimpl
 from .model import Motion, Skeleton
 from .registry import FormatSpec, Option
 
-__version__ = "0.1.0"
+
+def _version() -> str:
+    """The installed distribution's version (pyproject.toml is its one source)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("motionconv")
+    except metadata.PackageNotFoundError:  # run from a source tree that is not installed
+        return "0+unknown"
+
+
+__version__ = _version()
 
 __all__ = [
     "FormatSpec", "ModelError", "Motion", "MotionConvError", "MotionConvWarning", "Option",

@@ -301,7 +301,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     parser.add_argument("-q", "--quiet", action="store_true",
                         help="nothing on success (errors still go to stderr), no progress bar")
-    parser.add_argument("--version", action="version", version="%(prog)s 0.1.0")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     # Each subcommand takes --debug and -q too (before or after it: both work); SUPPRESS
     # keeps a subcommand from resetting what was given before it.

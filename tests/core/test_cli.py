@@ -11,6 +11,7 @@ import pytest
 import motionconv
 from motionconv.cli import main
 
+from ..conftest import ROOT
 from ..helpers import assert_same_positions
 
 
@@ -200,3 +201,13 @@ def test_errors_name_the_output_not_the_temporary_file(tmp_path, corpus, capsys)
         motionconv.write(motionconv.read(src), tmp_path / "w.bvh", precision=99)
     assert caught.value.path == str(tmp_path / "w.bvh") and ".tmp" not in str(caught.value)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_version_has_one_source(capsys):
+    from importlib import metadata
+
+    assert motionconv.__version__ == metadata.version("motionconv")
+    with pytest.raises(SystemExit):
+        main(["--version"])
+    assert capsys.readouterr().out.strip() == f"motionconv {metadata.version('motionconv')}"
+    assert motionconv.__version__ in (ROOT / "pyproject.toml").read_text()
