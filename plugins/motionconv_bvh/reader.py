@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -190,69 +191,114 @@ def _read_hierarchy_lines(path: Path, fh) -> list[str]:
         lines.append(text)
 
 
+@dataclass
+class _Layout:
+    """How the MOTION columns map onto the joints."""
+
+    layouts: list[list[str]]  # each joint's channel list, as written
+    positions: list[tuple[int, int, int]]  # (joint, axis, column)
+    rotation_groups: dict[str, list[tuple[int, list[int]]]]  # axes -> (joint, columns)
+    labels: list[str]  # "joint.channel" of every column
+    columns: int
+
+
 def _read_open(path: Path, fh, units: str, scale: float | None, position_channels: str,
                nan: str, fps: float | None) -> Motion:
+    """Read an open BVH file: hierarchy, column layout, values, rotations, translations."""
     hier_lines = _read_hierarchy_lines(path, fh)
-    motion_line = len(hier_lines) + 1
     hierarchy = parse_hierarchy(path, hier_lines)
+    layout = _column_layout(path, hierarchy)
+    declared, frame_time_text, first_data_line = read_motion_header(path, fh,
+                                                                    len(hier_lines) + 2)
+    frame_time_line = first_data_line - 1
+    block = read_values(path, fh, first_data_line, layout.columns, declared, frame_time_line - 1)
+    rate = _frame_rate(path, fps, frame_time_text, frame_time_line)
+    values = _finite(path, block, layout.labels, nan)
+    names, renamed = _unique_names(path, [n.name for n in hierarchy.joints])
+    offsets = np.array([n.offset for n in hierarchy.joints], dtype=np.float64)
+    rotations = _rotations(values, layout.rotation_groups, len(names))
+    unit, why, scale = _units(path, _rest_height(hierarchy), names, units, scale)
+    translations, mode = _translations(path, values, offsets, layout.positions,
+                                       position_channels, scale)
+    tips_parent = np.array([e.parent for e in hierarchy.end_sites], dtype=np.int64)
+    tips = np.array([e.offset for e in hierarchy.end_sites], dtype=np.float64).reshape(-1, 3)
+    skeleton = Skeleton(names=tuple(names), parents=np.array(hierarchy.parents, dtype=np.int64),
+                        rest_translations=offsets * scale,
+                        rest_rotations=rot.identity_quaternions((len(names),)),
+                        tip_parents=tips_parent, tip_offsets=tips * scale)
+    meta = {
+        "source_format": "bvh",
+        "units": unit,
+        "units_detected": why,
+        "metres_per_unit": scale,
+        "position_channels": mode if layout.positions else f"{mode} (no position channels)",
+        "frame_time": frame_time_text,
+        "bvh_channels": dict(zip(names, layout.layouts)),
+    }
+    if renamed:
+        meta["original_names"] = renamed
+    del values
+    # Every rotation above is a closed-form conversion of finite angles (or normalised).
+    return Motion.with_unit_rotations(skeleton=skeleton, fps=rate, rotations=rotations,
+                                      translations=translations, meta=meta)
 
-    # Column layout: one entry per channel column, in file order.
-    layouts: list[list[str]] = []
-    pos_cols: list[tuple[int, int, int]] = []  # (joint, axis, column)
-    rot_groups: dict[str, list[tuple[int, list[int]]]] = {}
+
+def _column_layout(path: Path, hierarchy: Hierarchy) -> _Layout:
+    """One entry per channel column, in file order; unknown channels are skipped."""
+    layout = _Layout([], [], {}, [], 0)
     unknown: list[str] = []
-    labels: list[str] = []
-    column = 0
     for j, node in enumerate(hierarchy.joints):
-        layouts.append(list(node.channels))
+        layout.layouts.append(list(node.channels))
         axes: list[str] = []
         cols: list[int] = []
         for name in node.channels:
             key = name.upper()
-            labels.append(f"{node.name}.{name}")
+            layout.labels.append(f"{node.name}.{name}")
             if key in POSITION:
-                pos_cols.append((j, POSITION[key], column))
+                layout.positions.append((j, POSITION[key], layout.columns))
             elif key in ROTATION:
                 axes.append(ROTATION[key])
-                cols.append(column)
+                cols.append(layout.columns)
             else:
                 unknown.append(f"{node.name}.{name}")
-            column += 1
+            layout.columns += 1
         if axes:
-            rot_groups.setdefault("".join(axes), []).append((j, cols))
+            layout.rotation_groups.setdefault("".join(axes), []).append((j, cols))
     if unknown:
         warn(f"ignored {len(unknown)} channel(s) of unknown kind, e.g. {unknown[0]!r} "
              f"(their columns are skipped)", path)
+    return layout
 
-    declared, frame_time_text, first_data_line = read_motion_header(path, fh, motion_line + 1)
-    frame_time_line = first_data_line - 1
-    block = read_values(path, fh, first_data_line, column, declared, frame_time_line - 1)
-    values = block.values
+
+def _frame_rate(path: Path, fps: float | None, frame_time_text: str, line: int) -> float:
     if fps is not None:
         if not np.isfinite(fps) or fps <= 0:
             raise ReadError(path, f"option fps must be positive, got {fps}")
-        rate = float(fps)
-    else:
-        frame_time = parse_frame_time(path, frame_time_text, frame_time_line)
-        rate = snap_frame_rate(frame_time, frame_time_text)
+        return float(fps)
+    return snap_frame_rate(parse_frame_time(path, frame_time_text, line), frame_time_text)
 
-    if not all_finite(values):
-        bad = ~np.isfinite(values)
-        if nan == "error":
-            frame, col = (int(i) for i in np.argwhere(bad)[0])
-            raise ReadError(path, f"non-finite value {values[frame, col]} in frame {frame}, "
-                            f"channel {labels[col]} (reader option nan=interpolate fills it "
-                            f"from neighbouring frames)",
-                            line=block.line_of_value(frame * values.shape[1] + col))
-        values = _interpolate_nan(path, values, labels)
 
-    names, renamed = _unique_names(path, [n.name for n in hierarchy.joints])
-    offsets = np.array([n.offset for n in hierarchy.joints], dtype=np.float64)
+def _finite(path: Path, block, labels: list[str], nan: str) -> np.ndarray:
+    """The values, with non-finite ones an error (naming frame and channel) or filled."""
+    values = block.values
+    if all_finite(values):
+        return values
+    bad = ~np.isfinite(values)
+    if nan == "error":
+        frame, col = (int(i) for i in np.argwhere(bad)[0])
+        raise ReadError(path, f"non-finite value {values[frame, col]} in frame {frame}, "
+                        f"channel {labels[col]} (reader option nan=interpolate fills it "
+                        f"from neighbouring frames)",
+                        line=block.line_of_value(frame * values.shape[1] + col))
+    return _interpolate_nan(path, values, labels)
+
+
+def _rotations(values: np.ndarray, rot_groups: dict[str, list[tuple[int, list[int]]]],
+               count: int) -> np.ndarray:
+    """Rotations (F, J, 4): one closed-form Euler conversion per distinct axis sequence;
+    joints with one or two rotation channels use the completed order with zero missing
+    angles; joints without any keep identity."""
     frames = values.shape[0]
-    count = len(names)
-
-    # Rotations: one closed-form Euler conversion per distinct axis sequence; joints with
-    # one or two rotation channels use the completed order with zero missing angles.
     rotations = np.empty((frames, count, 4))
     covered = np.zeros(count, dtype=bool)
     for axes, members in rot_groups.items():
@@ -260,23 +306,7 @@ def _read_open(path: Path, fh, units: str, scale: float | None, position_channel
         cols = np.array([cc for _, cc in members])  # (n, len(axes))
         covered[joints] = True
         if len(axes) == 3 and len(set(axes)) == 3:
-            # Evenly spaced columns and joints (the usual layout) are strided views;
-            # anything else is gathered.
-            source = [_spaced(cols[:, k]) for k in range(3)]
-            target = _spaced(joints)
-            # Blocks of frames (motionconv.blocks' size) keep the conversion's ~30 passes in
-            # cache; the parts are written straight into strided views of ``rotations``.
-            step = rows_per_block(len(joints))
-            for lo in range(0, frames, step):
-                hi = min(lo + step, frames)
-                degrees = [values[lo:hi, src] for src in source]
-                if isinstance(target, slice):  # written in place
-                    rot.euler_to_quat_parts(degrees, axes, scale=np.pi / 360.0,
-                                            out=[rotations[lo:hi, target, a] for a in range(4)])
-                    continue
-                parts = rot.euler_to_quat_parts(degrees, axes, scale=np.pi / 360.0)
-                for axis, part in enumerate(parts):
-                    rotations[lo:hi, target, axis] = part
+            _euler_blocks(values, rotations, axes, joints, cols)
             continue
         q = None  # repeated or partial axis lists: a product of single-axis rotations
         for k, axis in enumerate(axes):
@@ -286,58 +316,63 @@ def _read_open(path: Path, fh, units: str, scale: float | None, position_channel
             q = qk if q is None else rot.quat_multiply(q, qk)
         rotations[:, joints] = rot.normalize(q)
     rotations[:, ~covered] = rot.identity_quaternions()
+    return rotations
 
-    height = _rest_height(hierarchy)
+
+def _euler_blocks(values: np.ndarray, rotations: np.ndarray, axes: str, joints: np.ndarray,
+                  cols: np.ndarray) -> None:
+    """Three-axis Euler channels into ``rotations``, in blocks of frames (motionconv.blocks'
+    size keeps the conversion's ~30 passes in cache). Evenly spaced columns and joints (the
+    usual layout) are strided views written in place; anything else is gathered."""
+    source = [_spaced(cols[:, k]) for k in range(3)]
+    target = _spaced(joints)
+    step = rows_per_block(len(joints))
+    for lo in range(0, values.shape[0], step):
+        hi = min(lo + step, values.shape[0])
+        degrees = [values[lo:hi, src] for src in source]
+        if isinstance(target, slice):
+            rot.euler_to_quat_parts(degrees, axes, scale=np.pi / 360.0,
+                                    out=[rotations[lo:hi, target, a] for a in range(4)])
+            continue
+        parts = rot.euler_to_quat_parts(degrees, axes, scale=np.pi / 360.0)
+        for axis, part in enumerate(parts):
+            rotations[lo:hi, target, axis] = part
+
+
+def _units(path: Path, height: float, names: list[str], units: str, scale: float | None
+           ) -> tuple[str, str, float]:
+    """The unit, why it was chosen, and metres per file unit; unusual guesses warn."""
     if scale is not None:
-        unit, why = "scale", f"given: {scale:g} m per file unit"
-    elif units == "auto":
-        unit, why = guess_units(height, names)
-        if unit not in ("m", "cm"):
-            warn(f"units=auto: read as {unit} ({why}), the figure "
-                 f"{height * UNIT_METRES[unit]:.2f} m across; -r units=... or -r scale=... "
-                 f"overrides", path)
-    else:
-        unit, why = units, "given"
-    scale = scale if scale is not None else UNIT_METRES[unit]
+        return "scale", f"given: {scale:g} m per file unit", float(scale)
+    if units != "auto":
+        return units, "given", UNIT_METRES[units]
+    unit, why = guess_units(height, names)
+    if unit not in ("m", "cm"):
+        warn(f"units=auto: read as {unit} ({why}), the figure {height * UNIT_METRES[unit]:.2f} "
+             f"m across; -r units=... or -r scale=... overrides", path)
+    return unit, why, UNIT_METRES[unit]
 
-    # Translations, in metres: the OFFSET, with position channels absolute or added to it.
+
+def _translations(path: Path, values: np.ndarray, offsets: np.ndarray,
+                  pos_cols: list[tuple[int, int, int]], position_channels: str, scale: float
+                  ) -> tuple[np.ndarray, str]:
+    """Translations in metres: the OFFSET, with position channels absolute or added to it
+    (``auto``: additive only on strong evidence, with a warning)."""
+    frames, count = values.shape[0], len(offsets)
     translations = np.broadcast_to(offsets * scale, (frames, count, 3)).copy()
     mode = position_channels
-    if pos_cols:
-        pj, pa, pc = (np.array(x) for x in zip(*pos_cols))
-        if mode == "auto":
-            mode = _decide_position_mode(values, offsets, pj, pa, pc)
-            if mode == "additive":
-                warn("position channels read as additive (frame 0 is at zero while the "
-                     "OFFSET is not); Blender reads them as absolute, which "
-                     "-r position_channels=absolute keeps", path)
-        channel = values[:, pc] + (offsets[pj, pa] if mode == "additive" else 0)
-        channel *= scale
-        translations[:, pj, pa] = channel
-    elif mode == "auto":
-        mode = "absolute"
-
-    tips_parent = np.array([e.parent for e in hierarchy.end_sites], dtype=np.int64)
-    tips = np.array([e.offset for e in hierarchy.end_sites], dtype=np.float64).reshape(-1, 3)
-    skeleton = Skeleton(names=tuple(names), parents=np.array(hierarchy.parents, dtype=np.int64),
-                        rest_translations=offsets * scale,
-                        rest_rotations=rot.identity_quaternions((count,)),
-                        tip_parents=tips_parent, tip_offsets=tips * scale)
-    meta = {
-        "source_format": "bvh",
-        "units": unit,
-        "units_detected": why,
-        "metres_per_unit": scale,
-        "position_channels": mode if pos_cols else f"{mode} (no position channels)",
-        "frame_time": frame_time_text,
-        "bvh_channels": {name: layout for name, layout in zip(names, layouts)},
-    }
-    if renamed:
-        meta["original_names"] = renamed
-    del values
-    # Every rotation above is a closed-form conversion of finite angles (or normalised).
-    return Motion.with_unit_rotations(skeleton=skeleton, fps=rate, rotations=rotations,
-                                      translations=translations, meta=meta)
+    if not pos_cols:
+        return translations, "absolute" if mode == "auto" else mode
+    pj, pa, pc = (np.array(x) for x in zip(*pos_cols))
+    if mode == "auto":
+        mode = _decide_position_mode(values, offsets, pj, pa, pc)
+        if mode == "additive":
+            warn("position channels read as additive (frame 0 is at zero while the OFFSET is "
+                 "not); Blender reads them as absolute, which -r position_channels=absolute "
+                 "keeps", path)
+    channel = values[:, pc] + (offsets[pj, pa] if mode == "additive" else 0)
+    translations[:, pj, pa] = channel * scale
+    return translations, mode
 
 
 def _spaced(index: np.ndarray) -> slice | np.ndarray:
