@@ -213,6 +213,46 @@ def _origin_transform(q: np.ndarray, tr: np.ndarray, names: tuple[str, ...],
     return q, tr
 
 
+def _scale_bones(cap: Capture, usable: np.ndarray, parents: np.ndarray, tr: np.ndarray,
+                 rest_t: np.ndarray, scale_factor: str) -> dict[str, Any]:
+    """estimated_scale_factor: its median scales the bones (in place), or is only noted."""
+    notes: dict[str, Any] = {}
+    scale = float(np.median(cap.scale_factors[usable]))
+    if scale_factor == "apply" and abs(scale - 1.0) > 1e-9:
+        non_root = parents >= 0
+        tr[:, non_root] *= scale
+        rest_t[non_root] *= scale
+        notes["estimated_scale_factor"] = scale
+    elif abs(scale - 1.0) > 1e-9:
+        notes["estimated_scale_factor"] = f"{scale:g} (ignored)"
+    if np.ptp(cap.scale_factors[usable]) > 0.01 * scale:
+        warn("estimated_scale_factor varies during the capture; using its median "
+             f"{scale:.4g}", cap.path)
+    return notes
+
+
+def _capture_bone_lengths(cap: Capture, names: tuple[str, ...], parents: np.ndarray,
+                          tr: np.ndarray, rest_t: np.ndarray) -> None:
+    """The capture's own (median) bone translations win over the skeleton's (in place),
+    with a warning past 1 mm; translations that only jitter by float noise are made
+    exactly constant."""
+    non_root = np.flatnonzero(parents >= 0)
+    median_t = np.median(tr[:, non_root], axis=0)
+    length_diff = np.abs(np.linalg.norm(median_t, axis=1) - np.linalg.norm(rest_t[non_root],
+                                                                            axis=1))
+    if length_diff.size and length_diff.max() > BONE_TOLERANCE_M:
+        worst = int(np.argmax(length_diff))
+        warn(f"{int((length_diff > BONE_TOLERANCE_M).sum())} bone length(s) differ from the "
+             f"skeleton by more than 1 mm (most: {names[non_root[worst]]}, "
+             f"{length_diff[worst] * 1000:.1f} mm); using the capture's", cap.path)
+    rest_t[non_root] = median_t
+    flat = tr[:, non_root].reshape(len(tr), -1)
+    jitter = np.maximum(np.abs(flat.max(axis=0) - median_t.ravel()),
+                        np.abs(flat.min(axis=0) - median_t.ravel())).reshape(-1, 3).max(axis=1)
+    still = non_root[jitter <= NOISE_TOLERANCE_M]
+    tr[:, still] = rest_t[still]
+
+
 def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin: str,
                       joints: str, smooth: bool, smooth_min_cutoff: float, smooth_beta: float,
                       scale_factor: str) -> Motion:
@@ -237,36 +277,9 @@ def capture_to_motion(cap: Capture, *, fps: float | None, max_gap: float, origin
         rest_r, rest_t = q[0].copy(), tr[0].copy()
         rest_r[parents < 0] = rot.identity_quaternions()
     rest_t = np.array(rest_t, dtype=np.float64)
-    notes: dict[str, Any] = {}
 
-    scale = float(np.median(cap.scale_factors[usable]))
-    if scale_factor == "apply" and abs(scale - 1.0) > 1e-9:
-        non_root = parents >= 0
-        tr[:, non_root] *= scale
-        rest_t[non_root] *= scale
-        notes["estimated_scale_factor"] = scale
-    elif abs(scale - 1.0) > 1e-9:
-        notes["estimated_scale_factor"] = f"{scale:g} (ignored)"
-    if np.ptp(cap.scale_factors[usable]) > 0.01 * scale:
-        warn("estimated_scale_factor varies during the capture; using its median "
-             f"{scale:.4g}", path)
-
-    # Bone lengths: the capture's translations win over the skeleton's.
-    non_root = np.flatnonzero(parents >= 0)
-    median_t = np.median(tr[:, non_root], axis=0)
-    length_diff = np.abs(np.linalg.norm(median_t, axis=1) - np.linalg.norm(rest_t[non_root],
-                                                                            axis=1))
-    if length_diff.size and length_diff.max() > BONE_TOLERANCE_M:
-        worst = int(np.argmax(length_diff))
-        warn(f"{int((length_diff > BONE_TOLERANCE_M).sum())} bone length(s) differ from the "
-             f"skeleton by more than 1 mm (most: {names[non_root[worst]]}, "
-             f"{length_diff[worst] * 1000:.1f} mm); using the capture's", path)
-    rest_t[non_root] = median_t
-    flat = tr[:, non_root].reshape(len(tr), -1)
-    jitter = np.maximum(np.abs(flat.max(axis=0) - median_t.ravel()),
-                        np.abs(flat.min(axis=0) - median_t.ravel())).reshape(-1, 3).max(axis=1)
-    still = non_root[jitter <= NOISE_TOLERANCE_M]
-    tr[:, still] = rest_t[still]
+    notes = _scale_bones(cap, usable, parents, tr, rest_t, scale_factor)
+    _capture_bone_lengths(cap, names, parents, tr, rest_t)
 
     capture_rate = cap.nominal_fps or nominal_rate(path, cap.timestamps)
     rate = float(fps) if fps else capture_rate

@@ -172,6 +172,49 @@ def _parents_of(gltf) -> dict[int, int]:
     return parent
 
 
+def _tracks(gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Path) -> list:
+    """(joint, path, key times, values, interpolation) of every channel on a joint."""
+    tracks = []
+    for c in anim.channels:
+        if c.target.node not in index_of or c.target.path not in ("translation", "rotation",
+                                                                   "scale"):
+            continue
+        sampler = anim.samplers[c.sampler]
+        times = _accessor(gltf, buffers, sampler.input, path)[:, 0]
+        values = _accessor(gltf, buffers, sampler.output, path)
+        mode = sampler.interpolation or "LINEAR"
+        if mode == "CUBICSPLINE":
+            values = values.reshape(len(times), 3, -1)[:, 1]
+        tracks.append((index_of[c.target.node], c.target.path, times, values, mode))
+    if any(t[4] == "CUBICSPLINE" for t in tracks):
+        warn("CUBICSPLINE samplers read at their keyframe values (tangents dropped)", path)
+    return tracks
+
+
+def _on_grid(tracks: list, rest_q: np.ndarray, rest_t: np.ndarray, fps: float | None
+             ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray | None]:
+    """The tracks sampled on one frame grid: fps, rotations, translations, scales."""
+    all_times = [t for _, _, t, _, _ in tracks]
+    times = np.unique(np.concatenate(all_times)) if all_times else np.zeros(1)
+    fps = float(fps or _infer_fps(times))
+    count = int(np.floor((times[-1] - times[0]) * fps + 1e-3)) + 1
+    grid = times[0] + np.arange(count) / fps
+    frames_q = np.repeat(rest_q[None], count, axis=0)
+    frames_t = np.repeat(rest_t[None], count, axis=0)
+    frame_s = np.ones((count, len(rest_q), 3))
+    for j, kind, t, v, mode in tracks:
+        # Keys on the frame grid (float32 times, so within 1% of a frame) are the frames.
+        on_grid = len(t) == count and np.allclose(t, grid, rtol=0, atol=0.01 / fps)
+        sampled = v if on_grid else _sample(t, v, grid, mode, kind == "rotation")
+        if kind == "rotation":
+            frames_q[:, j] = rot.normalize(sampled)
+        elif kind == "translation":
+            frames_t[:, j] = sampled
+        else:
+            frame_s[:, j] = sampled
+    return fps, frames_q, frames_t, frame_s if np.abs(frame_s - 1).max() > 1e-9 else None
+
+
 def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Motion:
     """Read ``path`` (.glb or .gltf)."""
     path = Path(path)
@@ -217,41 +260,8 @@ def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Mot
     else:
         if animation >= len(gltf.animations):
             raise ReadError(path, f"no animation {animation}", field="animations")
-        anim = gltf.animations[animation]
-        tracks = []
-        all_times = []
-        for c in anim.channels:
-            if c.target.node not in index_of or c.target.path not in ("translation", "rotation",
-                                                                       "scale"):
-                continue
-            sampler = anim.samplers[c.sampler]
-            times = _accessor(gltf, buffers, sampler.input, path)[:, 0]
-            values = _accessor(gltf, buffers, sampler.output, path)
-            mode = sampler.interpolation or "LINEAR"
-            if mode == "CUBICSPLINE":
-                values = values.reshape(len(times), 3, -1)[:, 1]
-            tracks.append((index_of[c.target.node], c.target.path, times, values, mode))
-            all_times.append(times)
-        if any(t[4] == "CUBICSPLINE" for t in tracks):
-            warn("CUBICSPLINE samplers read at their keyframe values (tangents dropped)", path)
-        times = np.unique(np.concatenate(all_times)) if all_times else np.zeros(1)
-        fps = float(ours.get("fps") or _infer_fps(times))
-        count = int(np.floor((times[-1] - times[0]) * fps + 1e-3)) + 1
-        grid = times[0] + np.arange(count) / fps
-        frames_q = np.repeat(rest_q[None], count, axis=0)
-        frames_t = np.repeat(rest_t[None], count, axis=0)
-        frame_s = np.ones((count, len(order), 3))
-        for j, kind, t, v, mode in tracks:
-            # Keys on the frame grid (float32 times, so within 1% of a frame) are the frames.
-            on_grid = len(t) == count and np.allclose(t, grid, rtol=0, atol=0.01 / fps)
-            sampled = v if on_grid else _sample(t, v, grid, mode, kind == "rotation")
-            if kind == "rotation":
-                frames_q[:, j] = rot.normalize(sampled)
-            elif kind == "translation":
-                frames_t[:, j] = sampled
-            else:
-                frame_s[:, j] = sampled
-        scales = frame_s if np.abs(frame_s - 1).max() > 1e-9 else None
+        tracks = _tracks(gltf, buffers, gltf.animations[animation], index_of, path)
+        fps, frames_q, frames_t, scales = _on_grid(tracks, rest_q, rest_t, ours.get("fps"))
     # Non-joint ancestors of the roots place them in the scene.
     for j in np.flatnonzero(parents < 0):
         n = parent_of.get(order[j])
