@@ -77,35 +77,45 @@ def reset_peak() -> None:
 
 # -- data -----------------------------------------------------------------------------
 
+
 def make_data(work: Path, long_take: bool) -> dict[str, Path]:
     from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-    files = {"bvh": work / "tiled_01_01.bvh", "numbers": work / "tiled_numbers.txt",
-             "capture": work / "sixty_seconds.jsonl", "long": work / "ten_minutes.jsonl",
-             "motcap": work / "ten_minutes_motcap.json"}
+    files = {
+        "bvh": work / "tiled_01_01.bvh",
+        "numbers": work / "tiled_numbers.txt",
+        "capture": work / "sixty_seconds.jsonl",
+        "long": work / "ten_minutes.jsonl",
+        "motcap": work / "ten_minutes_motcap.json",
+    }
     if not files["bvh"].exists():
         text = (CORPUS / "cmu-cgspeed" / "01_01.bvh").read_text()
         head, motion = text.split("MOTION", 1)
         rows = [r for r in motion.strip().split("\n")[2:] if r.strip()] * TILES
-        files["bvh"].write_text(head + f"MOTION\nFrames: {len(rows)}\nFrame Time: .0083333\n"
-                                + "\n".join(rows) + "\n")
+        files["bvh"].write_text(
+            head + f"MOTION\nFrames: {len(rows)}\nFrame Time: .0083333\n" + "\n".join(rows) + "\n"
+        )
         files["numbers"].write_text("\n".join(rows) + "\n")
     if not files["capture"].exists():
-        write_capture(files["capture"], Performance(seed=0),
-                      timestamps(60.0, 60.0, jitter=0.002, drop_every=97))
+        write_capture(
+            files["capture"],
+            Performance(seed=0),
+            timestamps(60.0, 60.0, jitter=0.002, drop_every=97),
+        )
     if long_take and not files["long"].exists():
-        write_capture(files["long"], Performance(seed=0),
-                      timestamps(600.0, 60.0, jitter=0.002, drop_every=97))
+        write_capture(
+            files["long"], Performance(seed=0), timestamps(600.0, 60.0, jitter=0.002, drop_every=97)
+        )
     if long_take and not files["motcap"].exists():
         from motionconv_arkit.synthetic_takes import write_motcap
 
         # Version 1.4 keeps every ~60 Hz update: 36,000 samples of 15 joint positions.
-        write_motcap(files["motcap"], Performance(seed=0, hips_still=True), 600.0,
-                     version="1.4")
+        write_motcap(files["motcap"], Performance(seed=0, hips_still=True), 600.0, version="1.4")
     return files
 
 
 # -- steps run in a child process for their peak memory --------------------------------
+
 
 def child(step: str, files: dict[str, str]) -> None:
     warnings.simplefilter("ignore")
@@ -131,33 +141,47 @@ def child(step: str, files: dict[str, str]) -> None:
     elif step == "arkit_read":
         motionconv.read(files["capture"])
     elif step == "long_convert":
-        motionconv.convert(files["long"], out / "long.bvh", force=True,
-                           read_options={"joints": "tracked"})
+        motionconv.convert(
+            files["long"], out / "long.bvh", force=True, read_options={"joints": "tracked"}
+        )
     elif step == "bvh_write":
         motionconv.write(motion, out / "w.bvh")
     elif step == "usd_write":
         motionconv.write(motion, out / "w.usdc")
     elif step == "glb_write":
         motionconv.write(motion, out / "w.glb")
-    print(json.dumps({"seconds": time.perf_counter() - start, "extra_mb": peak_mb() - base,
-                      "peak_mb": peak_mb()}))
+    print(
+        json.dumps(
+            {
+                "seconds": time.perf_counter() - start,
+                "extra_mb": peak_mb() - base,
+                "peak_mb": peak_mb(),
+            }
+        )
+    )
 
 
 def measure_child(step: str, files: dict[str, Path], out: Path) -> dict:
     args = {k: str(v) for k, v in files.items()} | {"out": str(out)}
-    run = subprocess.run([sys.executable, __file__, "--child", step, json.dumps(args)],
-                         capture_output=True, text=True, check=True)
+    run = subprocess.run(
+        [sys.executable, __file__, "--child", step, json.dumps(args)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return json.loads(run.stdout.strip().splitlines()[-1])
 
 
 # -- the table ------------------------------------------------------------------------
 
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the 10-minute take, bvhio")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--work", type=Path, default=Path(tempfile.gettempdir()) /
-                        "motionconv-bench")
+    parser.add_argument(
+        "--work", type=Path, default=Path(tempfile.gettempdir()) / "motionconv-bench"
+    )
     parser.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -173,31 +197,51 @@ def main() -> int:
     rows: list[tuple[str, str, str, str]] = []
 
     def row(name: str, ours: float, base: float, target: str, ok: bool) -> None:
-        rows.append((name, f"{ours:.3f} s vs {base:.3f} s", f"{ours / base:.2f}x",
-                     f"{target} {'met' if ok else 'MISSED'}"))
+        rows.append(
+            (
+                name,
+                f"{ours:.3f} s vs {base:.3f} s",
+                f"{ours / base:.2f}x",
+                f"{target} {'met' if ok else 'MISSED'}",
+            )
+        )
 
     bvh_mb = files["bvh"].stat().st_size / 2**20
-    t_load, t_read = best_side_by_side(lambda: np.loadtxt(files["numbers"]),
-                                       lambda: motionconv.read(files["bvh"]), repeat=args.repeat)
-    row(f"BVH read {bvh_mb:.0f} MB vs np.loadtxt of its numbers", t_read, t_load, "<= 1.5x",
-        t_read <= 1.5 * t_load)
+    t_load, t_read = best_side_by_side(
+        lambda: np.loadtxt(files["numbers"]),
+        lambda: motionconv.read(files["bvh"]),
+        repeat=args.repeat,
+    )
+    row(
+        f"BVH read {bvh_mb:.0f} MB vs np.loadtxt of its numbers",
+        t_read,
+        t_load,
+        "<= 1.5x",
+        t_read <= 1.5 * t_load,
+    )
     if not args.quick:
         try:
             import bvhio
 
             t_bvhio = best(lambda: bvhio.readAsBvh(str(files["bvh"])), 2)
-            rows.append(("BVH read vs bvhio.readAsBvh", f"{t_read:.3f} s vs {t_bvhio:.3f} s",
-                         f"{t_bvhio / t_read:.1f}x faster",
-                         f">= 20x {'met' if t_bvhio >= 20 * t_read else 'MISSED'}"))
+            rows.append(
+                (
+                    "BVH read vs bvhio.readAsBvh",
+                    f"{t_read:.3f} s vs {t_bvhio:.3f} s",
+                    f"{t_bvhio / t_read:.1f}x faster",
+                    f">= 20x {'met' if t_bvhio >= 20 * t_read else 'MISSED'}",
+                )
+            )
         except ImportError:
             rows.append(("BVH read vs bvhio.readAsBvh", "bvhio not installed", "-", "-"))
     motion = motionconv.read(files["bvh"])
     numbers = np.loadtxt(files["numbers"])
     t_save, t_write = best_side_by_side(
         lambda: np.savetxt(out / "n.txt", numbers, fmt="%.6f"),
-        lambda: motionconv.write(motion, out / "w.bvh"), repeat=args.repeat)
-    row("BVH write vs np.savetxt(fmt='%.6f')", t_write, t_save, "<= 1.0x",
-        t_write <= t_save)
+        lambda: motionconv.write(motion, out / "w.bvh"),
+        repeat=args.repeat,
+    )
+    row("BVH write vs np.savetxt(fmt='%.6f')", t_write, t_save, "<= 1.0x", t_write <= t_save)
 
     cap_mb = files["capture"].stat().st_size / 2**20
 
@@ -206,19 +250,37 @@ def main() -> int:
             for line in fh:
                 json.loads(line)
 
-    t_json, t_arkit = best_side_by_side(json_lines, lambda: motionconv.read(files["capture"]),
-                                        repeat=args.repeat)
-    row(f"ARKit read 60 s ({cap_mb:.0f} MB) vs json.loads of its lines", t_arkit, t_json,
-        "<= 1.5x", t_arkit <= 1.5 * t_json)
+    t_json, t_arkit = best_side_by_side(
+        json_lines, lambda: motionconv.read(files["capture"]), repeat=args.repeat
+    )
+    row(
+        f"ARKit read 60 s ({cap_mb:.0f} MB) vs json.loads of its lines",
+        t_arkit,
+        t_json,
+        "<= 1.5x",
+        t_arkit <= 1.5 * t_json,
+    )
     capture = motionconv.read(files["capture"])
     t_cbvh, t_usd, t_glb = best_side_by_side(
         lambda: motionconv.write(capture, out / "c.bvh"),
         lambda: motionconv.write(capture, out / "c.usdc"),
-        lambda: motionconv.write(capture, out / "c.glb"), repeat=args.repeat)
-    row("USD (.usdc) write of the capture vs its BVH write", t_usd, t_cbvh, "<= 0.5x",
-        t_usd <= 0.5 * t_cbvh)
-    row("GLB write of the capture vs its BVH write", t_glb, t_cbvh, "<= 0.25x",
-        t_glb <= 0.25 * t_cbvh)
+        lambda: motionconv.write(capture, out / "c.glb"),
+        repeat=args.repeat,
+    )
+    row(
+        "USD (.usdc) write of the capture vs its BVH write",
+        t_usd,
+        t_cbvh,
+        "<= 0.5x",
+        t_usd <= 0.5 * t_cbvh,
+    )
+    row(
+        "GLB write of the capture vs its BVH write",
+        t_glb,
+        t_cbvh,
+        "<= 0.25x",
+        t_glb <= 0.25 * t_cbvh,
+    )
 
     if not args.quick:
         import orjson
@@ -226,51 +288,93 @@ def main() -> int:
         take_mb = files["motcap"].stat().st_size / 2**20
         t_orjson, t_take = best_side_by_side(
             lambda: orjson.loads(files["motcap"].read_bytes()),
-            lambda: motionconv.convert(files["motcap"], out / "take.bvh", force=True,
-                                       read_options={"joints": "tracked"}),
-            repeat=min(args.repeat, 3))
-        rows.append((f"10-minute motcap 1.4 take ({take_mb:.0f} MB) to BVH vs orjson.loads",
-                     f"{t_take:.3f} s vs {t_orjson:.3f} s", f"{t_take / t_orjson:.1f}x",
-                     "(rotations solved from positions)"))
+            lambda: motionconv.convert(
+                files["motcap"], out / "take.bvh", force=True, read_options={"joints": "tracked"}
+            ),
+            repeat=min(args.repeat, 3),
+        )
+        rows.append(
+            (
+                f"10-minute motcap 1.4 take ({take_mb:.0f} MB) to BVH vs orjson.loads",
+                f"{t_take:.3f} s vs {t_orjson:.3f} s",
+                f"{t_take / t_orjson:.1f}x",
+                "(rotations solved from positions)",
+            )
+        )
 
     memory: list[tuple[str, str, str, str]] = []
-    sizes = {"bvh_read": bvh_mb, "arkit_read": cap_mb, "bvh_write": bvh_mb,
-             "usd_write": cap_mb, "glb_write": cap_mb}
-    for step, label in [("bvh_read", "BVH read"), ("arkit_read", "ARKit read 60 s"),
-                        ("bvh_write", "BVH write"), ("usd_write", "USD write"),
-                        ("glb_write", "GLB write")]:
+    sizes = {
+        "bvh_read": bvh_mb,
+        "arkit_read": cap_mb,
+        "bvh_write": bvh_mb,
+        "usd_write": cap_mb,
+        "glb_write": cap_mb,
+    }
+    for step, label in [
+        ("bvh_read", "BVH read"),
+        ("arkit_read", "ARKit read 60 s"),
+        ("bvh_write", "BVH write"),
+        ("usd_write", "USD write"),
+        ("glb_write", "GLB write"),
+    ]:
         res = measure_child(step, files, out)
         ratio = res["extra_mb"] / sizes[step]
         target = ""
         if step == "bvh_read":
             target = f"<= 6x {'met' if ratio <= 6 else 'MISSED'}"
-        memory.append((f"{label}: extra memory vs input size", f"{res['extra_mb']:.0f} MB vs "
-                       f"{sizes[step]:.0f} MB", f"{ratio:.1f}x", target))
+        memory.append(
+            (
+                f"{label}: extra memory vs input size",
+                f"{res['extra_mb']:.0f} MB vs {sizes[step]:.0f} MB",
+                f"{ratio:.1f}x",
+                target,
+            )
+        )
     if not args.quick:
         res = measure_child("long_convert", files, out)
         long_mb = files["long"].stat().st_size / 2**20
-        memory.append((f"10-minute capture ({long_mb:.0f} MB) to BVH, peak memory",
-                       f"{res['peak_mb']:.0f} MB in {res['seconds']:.1f} s",
-                       f"{res['peak_mb'] / long_mb:.1f}x input",
-                       f"<= 4096 MB {'met' if res['peak_mb'] <= 4096 else 'MISSED'}"))
+        memory.append(
+            (
+                f"10-minute capture ({long_mb:.0f} MB) to BVH, peak memory",
+                f"{res['peak_mb']:.0f} MB in {res['seconds']:.1f} s",
+                f"{res['peak_mb'] / long_mb:.1f}x input",
+                f"<= 4096 MB {'met' if res['peak_mb'] <= 4096 else 'MISSED'}",
+            )
+        )
 
     t_import = min(_time_cmd([sys.executable, "-c", "import motionconv"]) for _ in range(5))
     t_none = min(_time_cmd([sys.executable, "-c", "pass"]) for _ in range(5))
-    t_help = min(_time_cmd([sys.executable, "-m", "motionconv.cli", "--help"])
-                 for _ in range(5))
-    heavy = subprocess.run([sys.executable, "-c", "import sys, motionconv; print([m for m in "
-                            "('pxr', 'pygltflib', 'trimesh') if m in sys.modules])"],
-                           capture_output=True, text=True).stdout.strip()
-    startup = [("import motionconv (minus bare python start-up)",
-                f"{t_import - t_none:.3f} s", f"heavy modules loaded: {heavy}",
-                f"< 0.3 s {'met' if t_import - t_none < 0.3 else 'MISSED'}"),
-               ("motionconv --help", f"{t_help:.3f} s", "-", "-")]
+    t_help = min(_time_cmd([sys.executable, "-m", "motionconv.cli", "--help"]) for _ in range(5))
+    heavy = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys, motionconv; print([m for m in "
+            "('pxr', 'pygltflib', 'trimesh') if m in sys.modules])",
+        ],
+        capture_output=True,
+        text=True,
+    ).stdout.strip()
+    startup = [
+        (
+            "import motionconv (minus bare python start-up)",
+            f"{t_import - t_none:.3f} s",
+            f"heavy modules loaded: {heavy}",
+            f"< 0.3 s {'met' if t_import - t_none < 0.3 else 'MISSED'}",
+        ),
+        ("motionconv --help", f"{t_help:.3f} s", "-", "-"),
+    ]
 
-    print(f"motionconv benchmarks, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, "
-          f"numpy {np.__version__}, Python {sys.version.split()[0]}")
+    print(
+        f"motionconv benchmarks, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, "
+        f"numpy {np.__version__}, Python {sys.version.split()[0]}"
+    )
     width = max(len(r[0]) for r in rows + memory + startup)
-    for title, table in ((f"speed (best of {args.repeat})", rows), ("memory", memory),
-                         ("start-up", startup)):
+    for title, table in (
+        (f"speed (best of {args.repeat})", rows),
+        ("memory", memory),
+        ("start-up", startup),
+    ):
         print(f"\n{title}")
         for name, figures, ratio, target in table:
             print(f"  {name:<{width}}  {figures:<26} {ratio:<28} {target}")

@@ -31,8 +31,12 @@ def threejs_positions(path: Path, fps: float | None = None) -> tuple[list[str], 
     plays ``path`` (BVHLoader or GLTFLoader, an AnimationMixer). BVH End Sites are left out;
     a glTF clip is sampled at ``fps``."""
     node = require("three")
-    run = subprocess.run([node, str(NODE_DIR / "positions.mjs"), str(path),
-                          str(fps or "")], capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [node, str(NODE_DIR / "positions.mjs"), str(path), str(fps or "")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     if run.returncode:
         raise AssertionError(f"three.js could not play {path}: {run.stderr[-2000:]}")
     data = json.loads(run.stdout)

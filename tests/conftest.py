@@ -14,8 +14,10 @@ ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT / "tests" / "data" / "bvh"
 SHARED = ROOT.parent / "shared"
 SHARED_CORPUS = SHARED / "corpus" / "bvh"
-NOT_SHARED = "needs the shared corpus at ../shared/corpus/bvh (its licence keeps it out of " \
-             "the repository; see tests/data/PROVENANCE.md)"
+NOT_SHARED = (
+    "needs the shared corpus at ../shared/corpus/bvh (its licence keeps it out of "
+    "the repository; see tests/data/PROVENANCE.md)"
+)
 
 
 def corpus_files() -> list[Path]:

@@ -21,8 +21,9 @@ def roundtrip(motion: Motion, path: Path, **write_options) -> Motion:
     return motionconv.read(path)
 
 
-def assert_same_positions(a: Motion, b: Motion, rel: float = 1e-6, atol: float = 0.0,
-                          any_order: bool = False) -> None:
+def assert_same_positions(
+    a: Motion, b: Motion, rel: float = 1e-6, atol: float = 0.0, any_order: bool = False
+) -> None:
     """Same joint names, frame count and world positions within rel x skeleton height
     (or ``atol`` metres, whichever is larger). ``any_order``: the same names, matched by
     name (BVH lists joints depth-first, whatever order the model had)."""
@@ -37,8 +38,9 @@ def assert_same_positions(a: Motion, b: Motion, rel: float = 1e-6, atol: float =
         return
     height = ops.skeleton_height(a.skeleton)
     err = np.abs(world_positions(a) - world_positions(b)[:, order]).max()
-    assert err <= max(rel * height, atol), \
+    assert err <= max(rel * height, atol), (
         f"max position error {err:.3g} m > {rel} x height {height:.3g}"
+    )
 
 
 def with_growing_scales(motion: Motion) -> Motion:

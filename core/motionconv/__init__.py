@@ -1,8 +1,8 @@
 """motionconv: convert skeletal motion between formats through one neutral model.
 
-    >>> import motionconv
-    >>> motion = motionconv.read("capture.jsonl")      # doctest: +SKIP
-    >>> motionconv.write(motion, "capture.bvh")         # doctest: +SKIP
+>>> import motionconv
+>>> motion = motionconv.read("capture.jsonl")      # doctest: +SKIP
+>>> motionconv.write(motion, "capture.bvh")         # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -35,7 +35,20 @@ def _version() -> str:
 __version__ = _version()
 
 __all__ = [
-    "FormatSpec", "ModelError", "Motion", "MotionConvError", "MotionConvWarning", "Option",
-    "OptionError", "ReadError", "Skeleton", "UnknownFormatError", "WriteError", "convert",
-    "formats", "hookimpl", "read", "write",
+    "FormatSpec",
+    "ModelError",
+    "Motion",
+    "MotionConvError",
+    "MotionConvWarning",
+    "Option",
+    "OptionError",
+    "ReadError",
+    "Skeleton",
+    "UnknownFormatError",
+    "WriteError",
+    "convert",
+    "formats",
+    "hookimpl",
+    "read",
+    "write",
 ]

@@ -42,9 +42,15 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
     return motion
 
 
-def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
-          force: bool = False, inputs: tuple[os.PathLike | str, ...] = (),
-          **options: Any) -> Path:
+def write(
+    motion: Motion,
+    path: os.PathLike | str,
+    format: str | None = None,
+    *,
+    force: bool = False,
+    inputs: tuple[os.PathLike | str, ...] = (),
+    **options: Any,
+) -> Path:
     """Write a motion atomically. Like ``convert`` (and the command line), an existing file
     is kept unless ``force=True``."""
     path = Path(path)
@@ -72,9 +78,16 @@ def write(motion: Motion, path: os.PathLike | str, format: str | None = None, *,
     return path
 
 
-def convert(src: os.PathLike | str, dst: os.PathLike | str, *, from_format: str | None = None,
-            to_format: str | None = None, read_options: dict[str, Any] | None = None,
-            write_options: dict[str, Any] | None = None, force: bool = False) -> Motion:
+def convert(
+    src: os.PathLike | str,
+    dst: os.PathLike | str,
+    *,
+    from_format: str | None = None,
+    to_format: str | None = None,
+    read_options: dict[str, Any] | None = None,
+    write_options: dict[str, Any] | None = None,
+    force: bool = False,
+) -> Motion:
     """Read ``src`` and write ``dst``; returns the motion that was written."""
     dst_path = Path(dst)
     # Fail on the output before reading a possibly long input.

@@ -65,9 +65,17 @@ def expand_inputs(items: Iterable[str]) -> list[tuple[Path, Path]]:
     return out
 
 
-def plan(items: Iterable[str], out_dir: Path, to_format: str, *, from_format: str | None,
-         extension: str | None, read_options: dict, write_options: dict,
-         force: bool) -> list[Job]:
+def plan(
+    items: Iterable[str],
+    out_dir: Path,
+    to_format: str,
+    *,
+    from_format: str | None,
+    extension: str | None,
+    read_options: dict,
+    write_options: dict,
+    force: bool,
+) -> list[Job]:
     """One job per input; each output is named after its input, with the format's extension."""
     from .plugins import registry
 
@@ -80,8 +88,9 @@ def plan(items: Iterable[str], out_dir: Path, to_format: str, *, from_format: st
     try:
         out_dir.mkdir(parents=True, exist_ok=True)  # like mkdir -p
     except OSError as exc:
-        raise MotionConvError(f"{out_dir}: cannot create the output folder: "
-                              f"{exc.strerror or exc}") from None
+        raise MotionConvError(
+            f"{out_dir}: cannot create the output folder: {exc.strerror or exc}"
+        ) from None
     jobs, seen = [], {}
     for src, rel in expand_inputs(items):
         name = src.name
@@ -95,8 +104,17 @@ def plan(items: Iterable[str], out_dir: Path, to_format: str, *, from_format: st
         if str(dst) in seen:
             raise MotionConvError(f"{src} and {seen[str(dst)]} would both become {dst}")
         seen[str(dst)] = src
-        jobs.append(Job(str(src), str(dst), from_format, spec.name, dict(read_options),
-                        dict(write_options), force))
+        jobs.append(
+            Job(
+                str(src),
+                str(dst),
+                from_format,
+                spec.name,
+                dict(read_options),
+                dict(write_options),
+                force,
+            )
+        )
     if not jobs:
         raise MotionConvError("no input files")
     return jobs
@@ -111,17 +129,33 @@ def convert_job(job: Job) -> Result:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             Path(job.dst).parent.mkdir(parents=True, exist_ok=True)
-            motion = convert(job.src, job.dst, from_format=job.from_format,
-                             to_format=job.to_format, read_options=job.read_options,
-                             write_options=job.write_options, force=job.force)
-        return Result(job.src, job.dst, True, f"{motion.skeleton.joint_count} joints, "
-                      f"{motion.frame_count} frames at {motion.fps:g} fps",
-                      [str(w.message) for w in caught])
+            motion = convert(
+                job.src,
+                job.dst,
+                from_format=job.from_format,
+                to_format=job.to_format,
+                read_options=job.read_options,
+                write_options=job.write_options,
+                force=job.force,
+            )
+        return Result(
+            job.src,
+            job.dst,
+            True,
+            f"{motion.skeleton.joint_count} joints, "
+            f"{motion.frame_count} frames at {motion.fps:g} fps",
+            [str(w.message) for w in caught],
+        )
     except MotionConvError as exc:
         return Result(job.src, job.dst, False, str(exc), [str(w.message) for w in caught])
     except Exception as exc:  # a bug in one file's conversion must not stop the batch
-        return Result(job.src, job.dst, False, f"internal error: {type(exc).__name__}: {exc}",
-                      [str(w.message) for w in caught])
+        return Result(
+            job.src,
+            job.dst,
+            False,
+            f"internal error: {type(exc).__name__}: {exc}",
+            [str(w.message) for w in caught],
+        )
 
 
 def run_local(jobs: list[Job], workers: int, on_done: Callable[[Result], None]) -> list[Result]:
@@ -142,15 +176,20 @@ def run_local(jobs: list[Job], workers: int, on_done: Callable[[Result], None]) 
             try:
                 results[i] = future.result()
             except Exception as exc:  # a worker that died (memory, signal)
-                results[i] = Result(jobs[i].src, jobs[i].dst, False,
-                                    f"worker failed: {type(exc).__name__}: {exc}")
+                results[i] = Result(
+                    jobs[i].src, jobs[i].dst, False, f"worker failed: {type(exc).__name__}: {exc}"
+                )
             on_done(results[i])
     return [results[i] for i in range(len(jobs))]
 
 
-def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None],
-             timeout: float = 5.0, say: Callable[[str], None] = lambda text: None
-             ) -> list[Result]:
+def run_dask(
+    jobs: list[Job],
+    address: str,
+    on_done: Callable[[Result], None],
+    timeout: float = 5.0,
+    say: Callable[[str], None] = lambda text: None,
+) -> list[Result]:
     """The same jobs on a Dask distributed cluster: one task reads one input and writes
     one output (the workers must see the same files, e.g. a shared file system). An
     unreachable scheduler fails after ``timeout`` seconds."""
@@ -162,9 +201,11 @@ def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None],
     try:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise MotionConvError(f"cannot reach the Dask scheduler at {address} within "
-                              f"{timeout:g} s ({type(exc).__name__}); is it running? "
-                              f"--dask-timeout gives it longer") from None
+        raise MotionConvError(
+            f"cannot reach the Dask scheduler at {address} within "
+            f"{timeout:g} s ({type(exc).__name__}); is it running? "
+            f"--dask-timeout gives it longer"
+        ) from None
     try:
         futures = client.map(convert_job, jobs, pure=False)
         index = {f.key: i for i, f in enumerate(futures)}
@@ -174,8 +215,9 @@ def run_dask(jobs: list[Job], address: str, on_done: Callable[[Result], None],
             try:
                 results[i] = future.result()
             except Exception as exc:
-                results[i] = Result(jobs[i].src, jobs[i].dst, False,
-                                    f"task failed: {type(exc).__name__}: {exc}")
+                results[i] = Result(
+                    jobs[i].src, jobs[i].dst, False, f"task failed: {type(exc).__name__}: {exc}"
+                )
             on_done(results[i])
         return [results[i] for i in range(len(jobs))]
     finally:

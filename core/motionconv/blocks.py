@@ -21,8 +21,7 @@ def rows_per_block(items_per_row: int) -> int:
     return max(1, ITEMS_PER_BLOCK // max(int(items_per_row), 1))
 
 
-def map_blocks(fn: Callable, *arrays: np.ndarray, rows: int,
-               whole: tuple[bool, ...] | None = None):
+def map_blocks(fn: Callable, *arrays: np.ndarray, rows: int, whole: tuple[bool, ...] | None = None):
     """``fn(*arrays)`` computed on blocks of ``rows`` entries of the arrays' first axis and
     assembled; ``fn`` returns an array or a tuple of arrays whose first axis matches.
 
@@ -35,11 +34,11 @@ def map_blocks(fn: Callable, *arrays: np.ndarray, rows: int,
         return fn(*arrays)
     outputs = None
     for lo in range(0, count, rows):
-        block = [a if w else a[lo:lo + rows] for a, w in zip(arrays, whole)]
+        block = [a if w else a[lo : lo + rows] for a, w in zip(arrays, whole)]
         result = fn(*block)
         parts = result if isinstance(result, tuple) else (result,)
         if outputs is None:
             outputs = tuple(np.empty((count, *p.shape[1:]), dtype=p.dtype) for p in parts)
         for out, part in zip(outputs, parts):
-            out[lo:lo + rows] = part
+            out[lo : lo + rows] = part
     return outputs if isinstance(result, tuple) else outputs[0]

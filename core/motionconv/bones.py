@@ -31,8 +31,9 @@ def _rotation_from_z(direction: np.ndarray) -> np.ndarray:
     return rot.normalize(q)
 
 
-def bone_mesh(skeleton: Skeleton, rest_world: tuple[np.ndarray, np.ndarray] | None = None
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bone_mesh(
+    skeleton: Skeleton, rest_world: tuple[np.ndarray, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (V, 3) in the rest pose's world space, triangles (T, 3), and the joint each
     vertex is rigidly bound to (V,). A bone runs from a joint to each child and tip; its
     width is a tenth of its length (at least a thousandth of the skeleton's height).
@@ -41,8 +42,9 @@ def bone_mesh(skeleton: Skeleton, rest_world: tuple[np.ndarray, np.ndarray] | No
     child = np.flatnonzero(skeleton.parents >= 0)
     owner = np.concatenate([skeleton.parents[child], skeleton.tip_parents]).astype(np.int64)
     start = rest_pos[owner]
-    tips = rest_pos[skeleton.tip_parents] + rot.quat_apply(rest_rot[skeleton.tip_parents],
-                                                          skeleton.tip_offsets)
+    tips = rest_pos[skeleton.tip_parents] + rot.quat_apply(
+        rest_rot[skeleton.tip_parents], skeleton.tip_offsets
+    )
     end = np.concatenate([rest_pos[child], tips])
     height = max(float(np.max(np.ptp(np.concatenate([rest_pos, tips]), axis=0))), 1e-6)
     length = np.linalg.norm(end - start, axis=1)
@@ -51,8 +53,11 @@ def bone_mesh(skeleton: Skeleton, rest_world: tuple[np.ndarray, np.ndarray] | No
     if not keep.any():  # a single joint (or only zero-length bones): a small cube-like solid
         owner = np.zeros(1, dtype=np.int64)
         start = rest_pos[:1] - [0.0, 0.0, 0.025 * height]
-        end, length, keep = start + [0.0, 0.0, 0.05 * height], np.array([0.05 * height]), \
-            np.array([True])
+        end, length, keep = (
+            start + [0.0, 0.0, 0.05 * height],
+            np.array([0.05 * height]),
+            np.array([True]),
+        )
     owner, start, end, length = owner[keep], start[keep], end[keep], length[keep]
     radius = np.maximum(0.05 * length, 5e-4 * height)
     q = _rotation_from_z((end - start) / length[:, None])
@@ -60,5 +65,4 @@ def bone_mesh(skeleton: Skeleton, rest_world: tuple[np.ndarray, np.ndarray] | No
     vertices = start[:, None, :] + rot.quat_apply(q[:, None, :], local)
     count = len(template_v)
     faces = template_f[None] + (np.arange(len(owner)) * count)[:, None, None]
-    return (vertices.reshape(-1, 3), faces.reshape(-1, 3),
-            np.repeat(owner, count))
+    return (vertices.reshape(-1, 3), faces.reshape(-1, 3), np.repeat(owner, count))

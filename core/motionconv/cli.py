@@ -32,8 +32,14 @@ def _parse_pairs(pairs: Sequence[str] | None, flag: str) -> dict[str, str]:
 
 
 def _warning_printer(prog: str) -> Callable[..., None]:
-    def show(message: Any, category: type, filename: str, lineno: int, file: Any = None,
-             line: str | None = None) -> None:
+    def show(
+        message: Any,
+        category: type,
+        filename: str,
+        lineno: int,
+        file: Any = None,
+        line: str | None = None,
+    ) -> None:
         label = "warning" if issubclass(category, MotionConvWarning) else category.__name__
         print(f"{prog}: {label}: {message}", file=sys.stderr)
 
@@ -66,8 +72,11 @@ def run(func: Callable[[], int], debug: bool, prog: str = PROG, quiet: bool = Fa
         except Exception as exc:  # a bug: still one line, traceback with --debug
             if debug:
                 traceback.print_exc()
-            print(f"{prog}: internal error: {type(exc).__name__}: {exc} "
-                  f"(run with --debug for the traceback)", file=sys.stderr)
+            print(
+                f"{prog}: internal error: {type(exc).__name__}: {exc} "
+                f"(run with --debug for the traceback)",
+                file=sys.stderr,
+            )
             return 1
         finally:
             from .errors import _COMMAND_LINE
@@ -78,8 +87,10 @@ def run(func: Callable[[], int], debug: bool, prog: str = PROG, quiet: bool = Fa
 def _success_line(dst: Any, motion: Any) -> str:
     joints = motion.meta.get("joint_set")
     which = f" ({joints} joint set)" if joints else ""
-    return (f"{dst}: {motion.skeleton.joint_count} joints{which}, {motion.frame_count} "
-            f"frames at {motion.fps:g} fps")
+    return (
+        f"{dst}: {motion.skeleton.joint_count} joints{which}, {motion.frame_count} "
+        f"frames at {motion.fps:g} fps"
+    )
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
@@ -91,11 +102,19 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         return _cmd_batch(args)
     src, dst = args.paths
     if Path(dst).is_dir() or dst.endswith(("/", os.sep)):
-        raise OptionError(f"{dst} is a folder: name an output file, or convert into a folder "
-                          f"with --out-dir {dst} --to FORMAT")
-    motion = convert(src, dst, from_format=args.from_format, to_format=args.to_format,
-                     read_options=_parse_pairs(args.read_option, "-r"),
-                     write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
+        raise OptionError(
+            f"{dst} is a folder: name an output file, or convert into a folder "
+            f"with --out-dir {dst} --to FORMAT"
+        )
+    motion = convert(
+        src,
+        dst,
+        from_format=args.from_format,
+        to_format=args.to_format,
+        read_options=_parse_pairs(args.read_option, "-r"),
+        write_options=_parse_pairs(args.write_option, "-w"),
+        force=args.force,
+    )
     if not args.quiet:
         print(_success_line(dst, motion), file=sys.stderr)
     return 0
@@ -108,15 +127,23 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     from . import batch, progress
 
     if not args.out_dir or not args.to_format:
-        raise OptionError("several inputs need --out-dir DIR and --to FORMAT "
-                          "(one input: convert IN OUT)")
-    jobs = batch.plan(args.paths, Path(args.out_dir), args.to_format,
-                      from_format=args.from_format, extension=args.ext,
-                      read_options=_parse_pairs(args.read_option, "-r"),
-                      write_options=_parse_pairs(args.write_option, "-w"), force=args.force)
+        raise OptionError(
+            "several inputs need --out-dir DIR and --to FORMAT (one input: convert IN OUT)"
+        )
+    jobs = batch.plan(
+        args.paths,
+        Path(args.out_dir),
+        args.to_format,
+        from_format=args.from_format,
+        extension=args.ext,
+        read_options=_parse_pairs(args.read_option, "-r"),
+        write_options=_parse_pairs(args.write_option, "-w"),
+        force=args.force,
+    )
     kept = [j for j in jobs if args.skip_existing and not args.force and Path(j.dst).exists()]
     jobs = [j for j in jobs if j not in kept]
     with progress.bar(len(jobs), "converting", unit="file") as advance:
+
         def done(result: batch.Result) -> None:
             advance(1)
             for message in [] if args.quiet else result.warnings:  # above the bar
@@ -133,16 +160,19 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         if not jobs:
             results = []
         elif args.dask_scheduler:
-            results = batch.run_dask(jobs, args.dask_scheduler, done,
-                                     timeout=args.dask_timeout, say=say)
+            results = batch.run_dask(
+                jobs, args.dask_scheduler, done, timeout=args.dask_timeout, say=say
+            )
         else:
             results = batch.run_local(jobs, args.jobs or batch.default_workers(), done)
     failed = [r for r in results if not r.ok]
     if failed or not args.quiet:
-        print(f"{PROG}: converted {len(results) - len(failed)} of {len(results)} file(s)"
-              + (f"; kept {len(kept)} that already existed (--skip-existing)" if kept else "")
-              + (f"; {len(failed)} failed: {', '.join(r.src for r in failed)}" if failed
-                 else ""), file=sys.stderr)
+        print(
+            f"{PROG}: converted {len(results) - len(failed)} of {len(results)} file(s)"
+            + (f"; kept {len(kept)} that already existed (--skip-existing)" if kept else "")
+            + (f"; {len(failed)} failed: {', '.join(r.src for r in failed)}" if failed else ""),
+            file=sys.stderr,
+        )
     return 1 if failed else 0
 
 
@@ -161,8 +191,10 @@ def describe(motion: Any, fmt: str) -> dict[str, Any]:
         "duration_s": motion.duration,
         "units": motion.meta.get("units", "m"),
         "tips": int(sk.tip_parents.size),
-        "tree": [{"name": n, "parent": None if p < 0 else sk.names[p]}
-                 for n, p in zip(sk.names, sk.parents)],
+        "tree": [
+            {"name": n, "parent": None if p < 0 else sk.names[p]}
+            for n, p in zip(sk.names, sk.parents)
+        ],
         "meta": meta,
     }
 
@@ -185,11 +217,11 @@ def _cmd_info(args: argparse.Namespace) -> int:
         print(json.dumps(data, indent=2, default=str))
         return 0
     print(f"file:      {args.files[0]}")
-    for key in ("format", "joints", "frames", "fps", "duration_s", "height_m", "units",
-                "tips"):
+    for key in ("format", "joints", "frames", "fps", "duration_s", "height_m", "units", "tips"):
         value = data[key]
-        print(f"{key + ':':<10} {value:g}" if isinstance(value, float) else
-              f"{key + ':':<10} {value}")
+        print(
+            f"{key + ':':<10} {value:g}" if isinstance(value, float) else f"{key + ':':<10} {value}"
+        )
     for key, value in data["meta"].items():
         if key not in ("source_format", "units"):
             print(f"{key + ':':<10} {value}")
@@ -213,16 +245,21 @@ def _info_many(args: argparse.Namespace, read_options: dict[str, str]) -> int:
         data = describe(motion, motion.meta.get("source_format", "?"))
         rows.append({"file": name, **data})
         if not args.json:
-            print(f"{name}: {data['format']}, {data['joints']} joints, {data['frames']} frames "
-                  f"at {data['fps']:g} fps, {data['duration_s']:.2f} s, {data['units']}, "
-                  f"{data['height_m']:.2f} m tall")
+            print(
+                f"{name}: {data['format']}, {data['joints']} joints, {data['frames']} frames "
+                f"at {data['fps']:g} fps, {data['duration_s']:.2f} s, {data['units']}, "
+                f"{data['height_m']:.2f} m tall"
+            )
             if args.tree:
                 print("\n".join(_tree_lines(motion)))
     if args.json:
         print(json.dumps(rows, indent=2, default=str))
     if failed:
-        print(f"{PROG}: {len(failed)} of {len(args.files)} file(s) could not be read: "
-              f"{', '.join(failed)}", file=sys.stderr)
+        print(
+            f"{PROG}: {len(failed)} of {len(args.files)} file(s) could not be read: "
+            f"{', '.join(failed)}",
+            file=sys.stderr,
+        )
     return 1 if failed else 0
 
 
@@ -254,19 +291,35 @@ def _cmd_preview(args: argparse.Namespace) -> int:
 
 
 def _option_rows(options: Sequence[Any]) -> list[dict[str, Any]]:
-    return [{"name": o.name, "type": o.type.__name__, "default": o.default,
-             "choices": list(o.choices) if o.choices else None, "help": o.help}
-            for o in options]
+    return [
+        {
+            "name": o.name,
+            "type": o.type.__name__,
+            "default": o.default,
+            "choices": list(o.choices) if o.choices else None,
+            "help": o.help,
+        }
+        for o in options
+    ]
 
 
 def _cmd_formats(args: argparse.Namespace) -> int:
     from .api import formats
 
-    rows = [{"name": f.name, "extensions": list(f.extensions), "read": f.can_read,
-             "write": f.can_write, "description": f.description, "plugin": f.plugin,
-             "read_options": _option_rows(f.read_options),
-             "write_options": _option_rows(f.write_options),
-             "cannot_hold": list(f.cannot_hold)} for f in formats()]
+    rows = [
+        {
+            "name": f.name,
+            "extensions": list(f.extensions),
+            "read": f.can_read,
+            "write": f.can_write,
+            "description": f.description,
+            "plugin": f.plugin,
+            "read_options": _option_rows(f.read_options),
+            "write_options": _option_rows(f.write_options),
+            "cannot_hold": list(f.cannot_hold),
+        }
+        for f in formats()
+    ]
     if args.json:
         print(json.dumps(rows, indent=2, default=str))
         return 0
@@ -296,11 +349,17 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog=PROG, description="Convert skeletal motion between "
-                                     "formats (ARKit body captures, BVH, ...).")
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description="Convert skeletal motion between formats (ARKit body captures, BVH, ...).",
+    )
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    parser.add_argument("-q", "--quiet", action="store_true",
-                        help="nothing on success (errors still go to stderr), no progress bar")
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="nothing on success (errors still go to stderr), no progress bar",
+    )
     from . import __version__
 
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -308,61 +367,138 @@ def build_parser() -> argparse.ArgumentParser:
     # Each subcommand takes --debug and -q too (before or after it: both work); SUPPRESS
     # keeps a subcommand from resetting what was given before it.
     common = argparse.ArgumentParser(add_help=False)
-    common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                        help="show tracebacks")
-    common.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
-                        help="nothing on success (errors still go to stderr), no progress bar")
+    common.add_argument(
+        "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks"
+    )
+    common.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="nothing on success (errors still go to stderr), no progress bar",
+    )
 
-    conv = sub.add_parser("convert", help="convert IN to OUT, or many inputs to a folder",
-                          parents=[common])
-    conv.add_argument("paths", nargs="+", metavar="PATH",
-                      help="IN OUT, or IN... (files, globs, folders) with --out-dir")
-    conv.add_argument("--from", dest="from_format", metavar="F", help="input format name "
-                      "(default: recognised by content or extension)")
-    conv.add_argument("--to", dest="to_format", metavar="F", help="output format name or "
-                      "extension (bvh, usd, usda, usdz, gltf, glb; default: OUT's extension)")
-    conv.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
-                      help="reader option (repeatable; see `motionconv formats`)")
-    conv.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
-                      help="writer option (repeatable)")
+    conv = sub.add_parser(
+        "convert", help="convert IN to OUT, or many inputs to a folder", parents=[common]
+    )
+    conv.add_argument(
+        "paths",
+        nargs="+",
+        metavar="PATH",
+        help="IN OUT, or IN... (files, globs, folders) with --out-dir",
+    )
+    conv.add_argument(
+        "--from",
+        dest="from_format",
+        metavar="F",
+        help="input format name (default: recognised by content or extension)",
+    )
+    conv.add_argument(
+        "--to",
+        dest="to_format",
+        metavar="F",
+        help="output format name or "
+        "extension (bvh, usd, usda, usdz, gltf, glb; default: OUT's extension)",
+    )
+    conv.add_argument(
+        "-r",
+        dest="read_option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="reader option (repeatable; see `motionconv formats`)",
+    )
+    conv.add_argument(
+        "-w",
+        dest="write_option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="writer option (repeatable)",
+    )
     conv.add_argument("--force", action="store_true", help="replace existing outputs")
-    conv.add_argument("--skip-existing", action="store_true", help="batch: keep outputs that "
-                      "already exist and count them as done (a rerun exits 0)")
-    conv.add_argument("--out-dir", metavar="DIR", help="batch: write every output here "
-                      "(created if missing)")
-    conv.add_argument("--ext", metavar="EXT", help="batch: output extension (default: the "
-                      "format's first, e.g. .bvh, .usda, .glb)")
-    conv.add_argument("-j", "--jobs", type=int, metavar="N", help="batch: parallel processes "
-                      "(default: one per core)")
-    conv.add_argument("--dask-scheduler", metavar="ADDRESS", help="batch: run on this Dask "
-                      "distributed scheduler (needs the dask extra)")
-    conv.add_argument("--dask-timeout", type=float, default=5.0, metavar="SECONDS",
-                      help="batch: how long to try to reach the scheduler (default: 5)")
+    conv.add_argument(
+        "--skip-existing",
+        action="store_true",
+        help="batch: keep outputs that already exist and count them as done (a rerun exits 0)",
+    )
+    conv.add_argument(
+        "--out-dir", metavar="DIR", help="batch: write every output here (created if missing)"
+    )
+    conv.add_argument(
+        "--ext",
+        metavar="EXT",
+        help="batch: output extension (default: the format's first, e.g. .bvh, .usda, .glb)",
+    )
+    conv.add_argument(
+        "-j",
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="batch: parallel processes (default: one per core)",
+    )
+    conv.add_argument(
+        "--dask-scheduler",
+        metavar="ADDRESS",
+        help="batch: run on this Dask distributed scheduler (needs the dask extra)",
+    )
+    conv.add_argument(
+        "--dask-timeout",
+        type=float,
+        default=5.0,
+        metavar="SECONDS",
+        help="batch: how long to try to reach the scheduler (default: 5)",
+    )
     conv.set_defaults(func=_cmd_convert)
 
     info = sub.add_parser("info", help="describe motion files", parents=[common])
     info.add_argument("files", nargs="+", metavar="FILE")
-    info.add_argument("--from", dest="from_format", metavar="F", help="input format name "
-                      "(default: recognised by content or extension)")
-    info.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
-                      help="reader option (repeatable; see `motionconv formats`)")
+    info.add_argument(
+        "--from",
+        dest="from_format",
+        metavar="F",
+        help="input format name (default: recognised by content or extension)",
+    )
+    info.add_argument(
+        "-r",
+        dest="read_option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="reader option (repeatable; see `motionconv formats`)",
+    )
     info.add_argument("--json", action="store_true", help="machine-readable JSON")
     info.add_argument("--tree", action="store_true", help="with several files: their trees too")
     info.set_defaults(func=_cmd_info)
 
-    prev = sub.add_parser("preview", help="a PNG contact sheet or a GIF / MP4 animation",
-                          parents=[common])
+    prev = sub.add_parser(
+        "preview", help="a PNG contact sheet or a GIF / MP4 animation", parents=[common]
+    )
     prev.add_argument("input", metavar="IN")
-    prev.add_argument("-o", "--output", required=True, metavar="OUT",
-                      help=".png (contact sheet), .gif or .mp4 (animation)")
-    prev.add_argument("--from", dest="from_format", metavar="F", help="input format name "
-                      "(default: recognised by content or extension)")
-    prev.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
-                      help="reader option (repeatable; see `motionconv formats`)")
+    prev.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="OUT",
+        help=".png (contact sheet), .gif or .mp4 (animation)",
+    )
+    prev.add_argument(
+        "--from",
+        dest="from_format",
+        metavar="F",
+        help="input format name (default: recognised by content or extension)",
+    )
+    prev.add_argument(
+        "-r",
+        dest="read_option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="reader option (repeatable; see `motionconv formats`)",
+    )
     prev.add_argument("--fps", type=float, help="animation rate (default: the motion's)")
-    prev.add_argument("--size", type=_size, metavar="WxH",
-                      help="pixels, 256x256 and up (default 1600x800 for .png, 960x540 for "
-                      "animations)")
+    prev.add_argument(
+        "--size",
+        type=_size,
+        metavar="WxH",
+        help="pixels, 256x256 and up (default 1600x800 for .png, 960x540 for animations)",
+    )
     prev.add_argument("--frames", type=int, default=8, help="frames on a contact sheet")
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
     prev.set_defaults(func=_cmd_preview)
@@ -371,8 +507,9 @@ def build_parser() -> argparse.ArgumentParser:
     fmts.add_argument("--json", action="store_true", help="machine-readable JSON")
     fmts.set_defaults(func=_cmd_formats)
 
-    plg = sub.add_parser("plugins", help="list plugins, including those that failed to load",
-                         parents=[common])
+    plg = sub.add_parser(
+        "plugins", help="list plugins, including those that failed to load", parents=[common]
+    )
     plg.set_defaults(func=_cmd_plugins)
     return parser
 
@@ -396,18 +533,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     # Plugin subcommands need the plugins loaded; plain --help stays fast without them.
-    if argv and argv[0] not in ("-h", "--help", "--version", "convert", "info", "formats",
-                                "plugins", "preview", "--debug"):
+    if argv and argv[0] not in (
+        "-h",
+        "--help",
+        "--version",
+        "convert",
+        "info",
+        "formats",
+        "plugins",
+        "preview",
+        "--debug",
+    ):
         sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
         _add_plugin_commands(sub_action)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)
         return 2
-    if args.command == "convert" and not (args.out_dir or args.dask_scheduler) and \
-            len(args.paths) != 2:
+    if (
+        args.command == "convert"
+        and not (args.out_dir or args.dask_scheduler)
+        and len(args.paths) != 2
+    ):
         subcommand(parser, "convert").error(
-            "convert takes IN OUT, or several inputs with --out-dir DIR --to FORMAT")
+            "convert takes IN OUT, or several inputs with --out-dir DIR --to FORMAT"
+        )
     from . import progress
 
     progress.enable(not getattr(args, "quiet", False))
@@ -420,15 +570,19 @@ def main(argv: Sequence[str] | None = None) -> int:
 # -- console scripts of plugins ------------------------------------------------------
 
 
-def add_option_flags(parser: Any, options: Sequence[Any], dest_prefix: str,
-                     defaults: dict[str, Any] | None = None) -> None:
+def add_option_flags(
+    parser: Any, options: Sequence[Any], dest_prefix: str, defaults: dict[str, Any] | None = None
+) -> None:
     """Expose format options as ``--name-with-dashes`` flags."""
     for opt in options:
         flag = "--" + opt.name.replace("_", "-")
         default = (defaults or {}).get(opt.name, opt.default)
         shown = "" if default is None else f" (default: {default})"
-        kwargs: dict[str, Any] = {"dest": dest_prefix + opt.name, "default": None,
-                                  "help": f"{opt.help}{shown}"}
+        kwargs: dict[str, Any] = {
+            "dest": dest_prefix + opt.name,
+            "default": None,
+            "help": f"{opt.help}{shown}",
+        }
         if opt.choices:
             folded = {str(c).lower(): str(c) for c in opt.choices}
             kwargs["choices"] = [str(c) for c in opt.choices]
@@ -442,13 +596,18 @@ def add_option_flags(parser: Any, options: Sequence[Any], dest_prefix: str,
 
 
 def collect_flags(args: argparse.Namespace, prefix: str) -> dict[str, Any]:
-    return {k[len(prefix):]: v for k, v in vars(args).items()
-            if k.startswith(prefix) and v is not None}
+    return {
+        k[len(prefix) :]: v for k, v in vars(args).items() if k.startswith(prefix) and v is not None
+    }
 
 
-def convert_script(prog: str, description: str, to_format: str,
-                   from_format: str | None = None,
-                   read_defaults: dict[str, Any] | None = None) -> Callable[..., int]:
+def convert_script(
+    prog: str,
+    description: str,
+    to_format: str,
+    from_format: str | None = None,
+    read_defaults: dict[str, Any] | None = None,
+) -> Callable[..., int]:
     """Build a console script ``prog IN OUT [options]``: a thin wrapper over convert.
 
     The input format's reader options (when ``from_format`` is fixed) and the output
@@ -465,10 +624,16 @@ def convert_script(prog: str, description: str, to_format: str,
         parser.add_argument("--force", action="store_true", help="replace an existing OUT")
         parser.add_argument("--debug", action="store_true", help="show tracebacks")
         parser.add_argument("-q", "--quiet", action="store_true", help="no summary line")
-        parser.add_argument("-r", dest="read_option", action="append", metavar="KEY=VALUE",
-                            help="reader option of the input format")
-        parser.add_argument("-w", dest="write_option", action="append", metavar="KEY=VALUE",
-                            help="writer option")
+        parser.add_argument(
+            "-r",
+            dest="read_option",
+            action="append",
+            metavar="KEY=VALUE",
+            help="reader option of the input format",
+        )
+        parser.add_argument(
+            "-w", dest="write_option", action="append", metavar="KEY=VALUE", help="writer option"
+        )
         reg = registry()
         try:
             write_spec = reg.get(to_format)
@@ -477,12 +642,18 @@ def convert_script(prog: str, description: str, to_format: str,
             print(f"{prog}: error: {exc} (see `motionconv plugins`)", file=sys.stderr)
             return 1
         if read_spec is not None:
-            add_option_flags(parser.add_argument_group(f"{read_spec.name} input"),
-                             read_spec.read_options, "r_", read_defaults)
+            add_option_flags(
+                parser.add_argument_group(f"{read_spec.name} input"),
+                read_spec.read_options,
+                "r_",
+                read_defaults,
+            )
         read_names = {o.name for o in read_spec.read_options} if read_spec else set()
-        add_option_flags(parser.add_argument_group(f"{write_spec.name} output"),
-                         [o for o in write_spec.write_options if o.name not in read_names],
-                         "w_")
+        add_option_flags(
+            parser.add_argument_group(f"{write_spec.name} output"),
+            [o for o in write_spec.write_options if o.name not in read_names],
+            "w_",
+        )
         args = parser.parse_args(argv)
 
         def job() -> int:
@@ -491,9 +662,15 @@ def convert_script(prog: str, description: str, to_format: str,
             read_opts.update(collect_flags(args, "r_"))
             write_opts = _parse_pairs(args.write_option, "-w")
             write_opts.update(collect_flags(args, "w_"))
-            motion = convert(args.input, args.output, from_format=from_format,
-                             to_format=to_format, read_options=read_opts,
-                             write_options=write_opts, force=args.force)
+            motion = convert(
+                args.input,
+                args.output,
+                from_format=from_format,
+                to_format=to_format,
+                read_options=read_opts,
+                write_options=write_opts,
+                force=args.force,
+            )
             if not args.quiet:
                 print(_success_line(args.output, motion), file=sys.stderr)
             return 0

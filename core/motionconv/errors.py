@@ -12,8 +12,7 @@ import warnings
 
 # Whether the command line is running: messages then name its flags (--force), else the
 # library's keyword arguments (force=True).
-_COMMAND_LINE: contextvars.ContextVar[bool] = contextvars.ContextVar("command_line",
-                                                                     default=False)
+_COMMAND_LINE: contextvars.ContextVar[bool] = contextvars.ContextVar("command_line", default=False)
 
 
 def flag(command_line: str, library: str) -> str:
@@ -48,8 +47,9 @@ class UnknownFormatError(MotionConvError):
         super().__init__(message)
 
 
-def _where(path: os.PathLike | str | None, line: int | None, frame: int | None,
-           field: str | None) -> str:
+def _where(
+    path: os.PathLike | str | None, line: int | None, frame: int | None, field: str | None
+) -> str:
     parts = []
     if path is not None:
         parts.append(str(path))
@@ -65,8 +65,15 @@ def _where(path: os.PathLike | str | None, line: int | None, frame: int | None,
 class ReadError(MotionConvError):
     """A file that cannot be read: names the path and the line, frame or field."""
 
-    def __init__(self, path: os.PathLike | str | None, message: str, *, line: int | None = None,
-                 frame: int | None = None, field: str | None = None) -> None:
+    def __init__(
+        self,
+        path: os.PathLike | str | None,
+        message: str,
+        *,
+        line: int | None = None,
+        frame: int | None = None,
+        field: str | None = None,
+    ) -> None:
         self.path = None if path is None else str(path)
         self.line, self.frame, self.field = line, frame, field
         self.detail = message
@@ -87,8 +94,13 @@ class MotionConvWarning(UserWarning):
     """Something a reader repaired, skipped or guessed; never silently."""
 
 
-def warn(message: str, path: os.PathLike | str | None = None, *, line: int | None = None,
-         frame: int | None = None) -> None:
+def warn(
+    message: str,
+    path: os.PathLike | str | None = None,
+    *,
+    line: int | None = None,
+    frame: int | None = None,
+) -> None:
     """Issue a MotionConvWarning naming the file (and line or frame) it concerns."""
     where = _where(path, line, frame, None)
     warnings.warn(MotionConvWarning(f"{where}: {message}" if where else message), stacklevel=2)

@@ -19,14 +19,19 @@ def _moving_joint_translations(motion: Motion) -> bool:
 
 # key -> (what the warning calls it, whether the motion has any of it)
 CHECKS: dict[str, tuple[str, Callable[[Motion], bool]]] = {
-    "scale": ("per-joint scale", lambda m: m.scales is not None
-              and float(np.abs(m.scales - 1.0).max(initial=0.0)) > 1e-9),
-    "tracking flags": ("tracking flags (joints marked untracked in some frames)",
-                       lambda m: m.valid is not None and not bool(m.valid.all())),
-    "timestamps": ("the original timestamps (only the frame grid is written)",
-                   lambda m: m.times is not None),
-    "joint translations": ("moving translations of non-root joints",
-                           _moving_joint_translations),
+    "scale": (
+        "per-joint scale",
+        lambda m: m.scales is not None and float(np.abs(m.scales - 1.0).max(initial=0.0)) > 1e-9,
+    ),
+    "tracking flags": (
+        "tracking flags (joints marked untracked in some frames)",
+        lambda m: m.valid is not None and not bool(m.valid.all()),
+    ),
+    "timestamps": (
+        "the original timestamps (only the frame grid is written)",
+        lambda m: m.times is not None,
+    ),
+    "joint translations": ("moving translations of non-root joints", _moving_joint_translations),
     "multiple roots": ("more than one root joint", lambda m: len(m.skeleton.roots) > 1),
 }
 

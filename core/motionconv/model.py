@@ -24,9 +24,10 @@ def _as_float_array(name: str, value: Any, shape_tail: tuple[int, ...]) -> np.nd
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
         raise ModelError(f"{name} must be numeric: {exc}") from None
-    if arr.ndim < len(shape_tail) or arr.shape[arr.ndim - len(shape_tail):] != shape_tail:
-        raise ModelError(f"{name} must have shape (..., {', '.join(map(str, shape_tail))}), "
-                         f"got {arr.shape}")
+    if arr.ndim < len(shape_tail) or arr.shape[arr.ndim - len(shape_tail) :] != shape_tail:
+        raise ModelError(
+            f"{name} must have shape (..., {', '.join(map(str, shape_tail))}), got {arr.shape}"
+        )
     return arr
 
 
@@ -60,8 +61,10 @@ def _check_unit(name: str, q: np.ndarray) -> np.ndarray:
     bad = drift > 2 * _UNIT_TOLERANCE
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise ModelError(f"{name} at index {index} is not a unit quaternion "
-                         f"(length {np.sqrt(squared[index]):.6g})")
+        raise ModelError(
+            f"{name} at index {index} is not a unit quaternion "
+            f"(length {np.sqrt(squared[index]):.6g})"
+        )
     return q / np.sqrt(squared)[..., None]
 
 
@@ -94,8 +97,10 @@ class Skeleton:
         bad = (parents >= indices) | (parents < -1)
         if bad.any():
             j = int(np.argmax(bad))
-            raise ModelError(f"joint {j} ({names[j]!r}) has parent {parents[j]}: every parent "
-                             f"must come before its children (or be -1 for a root)")
+            raise ModelError(
+                f"joint {j} ({names[j]!r}) has parent {parents[j]}: every parent "
+                f"must come before its children (or be -1 for a root)"
+            )
         if len(set(names)) != count:
             seen: set[str] = set()
             dup = next(n for n in names if n in seen or seen.add(n))
@@ -103,8 +108,10 @@ class Skeleton:
         rest_t = _as_float_array("rest_translations", self.rest_translations, (3,))
         rest_r = _as_float_array("rest_rotations", self.rest_rotations, (4,))
         if rest_t.shape != (count, 3) or rest_r.shape != (count, 4):
-            raise ModelError(f"rest pose must be ({count}, 3) and ({count}, 4), got "
-                             f"{rest_t.shape} and {rest_r.shape}")
+            raise ModelError(
+                f"rest pose must be ({count}, 3) and ({count}, 4), got "
+                f"{rest_t.shape} and {rest_r.shape}"
+            )
         _check_finite("rest_translations", rest_t)
         _check_finite("rest_rotations", rest_r)
         rest_r = _check_unit("rest_rotations", rest_r)
@@ -115,9 +122,13 @@ class Skeleton:
         if tip_parents.size and ((tip_parents < 0) | (tip_parents >= count)).any():
             raise ModelError("tip_parents must index joints")
         _check_finite("tip_offsets", tip_offsets)
-        for name, value in (("parents", parents), ("rest_translations", rest_t),
-                            ("rest_rotations", rest_r), ("tip_parents", tip_parents),
-                            ("tip_offsets", tip_offsets)):
+        for name, value in (
+            ("parents", parents),
+            ("rest_translations", rest_t),
+            ("rest_rotations", rest_r),
+            ("tip_parents", tip_parents),
+            ("tip_offsets", tip_offsets),
+        ):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
 
@@ -177,9 +188,15 @@ class Motion:
         find nothing; shapes and everything else are checked."""
         motion = cls.__new__(cls)
         for f in dataclasses.fields(cls):
-            value = fields.pop(f.name) if f.name in fields else (
-                f.default_factory() if f.default_factory is not dataclasses.MISSING
-                else f.default)
+            value = (
+                fields.pop(f.name)
+                if f.name in fields
+                else (
+                    f.default_factory()
+                    if f.default_factory is not dataclasses.MISSING
+                    else f.default
+                )
+            )
             if value is dataclasses.MISSING:
                 raise TypeError(f"Motion.with_unit_rotations() needs {f.name}")
             object.__setattr__(motion, f.name, value)

@@ -30,8 +30,9 @@ def _depth_levels(parents: np.ndarray) -> list[np.ndarray]:
     return np.split(order, bounds)
 
 
-def compose_world(parents: np.ndarray, local_rot: np.ndarray,
-                  local_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def compose_world(
+    parents: np.ndarray, local_rot: np.ndarray, local_pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """World rotations and positions from local ones (joint axis is -2 / -2).
 
     Many frames (a leading axis) are composed in blocks of frames: each depth level
@@ -42,13 +43,13 @@ def compose_world(parents: np.ndarray, local_rot: np.ndarray,
     local_pos = np.asarray(local_pos, dtype=np.float64)
     compose = functools.partial(_compose_levels, parents, _depth_levels(parents))
     if local_rot.ndim == 3 and local_rot.shape[:2] == local_pos.shape[:2]:
-        return map_blocks(compose, local_rot, local_pos,
-                          rows=rows_per_block(local_rot.shape[1]))
+        return map_blocks(compose, local_rot, local_pos, rows=rows_per_block(local_rot.shape[1]))
     return compose(local_rot, local_pos)
 
 
-def _compose_levels(parents: np.ndarray, levels: list[np.ndarray], local_rot: np.ndarray,
-                    local_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _compose_levels(
+    parents: np.ndarray, levels: list[np.ndarray], local_rot: np.ndarray, local_pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     world_rot = np.empty_like(local_rot)
     world_pos = np.empty_like(local_pos)
     for level in levels:
@@ -59,19 +60,20 @@ def _compose_levels(parents: np.ndarray, levels: list[np.ndarray], local_rot: np
             continue
         pr = world_rot[..., par, :]
         world_pos[..., level, :] = world_pos[..., par, :] + rot.quat_apply(
-            pr, local_pos[..., level, :])
+            pr, local_pos[..., level, :]
+        )
         world_rot[..., level, :] = rot.quat_multiply(pr, local_rot[..., level, :])
     return world_rot, world_pos
 
 
-def local_from_world(parents: np.ndarray, world_rot: np.ndarray,
-                     world_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def local_from_world(
+    parents: np.ndarray, world_rot: np.ndarray, world_pos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations and translations from world ones: inverse(parent) x joint."""
     parents = np.asarray(parents)
     has_parent = parents >= 0
     safe = np.where(has_parent, parents, 0)
-    parent_rot = np.where(has_parent[:, None], world_rot[..., safe, :],
-                          rot.identity_quaternions())
+    parent_rot = np.where(has_parent[:, None], world_rot[..., safe, :], rot.identity_quaternions())
     parent_pos = np.where(has_parent[:, None], world_pos[..., safe, :], 0.0)
     inv = rot.quat_conjugate(parent_rot)
     local_rot = rot.normalize(rot.quat_multiply(inv, world_rot))
@@ -86,13 +88,15 @@ def rest_world(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
 
 def forward_kinematics(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """World positions (F, J, 3) and rotations (F, J, 4) of every joint at every frame."""
-    world_rot, world_pos = compose_world(motion.skeleton.parents, motion.rotations,
-                                         motion.translations)
+    world_rot, world_pos = compose_world(
+        motion.skeleton.parents, motion.rotations, motion.translations
+    )
     return world_pos, world_rot
 
 
-def world_positions_of(parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray,
-                       joints: list[int]) -> np.ndarray:
+def world_positions_of(
+    parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray, joints: list[int]
+) -> np.ndarray:
     """World positions (F, len(joints), 3) of some joints, composing only their chains."""
     chain, sub_parents, remap = _chain(parents, joints)
     _, pos = compose_world(sub_parents, rotations[:, chain], translations[:, chain])
@@ -115,12 +119,12 @@ def _chain(parents: np.ndarray, joints) -> tuple[np.ndarray, np.ndarray, np.ndar
     return chain, sub_parents, remap
 
 
-def tip_world_positions(motion: Motion, world_pos: np.ndarray,
-                        world_rot: np.ndarray) -> np.ndarray:
+def tip_world_positions(motion: Motion, world_pos: np.ndarray, world_rot: np.ndarray) -> np.ndarray:
     """World positions (F, K, 3) of the skeleton's tips (End Sites)."""
     sk = motion.skeleton
-    return world_pos[:, sk.tip_parents] + rot.quat_apply(world_rot[:, sk.tip_parents],
-                                                         sk.tip_offsets)
+    return world_pos[:, sk.tip_parents] + rot.quat_apply(
+        world_rot[:, sk.tip_parents], sk.tip_offsets
+    )
 
 
 def skeleton_height(skeleton: Skeleton) -> float:
@@ -128,8 +132,9 @@ def skeleton_height(skeleton: Skeleton) -> float:
     wr, wp = rest_world(skeleton)
     points = wp
     if skeleton.tip_parents.size:
-        tips = wp[skeleton.tip_parents] + rot.quat_apply(wr[skeleton.tip_parents],
-                                                        skeleton.tip_offsets)
+        tips = wp[skeleton.tip_parents] + rot.quat_apply(
+            wr[skeleton.tip_parents], skeleton.tip_offsets
+        )
         points = np.concatenate([wp, tips])
     return float(np.max(np.ptp(points, axis=0)))
 
@@ -140,8 +145,13 @@ def standing_height(skeleton: Skeleton) -> float:
     wr, wp = rest_world(skeleton)
     points = wp
     if skeleton.tip_parents.size:
-        points = np.concatenate([wp, wp[skeleton.tip_parents] + rot.quat_apply(
-            wr[skeleton.tip_parents], skeleton.tip_offsets)])
+        points = np.concatenate(
+            [
+                wp,
+                wp[skeleton.tip_parents]
+                + rot.quat_apply(wr[skeleton.tip_parents], skeleton.tip_offsets),
+            ]
+        )
     return float(np.ptp(points[:, 1])) if len(points) else 0.0
 
 
@@ -172,23 +182,31 @@ def rebase_rest(motion: Motion) -> Motion:
     sk = motion.skeleton
     w0, _ = rest_world(sk)
     has_parent = sk.parents >= 0
-    w0_parent = np.where(has_parent[:, None], w0[np.where(has_parent, sk.parents, 0)],
-                         rot.identity_quaternions())
-    new_rot = rot.quat_multiply(rot.quat_multiply(w0_parent, motion.rotations),
-                                rot.quat_conjugate(w0))
+    w0_parent = np.where(
+        has_parent[:, None], w0[np.where(has_parent, sk.parents, 0)], rot.identity_quaternions()
+    )
+    new_rot = rot.quat_multiply(
+        rot.quat_multiply(w0_parent, motion.rotations), rot.quat_conjugate(w0)
+    )
     new_rot = rot.make_quaternions_continuous(rot.normalize(new_rot))
     new_trans = rot.quat_apply(w0_parent, motion.translations)
     rest_t = rot.quat_apply(w0_parent, sk.rest_translations)
-    tips = rot.quat_apply(w0[sk.tip_parents], sk.tip_offsets) if sk.tip_parents.size \
+    tips = (
+        rot.quat_apply(w0[sk.tip_parents], sk.tip_offsets)
+        if sk.tip_parents.size
         else sk.tip_offsets
-    skeleton = sk.replace(rest_translations=rest_t,
-                          rest_rotations=rot.identity_quaternions((sk.joint_count,)),
-                          tip_offsets=tips)
+    )
+    skeleton = sk.replace(
+        rest_translations=rest_t,
+        rest_rotations=rot.identity_quaternions((sk.joint_count,)),
+        tip_offsets=tips,
+    )
     return motion.replace(skeleton=skeleton, rotations=new_rot, translations=new_trans)
 
 
-def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
-           tips_for_dropped: bool = True) -> Motion:
+def subset(
+    motion: Motion, keep: list[int] | list[str] | np.ndarray, *, tips_for_dropped: bool = True
+) -> Motion:
     """Keep only some joints; dropped joints' transforms fold into their kept descendants.
 
     Every kept joint keeps its world position and rotation at every frame. A kept joint
@@ -213,8 +231,9 @@ def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
 
     # Forward kinematics of the kept joints' chains only (not of every dropped leaf).
     chain, chain_parents, in_chain = _chain(sk.parents, idx)
-    world_rot, world_pos = compose_world(chain_parents, motion.rotations[:, chain],
-                                         motion.translations[:, chain])
+    world_rot, world_pos = compose_world(
+        chain_parents, motion.rotations[:, chain], motion.translations[:, chain]
+    )
     at = in_chain[idx]
     loc_rot, loc_pos = local_from_world(new_parents, world_rot[:, at], world_pos[:, at])
     rest_wr, rest_wp = rest_world(sk)
@@ -223,8 +242,9 @@ def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
     tip_parents = [int(remap[p]) for p in sk.tip_parents if kept[p]]
     tip_offsets = [o for p, o in zip(sk.tip_parents, sk.tip_offsets) if kept[p]]
     if tips_for_dropped:
-        tips_world = rest_wp[sk.tip_parents] + rot.quat_apply(rest_wr[sk.tip_parents],
-                                                             sk.tip_offsets)
+        tips_world = rest_wp[sk.tip_parents] + rot.quat_apply(
+            rest_wr[sk.tip_parents], sk.tip_offsets
+        )
         has_kept_child = np.zeros(sk.joint_count, dtype=bool)
         has_kept_child[nearest[idx][nearest[idx] >= 0]] = True
         has_own_tip = np.zeros(sk.joint_count, dtype=bool)
@@ -232,24 +252,34 @@ def subset(motion: Motion, keep: list[int] | list[str] | np.ndarray, *,
         for j in idx:
             if has_kept_child[j] or has_own_tip[j]:
                 continue
-            points = np.concatenate([rest_wp[~kept & (nearest == j)],
-                                     tips_world[~kept[sk.tip_parents]
-                                                & (nearest[sk.tip_parents] == j)]])
+            points = np.concatenate(
+                [
+                    rest_wp[~kept & (nearest == j)],
+                    tips_world[~kept[sk.tip_parents] & (nearest[sk.tip_parents] == j)],
+                ]
+            )
             if not len(points):
                 continue
             far = points[np.argmax(np.linalg.norm(points - rest_wp[j], axis=1))]
             tip_parents.append(int(remap[j]))
             tip_offsets.append(rot.quat_apply(rot.quat_conjugate(rest_wr[j]), far - rest_wp[j]))
     skeleton = Skeleton(
-        names=tuple(sk.names[i] for i in idx), parents=new_parents,
-        rest_translations=rest_pos, rest_rotations=rest_rot,
+        names=tuple(sk.names[i] for i in idx),
+        parents=new_parents,
+        rest_translations=rest_pos,
+        rest_rotations=rest_rot,
         tip_parents=np.array(tip_parents, dtype=np.int64),
-        tip_offsets=np.array(tip_offsets, dtype=np.float64).reshape(-1, 3))
+        tip_offsets=np.array(tip_offsets, dtype=np.float64).reshape(-1, 3),
+    )
     meta = _per_joint_meta(motion.meta, sk.names, skeleton.names)
     return motion.replace(
-        skeleton=skeleton, rotations=loc_rot, translations=loc_pos,
+        skeleton=skeleton,
+        rotations=loc_rot,
+        translations=loc_pos,
         scales=None if motion.scales is None else motion.scales[:, idx],
-        valid=None if motion.valid is None else motion.valid[:, idx], meta=meta)
+        valid=None if motion.valid is None else motion.valid[:, idx],
+        meta=meta,
+    )
 
 
 def _per_joint_meta(meta: dict, names: tuple[str, ...], kept: tuple[str, ...]) -> dict:
@@ -287,22 +317,29 @@ def reorder(motion: Motion, order: np.ndarray) -> Motion:
     position = np.empty_like(order)
     position[order] = np.arange(len(order))
     parents = np.where(sk.parents[order] >= 0, position[np.maximum(sk.parents[order], 0)], -1)
-    skeleton = Skeleton(names=tuple(sk.names[i] for i in order), parents=parents,
-                        rest_translations=sk.rest_translations[order],
-                        rest_rotations=sk.rest_rotations[order],
-                        tip_parents=position[sk.tip_parents], tip_offsets=sk.tip_offsets)
+    skeleton = Skeleton(
+        names=tuple(sk.names[i] for i in order),
+        parents=parents,
+        rest_translations=sk.rest_translations[order],
+        rest_rotations=sk.rest_rotations[order],
+        tip_parents=position[sk.tip_parents],
+        tip_offsets=sk.tip_offsets,
+    )
     return motion.replace(
-        skeleton=skeleton, rotations=motion.rotations[:, order],
+        skeleton=skeleton,
+        rotations=motion.rotations[:, order],
         translations=motion.translations[:, order],
         scales=None if motion.scales is None else motion.scales[:, order],
-        valid=None if motion.valid is None else motion.valid[:, order])
+        valid=None if motion.valid is None else motion.valid[:, order],
+    )
 
 
 def scale_units(motion: Motion, factor: float) -> Motion:
     """Multiply every length (translations, rest pose, tips) by ``factor``."""
     sk = motion.skeleton
-    skeleton = sk.replace(rest_translations=sk.rest_translations * factor,
-                          tip_offsets=sk.tip_offsets * factor)
+    skeleton = sk.replace(
+        rest_translations=sk.rest_translations * factor, tip_offsets=sk.tip_offsets * factor
+    )
     return motion.replace(skeleton=skeleton, translations=motion.translations * factor)
 
 
@@ -331,11 +368,16 @@ def convert_up_axis(motion: Motion, source: str, target: str) -> Motion:
         return rot.normalize(rot.quat_multiply(rot.quat_multiply(c, q), ci))
 
     sk = motion.skeleton
-    skeleton = sk.replace(rest_translations=rot.quat_apply(c, sk.rest_translations),
-                          rest_rotations=conj(sk.rest_rotations),
-                          tip_offsets=rot.quat_apply(c, sk.tip_offsets))
-    return motion.replace(skeleton=skeleton, rotations=conj(motion.rotations),
-                          translations=rot.quat_apply(c, motion.translations))
+    skeleton = sk.replace(
+        rest_translations=rot.quat_apply(c, sk.rest_translations),
+        rest_rotations=conj(sk.rest_rotations),
+        tip_offsets=rot.quat_apply(c, sk.tip_offsets),
+    )
+    return motion.replace(
+        skeleton=skeleton,
+        rotations=conj(motion.rotations),
+        translations=rot.quat_apply(c, motion.translations),
+    )
 
 
 def sample_at(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -343,8 +385,10 @@ def sample_at(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarray
     source = motion.frame_times()
     times = np.asarray(times, dtype=np.float64)
     if motion.frame_count == 1:
-        return (np.repeat(motion.rotations, len(times), axis=0),
-                np.repeat(motion.translations, len(times), axis=0))
+        return (
+            np.repeat(motion.rotations, len(times), axis=0),
+            np.repeat(motion.translations, len(times), axis=0),
+        )
     hi = np.clip(np.searchsorted(source, times, side="right"), 1, len(source) - 1)
     lo = hi - 1
     span = source[hi] - source[lo]
@@ -369,8 +413,9 @@ def resample(motion: Motion, fps: float, start: float | None = None) -> Motion:
     new_rot, new_trans = sample_at(motion, grid)
     valid = None
     if motion.valid is not None:
-        nearest = np.clip(np.rint(np.interp(grid, source, np.arange(len(source)))), 0,
-                          len(source) - 1).astype(np.int64)
+        nearest = np.clip(
+            np.rint(np.interp(grid, source, np.arange(len(source)))), 0, len(source) - 1
+        ).astype(np.int64)
         valid = motion.valid[nearest]
     scales = None
     if motion.scales is not None:
@@ -381,5 +426,12 @@ def resample(motion: Motion, fps: float, start: float | None = None) -> Motion:
         scales = motion.scales[lo] * (1 - w) + motion.scales[hi] * w
     meta = dict(motion.meta)
     meta["time_offset"] = start
-    return motion.replace(fps=float(fps), rotations=new_rot, translations=new_trans,
-                          times=None, valid=valid, scales=scales, meta=meta)
+    return motion.replace(
+        fps=float(fps),
+        rotations=new_rot,
+        translations=new_trans,
+        times=None,
+        valid=valid,
+        scales=scales,
+        meta=meta,
+    )

@@ -50,10 +50,10 @@ class PluginHost:
             return
         collected: list[FormatSpec] = []
         try:
-            self.manager.subset_hook_caller("motionconv_register_formats",
-                                            remove_plugins=[p for p in self.manager.get_plugins()
-                                                            if p is not module]
-                                            )(register=collected.append)
+            self.manager.subset_hook_caller(
+                "motionconv_register_formats",
+                remove_plugins=[p for p in self.manager.get_plugins() if p is not module],
+            )(register=collected.append)
             for spec in collected:
                 spec.plugin = name
                 self.registry.register(spec)

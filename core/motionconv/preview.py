@@ -68,8 +68,15 @@ def _fit(ax, limits, horizontal: int):
     return (x0, x1), (y0, y1)
 
 
-def _draw(ax, segments: np.ndarray, pos: np.ndarray, horizontal: int, limits, floor: float,
-          path: np.ndarray | None = None) -> list:
+def _draw(
+    ax,
+    segments: np.ndarray,
+    pos: np.ndarray,
+    horizontal: int,
+    limits,
+    floor: float,
+    path: np.ndarray | None = None,
+) -> list:
     from matplotlib.collections import LineCollection
 
     xlim, ylim = _fit(ax, limits, horizontal)
@@ -89,12 +96,15 @@ def _draw(ax, segments: np.ndarray, pos: np.ndarray, horizontal: int, limits, fl
 
 def _check_size(size: tuple[int, int], minimum: tuple[int, int], path: Path) -> None:
     if size[0] < minimum[0] or size[1] < minimum[1]:
-        raise WriteError(path, f"preview size must be at least {minimum[0]}x{minimum[1]}, "
-                         f"got {size[0]}x{size[1]}")
+        raise WriteError(
+            path,
+            f"preview size must be at least {minimum[0]}x{minimum[1]}, got {size[0]}x{size[1]}",
+        )
 
 
-def contact_sheet(motion: Motion, path: Path, title: str, size: tuple[int, int] = (1600, 800),
-                  count: int = 8) -> None:
+def contact_sheet(
+    motion: Motion, path: Path, title: str, size: tuple[int, int] = (1600, 800), count: int = 8
+) -> None:
     """Evenly spaced frames, front view above side view, with frame numbers and times."""
     _check_size(size, MIN_SIZE, path)
     if motion.frame_count == 0:
@@ -109,8 +119,9 @@ def contact_sheet(motion: Motion, path: Path, title: str, size: tuple[int, int] 
     # Each panel centred on its frame's figure, all at one scale (the largest pose).
     extent = float(np.max(np.ptp(pos[picks], axis=1))) * 0.6 + 1e-3
     dpi = 100
-    fig, axes = plt.subplots(2, len(picks), figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        2, len(picks), figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi, squeeze=False
+    )
     fig.subplots_adjust(left=0.03, right=0.99, top=0.88, bottom=0.02, wspace=0.06, hspace=0.08)
     for col, frame in enumerate(picks):
         mid = (pos[frame].min(axis=0) + pos[frame].max(axis=0)) / 2
@@ -119,20 +130,30 @@ def contact_sheet(motion: Motion, path: Path, title: str, size: tuple[int, int] 
             ax = axes[row, col]
             _draw(ax, segments[frame], pos[frame], horizontal, limits, floor)
             if row == 0:
-                ax.set_title(f"frame {frame}\n{frame / motion.fps:.2f} s",
-                             fontsize=max(5.0, 9 * text))
+                ax.set_title(
+                    f"frame {frame}\n{frame / motion.fps:.2f} s", fontsize=max(5.0, 9 * text)
+                )
         axes[0, 0].set_ylabel("front", fontsize=max(5.0, 10 * text))
         axes[1, 0].set_ylabel("side", fontsize=max(5.0, 10 * text))
-    caption = f"{title}: {motion.skeleton.joint_count} joints, {motion.frame_count} frames " \
-              f"at {motion.fps:g} fps, {motion.duration:.2f} s"
-    fig.suptitle(caption if size[0] >= 600 else f"{motion.frame_count} frames, "
-                 f"{motion.duration:.1f} s", fontsize=max(6.0, 12 * text))
+    caption = (
+        f"{title}: {motion.skeleton.joint_count} joints, {motion.frame_count} frames "
+        f"at {motion.fps:g} fps, {motion.duration:.2f} s"
+    )
+    fig.suptitle(
+        caption if size[0] >= 600 else f"{motion.frame_count} frames, {motion.duration:.1f} s",
+        fontsize=max(6.0, 12 * text),
+    )
     fig.savefig(path, dpi=dpi, format="png")
     plt.close(fig)
 
 
-def animation(motion: Motion, path: Path, title: str, fps: float | None = None,
-              size: tuple[int, int] = (960, 540)) -> None:
+def animation(
+    motion: Motion,
+    path: Path,
+    title: str,
+    fps: float | None = None,
+    size: tuple[int, int] = (960, 540),
+) -> None:
     """The motion played at ``fps`` (default: its own rate) as GIF (Pillow) or MP4
     (ffmpeg from imageio-ffmpeg), front and side views with the floor and the root path."""
     _check_size(size, MIN_SIZE, path)
@@ -153,8 +174,10 @@ def animation(motion: Motion, path: Path, title: str, fps: float | None = None,
     dpi = 100
     fig, axes = plt.subplots(1, 2, figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     fig.subplots_adjust(left=0.02, right=0.98, top=0.88, bottom=0.02, wspace=0.05)
-    artists = [_draw(ax, segments[frames[0]], pos[frames[0]], h, limits, floor, root_path)
-               for ax, h in zip(axes, (0, 2))]
+    artists = [
+        _draw(ax, segments[frames[0]], pos[frames[0]], h, limits, floor, root_path)
+        for ax, h in zip(axes, (0, 2))
+    ]
     axes[0].set_title("front")
     axes[1].set_title("side")
     caption = fig.suptitle("")
@@ -175,23 +198,30 @@ def animation(motion: Motion, path: Path, title: str, fps: float | None = None,
         try:
             import imageio_ffmpeg
         except ImportError:
-            raise MotionConvError(f"MP4 previews need imageio-ffmpeg: "
-                                  f"{pip_install('preview')}") from None
+            raise MotionConvError(
+                f"MP4 previews need imageio-ffmpeg: {pip_install('preview')}"
+            ) from None
         plt.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
-        writer = mpl_animation.FFMpegWriter(fps=rate, codec="libx264",
-                                            extra_args=["-pix_fmt", "yuv420p"])
+        writer = mpl_animation.FFMpegWriter(
+            fps=rate, codec="libx264", extra_args=["-pix_fmt", "yuv420p"]
+        )
     else:
         raise WriteError(path, "an animated preview must end in .gif or .mp4")
     from . import progress
 
     with progress.bar(len(frames), "rendering", unit="frame") as advance:
-        anim.save(str(path), writer=writer, dpi=dpi,
-                  progress_callback=lambda i, n: advance(1))
+        anim.save(str(path), writer=writer, dpi=dpi, progress_callback=lambda i, n: advance(1))
     plt.close(fig)
 
 
-def preview(motion: Motion, path: Path, title: str, fps: float | None = None,
-            size: tuple[int, int] | None = None, count: int = 8) -> None:
+def preview(
+    motion: Motion,
+    path: Path,
+    title: str,
+    fps: float | None = None,
+    size: tuple[int, int] | None = None,
+    count: int = 8,
+) -> None:
     """A PNG contact sheet, or a GIF / MP4 animation, chosen by the extension."""
     suffix = path.suffix.lower()
     if suffix == ".png":

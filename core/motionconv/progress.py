@@ -28,8 +28,9 @@ def _delay() -> float:
 
 
 @contextlib.contextmanager
-def bar(total: float, desc: str, unit: str = "it", scale: bool = False
-        ) -> Iterator[Callable[[float], None]]:
+def bar(
+    total: float, desc: str, unit: str = "it", scale: bool = False
+) -> Iterator[Callable[[float], None]]:
     """Yield ``advance(n)``; a tqdm bar on a terminal's stderr when enabled, else nothing."""
     if not _enabled or not sys.stderr.isatty():
         yield lambda n: None
@@ -39,8 +40,16 @@ def bar(total: float, desc: str, unit: str = "it", scale: bool = False
     except ImportError:
         yield lambda n: None
         return
-    with tqdm(total=total, desc=desc, unit=unit, unit_scale=scale, delay=_delay(),
-              file=sys.stderr, leave=False, dynamic_ncols=True) as progress:
+    with tqdm(
+        total=total,
+        desc=desc,
+        unit=unit,
+        unit_scale=scale,
+        delay=_delay(),
+        file=sys.stderr,
+        leave=False,
+        dynamic_ncols=True,
+    ) as progress:
         _bars.append(progress)
         try:
             yield progress.update

@@ -43,15 +43,18 @@ class Option:
             elif isinstance(value, str) or not isinstance(value, self.type):
                 value = self.type(value)
         except (TypeError, ValueError):
-            raise OptionError(f"{fmt} option {self.name!r} expects {self.type.__name__}, "
-                              f"got {value!r}") from None
+            raise OptionError(
+                f"{fmt} option {self.name!r} expects {self.type.__name__}, got {value!r}"
+            ) from None
         if self.choices is not None and value not in self.choices:
             # Case carries no meaning in these names (zxy, CM, y): take the listed spelling.
             folded = {str(c).lower(): c for c in self.choices}
             if isinstance(value, str) and value.lower() in folded:
                 return folded[value.lower()]
-            raise OptionError(f"{fmt} option {self.name!r} must be one of "
-                              f"{', '.join(map(str, self.choices))}; got {value!r}")
+            raise OptionError(
+                f"{fmt} option {self.name!r} must be one of "
+                f"{', '.join(map(str, self.choices))}; got {value!r}"
+            )
         return value
 
 
@@ -95,12 +98,14 @@ class FormatSpec:
         from .install import pip_install
 
         hint = f": {pip_install(self.extra)}" if self.extra else ""
-        return MotionConvError(f"{path}: the {self.name} format needs the "
-                               f"{exc.name or 'missing'} module{hint}")
+        return MotionConvError(
+            f"{path}: the {self.name} format needs the {exc.name or 'missing'} module{hint}"
+        )
 
     def __post_init__(self) -> None:
-        self.extensions = tuple(e.lower() if e.startswith(".") else "." + e.lower()
-                                for e in self.extensions)
+        self.extensions = tuple(
+            e.lower() if e.startswith(".") else "." + e.lower() for e in self.extensions
+        )
 
     @property
     def can_read(self) -> bool:
@@ -122,8 +127,7 @@ class FormatSpec:
         unknown = sorted(set(given) - set(specs))
         if unknown:
             known = ", ".join(sorted(specs)) or "none"
-            raise OptionError(f"unknown {self.name} {mode} option {unknown[0]!r} "
-                              f"(known: {known})")
+            raise OptionError(f"unknown {self.name} {mode} option {unknown[0]!r} (known: {known})")
         out = {name: spec.default for name, spec in specs.items()}
         for name, value in given.items():
             out[name] = specs[name].coerce(value, self.name)
@@ -186,17 +190,21 @@ class Registry:
         if sniffed:
             sniffed.sort(key=lambda f: -f.matches_extension(path))
             return sniffed[0]
-        by_ext = sorted((f for f in readers if f.matches_extension(path)),
-                        key=lambda f: -f.matches_extension(path))
+        by_ext = sorted(
+            (f for f in readers if f.matches_extension(path)),
+            key=lambda f: -f.matches_extension(path),
+        )
         # A sniffing format is taken by extension only for extensions it claims as its own,
         # so that its reader says what is wrong with a damaged file (a bad .tmocap magic).
         by_ext = [f for f in by_ext if f.sniff is None or f.claims_extension(path)]
         if by_ext:
             return by_ext[0]
-        raise UnknownFormatError(f"{path}: cannot tell which format this file is; "
-                                 f"name it with "
-                                 f"{flag('--from', 'format= (read) or from_format= (convert)')}",
-                                 [f.name for f in readers])
+        raise UnknownFormatError(
+            f"{path}: cannot tell which format this file is; "
+            f"name it with "
+            f"{flag('--from', 'format= (read) or from_format= (convert)')}",
+            [f.name for f in readers],
+        )
 
     def target(self, name_or_extension: str) -> tuple[FormatSpec, str | None]:
         """A writable format named by its name (``usd``) or one of its extensions (``glb``,
@@ -209,30 +217,41 @@ class Registry:
             if spec.can_write and ext in spec.extensions:
                 return spec, ext
         writable = [f.name for f in self.all() if f.can_write]
-        raise UnknownFormatError(f"unknown output format or extension {name_or_extension!r}",
-                                 writable)
+        raise UnknownFormatError(
+            f"unknown output format or extension {name_or_extension!r}", writable
+        )
 
     def for_writing(self, path: os.PathLike | str, name: str | None = None) -> FormatSpec:
         """The format to write ``path`` in: explicit name, else extension. A named format
         refuses a path whose extension is another's (BVH text in a ``.glb``)."""
         if name:
-            spec = self._require(self.target(name)[0] if name.lower() not in self._formats
-                                 else self.get(name), "write", path)
+            spec = self._require(
+                self.target(name)[0] if name.lower() not in self._formats else self.get(name),
+                "write",
+                path,
+            )
             suffix = Path(path).suffix
             if suffix and not spec.matches_extension(path):
                 from .errors import WriteError
 
-                raise WriteError(path, f"the {spec.name} format writes "
-                                 f"{' or '.join(spec.extensions)} files, not {suffix}; "
-                                 f"change the extension or the format")
+                raise WriteError(
+                    path,
+                    f"the {spec.name} format writes "
+                    f"{' or '.join(spec.extensions)} files, not {suffix}; "
+                    f"change the extension or the format",
+                )
             return spec
-        writers = sorted((f for f in self.all() if f.can_write and f.matches_extension(path)),
-                         key=lambda f: -f.matches_extension(path))
+        writers = sorted(
+            (f for f in self.all() if f.can_write and f.matches_extension(path)),
+            key=lambda f: -f.matches_extension(path),
+        )
         if writers:
             return writers[0]
-        raise UnknownFormatError(f"{path}: no writer for this extension; name one with "
-                                 f"{flag('--to', 'format= (write) or to_format= (convert)')}",
-                                 [f.name for f in self.all() if f.can_write])
+        raise UnknownFormatError(
+            f"{path}: no writer for this extension; name one with "
+            f"{flag('--to', 'format= (write) or to_format= (convert)')}",
+            [f.name for f in self.all() if f.can_write],
+        )
 
     def _require(self, spec: FormatSpec, mode: str, path: os.PathLike | str) -> FormatSpec:
         if (mode == "read" and not spec.can_read) or (mode == "write" and not spec.can_write):

@@ -28,7 +28,7 @@ def _in_blocks(kernel, tails: tuple[int, ...], *arrays: np.ndarray) -> np.ndarra
     ``motionconv.blocks``). ``tails`` gives each input's number of trailing (per-item)
     axes; inputs that broadcast along the first axis are passed whole."""
     arrays = tuple(np.asarray(a, dtype=np.float64) for a in arrays)
-    leads = [a.shape[:a.ndim - t] for a, t in zip(arrays, tails)]
+    leads = [a.shape[: a.ndim - t] for a, t in zip(arrays, tails)]
     lead = np.broadcast_shapes(*leads)
     if not lead:
         return kernel(*arrays)
@@ -63,12 +63,15 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ax, ay, az, aw = np.moveaxis(a, -1, 0)
     bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack([
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    ], axis=-1)
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
 
 
 def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -82,9 +85,14 @@ def _quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     tx = 2.0 * (y * vz - z * vy)  # t = 2 u x v;  v' = v + w t + u x t
     ty = 2.0 * (z * vx - x * vz)
     tz = 2.0 * (x * vy - y * vx)
-    return np.stack([vx + w * tx + (y * tz - z * ty),
-                     vy + w * ty + (z * tx - x * tz),
-                     vz + w * tz + (x * ty - y * tx)], axis=-1)
+    return np.stack(
+        [
+            vx + w * tx + (y * tz - z * ty),
+            vy + w * ty + (z * tx - x * tz),
+            vz + w * tz + (x * ty - y * tx),
+        ],
+        axis=-1,
+    )
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -93,11 +101,20 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z
     wx, wy, wz = w * x, w * y, w * z
-    m = np.stack([
-        1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy),
-        2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx),
-        2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy),
-    ], axis=-1)
+    m = np.stack(
+        [
+            1 - 2 * (yy + zz),
+            2 * (xy - wz),
+            2 * (xz + wy),
+            2 * (xy + wz),
+            1 - 2 * (xx + zz),
+            2 * (yz - wx),
+            2 * (xz - wy),
+            2 * (yz + wx),
+            1 - 2 * (xx + yy),
+        ],
+        axis=-1,
+    )
     return m.reshape(*m.shape[:-1], 3, 3)
 
 
@@ -154,8 +171,12 @@ def _matrix_to_quat(m: np.ndarray) -> np.ndarray:
 
     d0, d1, d2 = m21 - m12, m02 - m20, m10 - m01  # 4wx, 4wy, 4wz
     s01, s02, s12 = m01 + m10, m02 + m20, m12 + m21  # 4xy, 4xz, 4yz
-    parts = (pick(d0, tx, s01, s02), pick(d1, s01, ty, s12),  # x, y
-             pick(d2, s02, s12, tz), pick(tw, d0, d1, d2))  # z, w
+    parts = (
+        pick(d0, tx, s01, s02),
+        pick(d1, s01, ty, s12),  # x, y
+        pick(d2, s02, s12, tz),
+        pick(tw, d0, d1, d2),
+    )  # z, w
     norm = np.asarray(parts[0] * parts[0])  # (an array also for a single matrix)
     for part in parts[1:]:
         norm += part * part
@@ -236,8 +257,9 @@ def euler_to_quat(angles: np.ndarray, order: str) -> np.ndarray:
     return np.stack(euler_to_quat_parts(np.moveaxis(angles, -1, 0) * 0.5, order), axis=-1)
 
 
-def euler_to_quat_parts(half, order: str, *, scale: float = 1.0,
-                        out: list[np.ndarray] | None = None) -> list[np.ndarray]:
+def euler_to_quat_parts(
+    half, order: str, *, scale: float = 1.0, out: list[np.ndarray] | None = None
+) -> list[np.ndarray]:
     """``euler_to_quat`` on half angles given axis-first (three arrays, or one (3, ...)
     array; each times ``scale`` is in radians, so a reader can pass degrees); returns the
     x, y, z, w components as separate arrays, or writes them into the four arrays ``out``
@@ -354,8 +376,9 @@ def make_euler_continuous(angles: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.moveaxis(np.stack(parts, axis=-1), 0, axis)
 
 
-def euler_continuous_parts(a: np.ndarray, b: np.ndarray, c: np.ndarray,
-                           anchored: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def euler_continuous_parts(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, anchored: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``make_euler_continuous`` on the three angles as separate (frames, ...) arrays.
 
     ``anchored``: the first frame is an already continuous frame carried over from the
@@ -368,8 +391,11 @@ def euler_continuous_parts(a: np.ndarray, b: np.ndarray, c: np.ndarray,
     dc = _wrap(np.diff(c, axis=0))
     same = np.abs(da) + np.abs(db) + np.abs(dc)
     # Distance from the previous frame to this frame's other solution.
-    other = np.abs(_wrap(da + np.pi)) + np.abs(_wrap(np.pi - b[1:] - b[:-1])) + \
-        np.abs(_wrap(dc + np.pi))
+    other = (
+        np.abs(_wrap(da + np.pi))
+        + np.abs(_wrap(np.pi - b[1:] - b[:-1]))
+        + np.abs(_wrap(dc + np.pi))
+    )
     branch = np.zeros(a.shape, dtype=bool)
     branch[1:] = (np.cumsum(other < same - 1e-12, axis=0) & 1).astype(bool)
     out = []

@@ -124,8 +124,9 @@ def _spread(offsets: np.ndarray) -> bool:
     return bool(np.linalg.norm(cross, axis=-1).max() > 0.05)
 
 
-def _paths_to_recorded(j: int, children: list[list[int]], is_recorded: np.ndarray
-                       ) -> list[list[int]]:
+def _paths_to_recorded(
+    j: int, children: list[list[int]], is_recorded: np.ndarray
+) -> list[list[int]]:
     """Paths from ``j`` to its nearest recorded descendants (through unrecorded joints)."""
     paths, stack = [], [[j, c] for c in children[j]]
     while stack:
@@ -151,9 +152,14 @@ def _with_hinges(steps: dict[int, Step], parents: np.ndarray) -> list[Step]:
     return [steps[j] for j in sorted(steps)]
 
 
-def solve_rotations(skeleton: Skeleton, positions: np.ndarray, recorded: np.ndarray | list[int],
-                    root_rotations: np.ndarray | None = None, *,
-                    straight_degrees: float = STRAIGHT_DEGREES) -> np.ndarray:
+def solve_rotations(
+    skeleton: Skeleton,
+    positions: np.ndarray,
+    recorded: np.ndarray | list[int],
+    root_rotations: np.ndarray | None = None,
+    *,
+    straight_degrees: float = STRAIGHT_DEGREES,
+) -> np.ndarray:
     """Local rotations (F, J, 4) that reproduce the recorded joints' positions.
 
     ``positions`` (F, J, 3) holds each recorded joint's position in the roots' space
@@ -174,10 +180,12 @@ def solve_rotations(skeleton: Skeleton, positions: np.ndarray, recorded: np.ndar
         j = step.joints[0]
         p = int(parents[j])
         if step.kind == "root":
-            state.world_pos[j] = positions[:, j] if is_recorded[j] else \
-                np.broadcast_to(rest_t[j], (frames, 3))
+            state.world_pos[j] = (
+                positions[:, j] if is_recorded[j] else np.broadcast_to(rest_t[j], (frames, 3))
+            )
             state.world_rot[j] = np.broadcast_to(
-                rest_q[j] if root_rotations is None else root_rotations, (frames, 4)).copy()
+                rest_q[j] if root_rotations is None else root_rotations, (frames, 4)
+            ).copy()
             local[:, j] = state.world_rot[j]
             continue
         state.place(j)
@@ -190,16 +198,18 @@ def solve_rotations(skeleton: Skeleton, positions: np.ndarray, recorded: np.ndar
         else:
             state.world_rot[j] = rot.quat_multiply(state.world_rot[p], rest_q[j])
         for k in step.joints:
-            local[:, k] = rot.quat_multiply(rot.quat_conjugate(state.world_rot[int(parents[k])]),
-                                            state.world_rot[k])
+            local[:, k] = rot.quat_multiply(
+                rot.quat_conjugate(state.world_rot[int(parents[k])]), state.world_rot[k]
+            )
     return rot.normalize(local)
 
 
 class _State:
     """World rotations and positions of the joints solved so far (only those needed)."""
 
-    def __init__(self, skeleton: Skeleton, positions: np.ndarray, plan: list[Step],
-                 straight_degrees: float):
+    def __init__(
+        self, skeleton: Skeleton, positions: np.ndarray, plan: list[Step], straight_degrees: float
+    ):
         self.sk = skeleton
         self.positions = positions
         self.steps = {s.joints[0]: s for s in plan}
@@ -211,18 +221,19 @@ class _State:
 
     def place(self, j: int) -> None:
         p = int(self.sk.parents[j])
-        self.world_pos[j] = self.world_pos[p] + rot.quat_apply(self.world_rot[p],
-                                                               self.sk.rest_translations[j])
+        self.world_pos[j] = self.world_pos[p] + rot.quat_apply(
+            self.world_rot[p], self.sk.rest_translations[j]
+        )
 
     def rest_frame(self, j: int) -> np.ndarray:
         """``j``'s world rotation if it kept its rest rotation relative to its parent."""
-        return rot.quat_multiply(self.world_rot[int(self.sk.parents[j])],
-                                 self.sk.rest_rotations[j])
+        return rot.quat_multiply(self.world_rot[int(self.sk.parents[j])], self.sk.rest_rotations[j])
 
     # -- fit -----------------------------------------------------------------------------
 
-    def fit(self, j: int, children: tuple[int, ...], centre: np.ndarray | None = None
-            ) -> np.ndarray:
+    def fit(
+        self, j: int, children: tuple[int, ...], centre: np.ndarray | None = None
+    ) -> np.ndarray:
         """The rotation that best maps the children's rest offsets onto the recorded ones
         (about ``j``'s solved position, or ``centre``)."""
         centre = self.world_pos[j] if centre is None else centre
@@ -246,24 +257,27 @@ class _State:
             rest_dir = rot.quat_apply(reference, self.sk.rest_translations[target])
             return rot.quat_multiply(_shortest_arc(rest_dir, bone), reference)
         a, b, c = step.hinge
-        rest_normal_a = np.cross(self.sk.rest_translations[b],
-                                 rot.quat_apply(self.sk.rest_rotations[b],
-                                                self.sk.rest_translations[c]))
+        rest_normal_a = np.cross(
+            self.sk.rest_translations[b],
+            rot.quat_apply(self.sk.rest_rotations[b], self.sk.rest_translations[c]),
+        )
         if step.hinge not in self.hinge_normals:  # the first bone of the pair: j == a
-            self.hinge_normals[step.hinge] = self._bend_normal(reference, rest_normal_a,
-                                                               step.hinge)
+            self.hinge_normals[step.hinge] = self._bend_normal(reference, rest_normal_a, step.hinge)
         normal = self.hinge_normals[step.hinge]
         if j == a:
             local_normal = rest_normal_a
         else:  # the second bone: its rest normal in its own frame
-            local_normal = rot.quat_apply(rot.quat_conjugate(self.sk.rest_rotations[b]),
-                                          rest_normal_a)
+            local_normal = rot.quat_apply(
+                rot.quat_conjugate(self.sk.rest_rotations[b]), rest_normal_a
+            )
         world = _frame(bone, normal) @ np.swapaxes(
-            _frame(self.sk.rest_translations[target], local_normal), -1, -2)
+            _frame(self.sk.rest_translations[target], local_normal), -1, -2
+        )
         return rot.matrix_to_quat(world)
 
-    def _bend_normal(self, reference: np.ndarray, rest_normal: np.ndarray,
-                     hinge: tuple[int, int, int]) -> np.ndarray:
+    def _bend_normal(
+        self, reference: np.ndarray, rest_normal: np.ndarray, hinge: tuple[int, int, int]
+    ) -> np.ndarray:
         """The bend plane's unit normal (F, 3), world: sign kept continuous from frame to
         frame, held from the last clearly bent frame while the limb is (nearly) straight."""
         a, b, c = hinge
@@ -271,8 +285,9 @@ class _State:
         second = self.positions[:, c] - self.positions[:, b]
         raw = np.cross(first, second)
         size = np.linalg.norm(raw, axis=-1)
-        bend = size / np.maximum(np.linalg.norm(first, axis=-1) *
-                                 np.linalg.norm(second, axis=-1), 1e-300)
+        bend = size / np.maximum(
+            np.linalg.norm(first, axis=-1) * np.linalg.norm(second, axis=-1), 1e-300
+        )
         # In the frame that takes the bone from its rest direction on its current parent by
         # the smallest turn: continuity is judged, and a straight limb's plane held, there,
         # so the body turning or the limb swinging does not count as the plane turning.
@@ -308,8 +323,9 @@ class _State:
         for k in joints[1:]:
             rest_rot.append(rot.quat_multiply(rest_rot[-1], sk.rest_rotations[k]))
         ends = list(joints[1:]) + [target]
-        segments = np.stack([rot.quat_apply(q, sk.rest_translations[e])
-                             for q, e in zip(rest_rot, ends)], axis=1)  # (F, k, 3)
+        segments = np.stack(
+            [rot.quat_apply(q, sk.rest_translations[e]) for q, e in zip(rest_rot, ends)], axis=1
+        )  # (F, k, 3)
         rest_span = _unit(segments.sum(axis=1))
         wanted = self.positions[:, target] - start
         wanted_length = np.linalg.norm(wanted, axis=-1)
@@ -334,8 +350,15 @@ class _State:
         bend_axis -= np.einsum("fi,fi->f", bend_axis, rest_span)[:, None] * rest_span
         bend_axis = _unit(bend_axis)
         count = len(joints)
-        angle = map_blocks(functools.partial(_bend_angle, count), segments, wanted_length,
-                           bend_axis, rest_span, twist, rows=CHAIN_BLOCK)
+        angle = map_blocks(
+            functools.partial(_bend_angle, count),
+            segments,
+            wanted_length,
+            bend_axis,
+            rest_span,
+            twist,
+            rows=CHAIN_BLOCK,
+        )
         each = _per_joint(bend_axis, rest_span, angle, twist, count)
         moved = _powers_applied(each, segments)
         turn = _shortest_arc(moved.sum(axis=1), wanted_dir)
@@ -347,17 +370,27 @@ class _State:
                 self.world_pos[k] = start + reached[:, i - 1]
 
 
-def _per_joint(bend_axis: np.ndarray, span: np.ndarray, angle: np.ndarray, twist: np.ndarray,
-               count: int) -> np.ndarray:
+def _per_joint(
+    bend_axis: np.ndarray, span: np.ndarray, angle: np.ndarray, twist: np.ndarray, count: int
+) -> np.ndarray:
     """The turn each chain joint adds: its share of the bend after its share of the twist."""
-    return rot.quat_multiply(rot.axis_angle_to_quat(bend_axis, angle / count),
-                             rot.axis_angle_to_quat(span, twist / count))
+    return rot.quat_multiply(
+        rot.axis_angle_to_quat(bend_axis, angle / count),
+        rot.axis_angle_to_quat(span, twist / count),
+    )
 
 
-def _bend_angle(count: int, segments: np.ndarray, wanted_length: np.ndarray,
-                bend_axis: np.ndarray, span: np.ndarray, twist: np.ndarray) -> np.ndarray:
+def _bend_angle(
+    count: int,
+    segments: np.ndarray,
+    wanted_length: np.ndarray,
+    bend_axis: np.ndarray,
+    span: np.ndarray,
+    twist: np.ndarray,
+) -> np.ndarray:
     """The bend (F,) that makes the chain's span the wanted length, between its straightest
     shape (the longest span among a few bends) and the most bent."""
+
     def reach(angle: np.ndarray) -> np.ndarray:
         each = _per_joint(bend_axis, span, angle, twist, count)
         return np.linalg.norm(_powers_applied(each, segments, sum_only=True), axis=-1)
@@ -408,8 +441,9 @@ def _shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     opposite = q[..., 3] < 1e-9
     if opposite.any():  # half a turn about any axis across ``a``
         helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-        q[opposite] = np.concatenate([_unit(np.cross(a, helper)), np.zeros(a.shape[:-1] + (1,))],
-                                     axis=-1)[opposite]
+        q[opposite] = np.concatenate(
+            [_unit(np.cross(a, helper)), np.zeros(a.shape[:-1] + (1,))], axis=-1
+        )[opposite]
     return rot.normalize(q)
 
 
@@ -429,8 +463,7 @@ def _power(q: np.ndarray, n: int) -> np.ndarray:
     return rot.axis_angle_to_quat(axis, n * angle)
 
 
-def _powers_applied(q: np.ndarray, segments: np.ndarray, sum_only: bool = False
-                    ) -> np.ndarray:
+def _powers_applied(q: np.ndarray, segments: np.ndarray, sum_only: bool = False) -> np.ndarray:
     """Segment i (F, k, 3) turned by ``q`` applied i + 1 times (Rodrigues' formula about
     q's axis), or just their sum (F, 3): the chain's span."""
     vector = _rotation_vector(q)

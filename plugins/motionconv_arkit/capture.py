@@ -91,7 +91,7 @@ class _Frames:
             new = np.empty((capacity or old.shape[0] * 2, *old.shape[1:]), dtype=old.dtype)
             new[: old.shape[0]] = old
             if name in ("jt", "scale"):
-                new[old.shape[0]:] = 1
+                new[old.shape[0] :] = 1
             setattr(self, name, new)
 
     def reserve(self, frames: int) -> None:
@@ -107,8 +107,9 @@ class _Frames:
         return self.count - 1
 
 
-def _matrix_list(value: Any, what: str, path: Path, line: int, joints: int | None) -> \
-        np.ndarray | None:
+def _matrix_list(
+    value: Any, what: str, path: Path, line: int, joints: int | None
+) -> np.ndarray | None:
     """A float array of 16 numbers (or J x 16); None when it holds nulls (unfilled frame)."""
     if value is None:
         return None
@@ -124,20 +125,28 @@ def _matrix_list(value: Any, what: str, path: Path, line: int, joints: int | Non
                 return None
         raise ReadError(path, f"{what} must be {_expected(joints)}", line=line, field=what)
     if arr.dtype.kind not in "fiu" or arr.dtype == bool:
-        raise ReadError(path, f"{what} must hold numbers, got {arr.dtype.name} values",
-                        line=line, field=what)
+        raise ReadError(
+            path, f"{what} must hold numbers, got {arr.dtype.name} values", line=line, field=what
+        )
     expected_shape = (16,) if joints is None else (joints, 16)
     if arr.shape != expected_shape:
-        got = f"{arr.shape[0]} matrices of {arr.shape[1]} numbers" if arr.ndim == 2 else \
-            f"{arr.size} numbers"
-        raise ReadError(path, f"{what} must be {_expected(joints)}, got {got}", line=line,
-                        field=what)
+        got = (
+            f"{arr.shape[0]} matrices of {arr.shape[1]} numbers"
+            if arr.ndim == 2
+            else f"{arr.size} numbers"
+        )
+        raise ReadError(
+            path, f"{what} must be {_expected(joints)}, got {got}", line=line, field=what
+        )
     return arr.astype(np.float64, copy=False)
 
 
 def _expected(joints: int | None) -> str:
-    return "16 numbers (a column-major 4x4 matrix)" if joints is None else \
-        f"{joints} matrices of 16 numbers"
+    return (
+        "16 numbers (a column-major 4x4 matrix)"
+        if joints is None
+        else f"{joints} matrices of 16 numbers"
+    )
 
 
 def _has_null(value: Any) -> bool:
@@ -159,14 +168,21 @@ def _contains_only_numbers_or_null(value: Any) -> bool:
 def _regular_shape(value: Any, joints: int | None) -> bool:
     if joints is None:
         return isinstance(value, list) and len(value) == 16
-    return isinstance(value, list) and len(value) == joints and all(
-        v is None or (isinstance(v, list) and len(v) == 16) for v in value)
+    return (
+        isinstance(value, list)
+        and len(value) == joints
+        and all(v is None or (isinstance(v, list) and len(v) == 16) for v in value)
+    )
 
 
 def _number(value: Any, what: str, path: Path, line: int) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ReadError(path, f"{what} must be a number, got {type(value).__name__} "
-                        f"{str(value)[:20]!r}", line=line, field=what)
+        raise ReadError(
+            path,
+            f"{what} must be a number, got {type(value).__name__} {str(value)[:20]!r}",
+            line=line,
+            field=what,
+        )
     return float(value)
 
 
@@ -175,30 +191,40 @@ def _add_frame(frames: _Frames, frame: Any, path: Path, line: int) -> None:
         frames.null_frames += 1
         return
     if not isinstance(frame, dict):
-        raise ReadError(path, f"a frame must be a JSON object, got {type(frame).__name__}",
-                        line=line)
+        raise ReadError(
+            path, f"a frame must be a JSON object, got {type(frame).__name__}", line=line
+        )
     if "timestamp" not in frame:
         raise ReadError(path, "frame without 'timestamp'", line=line, field="timestamp")
     if "anchor_transform" not in frame:
-        raise ReadError(path, "frame without 'anchor_transform'", line=line,
-                        field="anchor_transform")
+        raise ReadError(
+            path, "frame without 'anchor_transform'", line=line, field="anchor_transform"
+        )
     if "joint_model_transforms" in frame:
         key, kind = "joint_model_transforms", "model"
     elif "joint_local_transforms" in frame:
         key, kind = "joint_local_transforms", "local"
     else:
-        raise ReadError(path, "frame needs 'joint_model_transforms' or "
-                        "'joint_local_transforms'", line=line)
+        raise ReadError(
+            path, "frame needs 'joint_model_transforms' or 'joint_local_transforms'", line=line
+        )
     if frames.kind is None:
         frames.kind = kind
     elif frames.kind != kind:
-        raise ReadError(path, f"frame has {key} but earlier frames had joint_"
-                        f"{frames.kind}_transforms", line=line, field=key)
+        raise ReadError(
+            path,
+            f"frame has {key} but earlier frames had joint_{frames.kind}_transforms",
+            line=line,
+            field=key,
+        )
     timestamp = _number(frame["timestamp"], "timestamp", path, line)
     anchor_value, transforms_value = frame["anchor_transform"], frame[key]
     both = None
-    if isinstance(anchor_value, list) and isinstance(transforms_value, list) and \
-            len(transforms_value) == frames.joints:
+    if (
+        isinstance(anchor_value, list)
+        and isinstance(transforms_value, list)
+        and len(transforms_value) == frames.joints
+    ):
         try:  # the common case in one conversion: 1 + J rows of 16 numbers
             both = np.array([anchor_value, *transforms_value])
         except (ValueError, TypeError):
@@ -210,8 +236,12 @@ def _add_frame(frames: _Frames, frame: Any, path: Path, line: int) -> None:
         transforms = _matrix_list(transforms_value, key, path, line, frames.joints)
     tracked = frame.get("is_tracked", True)
     if not isinstance(tracked, bool):
-        raise ReadError(path, f"is_tracked must be true or false, got {tracked!r}", line=line,
-                        field="is_tracked")
+        raise ReadError(
+            path,
+            f"is_tracked must be true or false, got {tracked!r}",
+            line=line,
+            field="is_tracked",
+        )
     scale = frame.get("estimated_scale_factor", 1.0)
     scale = 1.0 if scale is None else _number(scale, "estimated_scale_factor", path, line)
     i = frames.slot()
@@ -224,10 +254,17 @@ def _add_frame(frames: _Frames, frame: Any, path: Path, line: int) -> None:
     frames.tf[i] = transforms if transforms is not None else np.nan
     flags = frame.get("joints_tracked")
     if flags is not None:
-        if not isinstance(flags, list) or len(flags) != frames.joints or \
-                not all(isinstance(f, bool) for f in flags):
-            raise ReadError(path, f"joints_tracked must be {frames.joints} true/false values",
-                            line=line, field="joints_tracked")
+        if (
+            not isinstance(flags, list)
+            or len(flags) != frames.joints
+            or not all(isinstance(f, bool) for f in flags)
+        ):
+            raise ReadError(
+                path,
+                f"joints_tracked must be {frames.joints} true/false values",
+                line=line,
+                field="joints_tracked",
+            )
         frames.jt[i] = flags
         frames.any_joint_flags = True
 
@@ -252,16 +289,22 @@ def _check_header(path: Path, header: Any, line: int) -> dict[str, Any]:
         raise ReadError(path, "the header must be a JSON object", line=line)
     fmt = header.get("format")
     if fmt != FORMAT_NAME:
-        raise ReadError(path, f"header format must be {FORMAT_NAME!r}, got {fmt!r}", line=line,
-                        field="format")
+        raise ReadError(
+            path, f"header format must be {FORMAT_NAME!r}, got {fmt!r}", line=line, field="format"
+        )
     version = header.get("version")
     if isinstance(version, bool) or not isinstance(version, (int, float)):
-        raise ReadError(path, f"header version must be a number, got {version!r}", line=line,
-                        field="version")
+        raise ReadError(
+            path, f"header version must be a number, got {version!r}", line=line, field="version"
+        )
     if int(version) > SUPPORTED_VERSION:
-        raise ReadError(path, f"capture format version {version} is newer than this reader "
-                        f"(reads version {SUPPORTED_VERSION}); upgrade motionconv", line=line,
-                        field="version")
+        raise ReadError(
+            path,
+            f"capture format version {version} is newer than this reader "
+            f"(reads version {SUPPORTED_VERSION}); upgrade motionconv",
+            line=line,
+            field="version",
+        )
     return header
 
 
@@ -273,8 +316,7 @@ def _expected_frames(data_bytes: int, first_line: int, joints: int) -> int:
     return int(min(estimate, most)) + 16
 
 
-def _iter_jsonl(path: Path, text: io.TextIOBase, first: str
-                ) -> Iterator[tuple[int, Any, int]]:
+def _iter_jsonl(path: Path, text: io.TextIOBase, first: str) -> Iterator[tuple[int, Any, int]]:
     """(line number, decoded frame, line length) for every frame line; stops at a
     truncated end."""
     pending_error: tuple[int, str] | None = None
@@ -282,8 +324,7 @@ def _iter_jsonl(path: Path, text: io.TextIOBase, first: str
     try:
         for line_no, line in enumerate(text, start=2):
             if pending_error is not None:
-                raise ReadError(path, f"not valid JSON: {pending_error[1]}",
-                                line=pending_error[0])
+                raise ReadError(path, f"not valid JSON: {pending_error[1]}", line=pending_error[0])
             if not line.strip():
                 continue
             try:
@@ -296,8 +337,12 @@ def _iter_jsonl(path: Path, text: io.TextIOBase, first: str
     except UnicodeDecodeError as exc:
         raise ReadError(path, f"not UTF-8 text ({exc.reason})", line=line_no + 1) from None
     if pending_error is not None:
-        warn("the last line is incomplete (a recorder that stopped mid-write?); kept every "
-             "complete frame", path, line=pending_error[0])
+        warn(
+            "the last line is incomplete (a recorder that stopped mid-write?); kept every "
+            "complete frame",
+            path,
+            line=pending_error[0],
+        )
 
 
 class _Stream:
@@ -315,7 +360,7 @@ class _Stream:
         if not chunk:
             self.eof = True
             return False
-        self.buf = self.buf[self.pos:] + chunk
+        self.buf = self.buf[self.pos :] + chunk
         self.pos = 0
         return True
 
@@ -355,8 +400,12 @@ class _Stream:
 def _iter_json(path: Path, stream: _Stream) -> Iterator[tuple[str, Any]]:
     """Walk the top-level object: ("header", value) and ("frame", value) events."""
     if stream.peek() != "{":
-        raise ReadError(path, f"not an ARKit body capture: expected a JSON object with a "
-                        f"header (format {FORMAT_NAME!r})", line=1)
+        raise ReadError(
+            path,
+            f"not an ARKit body capture: expected a JSON object with a "
+            f"header (format {FORMAT_NAME!r})",
+            line=1,
+        )
     stream.expect("{", "at the start of the file")
     first = True
     while True:
@@ -441,8 +490,9 @@ def _read_json_container(path: Path, text: io.TextIOBase, joint_count: int | Non
                 header = _check_header(path, value, 1)
             elif kind == "frame":
                 if header is None:
-                    raise ReadError(path, "'frames' before 'header': the header must come "
-                                    "first", field="header")
+                    raise ReadError(
+                        path, "'frames' before 'header': the header must come first", field="header"
+                    )
                 if frames is None:
                     frames = _Frames(joint_count or _header_joint_count(path, header, builtin()))
                 ordinal += 1
@@ -455,13 +505,20 @@ def _read_json_container(path: Path, text: io.TextIOBase, joint_count: int | Non
     except UnicodeDecodeError as exc:
         raise ReadError(path, f"not UTF-8 text ({exc.reason})") from None
     if header is None:
-        raise ReadError(path, "not an ARKit body capture: no header with format "
-                        f"{FORMAT_NAME!r}", line=1, field="header")
+        raise ReadError(
+            path,
+            f"not an ARKit body capture: no header with format {FORMAT_NAME!r}",
+            line=1,
+            field="header",
+        )
     if frames is None:
         frames = _Frames(joint_count or _header_joint_count(path, header, builtin()))
     if truncated:
-        warn(f"the file ends inside the frames list (truncated?); kept {frames.count} "
-             f"complete frame(s)", path)
+        warn(
+            f"the file ends inside the frames list (truncated?); kept {frames.count} "
+            f"complete frame(s)",
+            path,
+        )
     return frames, header, truncated
 
 
@@ -472,8 +529,12 @@ def _header_joint_count(path: Path, header: dict[str, Any], builtin) -> int:
     names = sk.get("joint_names")
     if names is not None:
         if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-            raise ReadError(path, "skeleton.joint_names must be a list of strings", line=1,
-                            field="skeleton.joint_names")
+            raise ReadError(
+                path,
+                "skeleton.joint_names must be a list of strings",
+                line=1,
+                field="skeleton.joint_names",
+            )
         return len(names)
     return len(builtin.names)
 
@@ -483,18 +544,30 @@ def _finish(path: Path, header: dict[str, Any], frames: _Frames, truncated: bool
     if n == 0:
         raise ReadError(path, "the capture holds no frames", field="frames")
     usable = frames.usable[:n].copy()
-    finite = np.isfinite(frames.anchor[:n]).all(axis=1) & \
-        np.isfinite(frames.tf[:n]).all(axis=(1, 2))
+    finite = np.isfinite(frames.anchor[:n]).all(axis=1) & np.isfinite(frames.tf[:n]).all(
+        axis=(1, 2)
+    )
     bad = usable & ~finite
     if bad.any():
-        warn(f"{int(bad.sum())} frame(s) hold numbers that are not finite or beyond float32's "
-             f"range (matrices are float32 on the device); they are gaps", path,
-             line=int(frames.line[np.argmax(bad)]))
+        warn(
+            f"{int(bad.sum())} frame(s) hold numbers that are not finite or beyond float32's "
+            f"range (matrices are float32 on the device); they are gaps",
+            path,
+            line=int(frames.line[np.argmax(bad)]),
+        )
     usable &= finite
     return Capture(
-        path=path, header=header, timestamps=frames.t[:n].copy(), anchors=frames.anchor[:n],
-        transforms=frames.tf[:n], kind=frames.kind or "model", usable=usable,
+        path=path,
+        header=header,
+        timestamps=frames.t[:n].copy(),
+        anchors=frames.anchor[:n],
+        transforms=frames.tf[:n],
+        kind=frames.kind or "model",
+        usable=usable,
         joints_tracked=frames.jt[:n] if frames.any_joint_flags else None,
-        scale_factors=frames.scale[:n].copy(), lines=frames.line[:n].copy(),
-        untracked=int((~usable & ~bad).sum()), null_frames=frames.null_frames,
-        truncated=truncated)
+        scale_factors=frames.scale[:n].copy(),
+        lines=frames.line[:n].copy(),
+        untracked=int((~usable & ~bad).sum()),
+        null_frames=frames.null_frames,
+        truncated=truncated,
+    )

@@ -5,5 +5,8 @@ from __future__ import annotations
 from motionconv.cli import convert_script
 
 main = convert_script(
-    "arkit2bvh", "Convert an ARKit body-tracking capture to BVH (Blender, MotionBuilder, "
-    "Unity, Unreal).", to_format="bvh", from_format="arkit")
+    "arkit2bvh",
+    "Convert an ARKit body-tracking capture to BVH (Blender, MotionBuilder, Unity, Unreal).",
+    to_format="bvh",
+    from_format="arkit",
+)

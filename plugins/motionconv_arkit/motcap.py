@@ -64,8 +64,11 @@ def read_motcap(path: Path) -> Capture:
             raise ReadError(path, "a version 1.4 take needs 'frame' beside 'moto'", field="frame")
         frame_index = data["frame"]
     else:
-        raise ReadError(path, "not a motcap take: expected a JSON array of samples or an "
-                        "object with 'moto' and 'frame'")
+        raise ReadError(
+            path,
+            "not a motcap take: expected a JSON array of samples or an "
+            "object with 'moto' and 'frame'",
+        )
     values = _samples(path, samples, "moto" if version == "1.4" else None)
     if version == "1.4":
         frames = _frame_indices(path, frame_index, len(values))
@@ -88,8 +91,9 @@ def _parse(path: Path) -> Any:
         return _loads(text)
     except ValueError as exc:
         where = _where_it_breaks(text, exc)
-        raise ReadError(path, f"not valid JSON ({str(exc)[:60]}); the take is cut or damaged"
-                        f"{where}") from None
+        raise ReadError(
+            path, f"not valid JSON ({str(exc)[:60]}); the take is cut or damaged{where}"
+        ) from None
 
 
 def _where_it_breaks(text: bytes, exc: ValueError) -> str:
@@ -136,11 +140,15 @@ def _explain(path: Path, samples: list, where: str) -> None:
     for k, sample in enumerate(samples):
         field = f"{where}sample {k}"
         if not isinstance(sample, list):
-            raise ReadError(path, f"a sample must be an array of {TRIPLETS} triplets, got "
-                            f"{type(sample).__name__}", field=field)
+            raise ReadError(
+                path,
+                f"a sample must be an array of {TRIPLETS} triplets, got {type(sample).__name__}",
+                field=field,
+            )
         if len(sample) != TRIPLETS:
-            raise ReadError(path, f"a sample must hold {TRIPLETS} triplets, got {len(sample)}",
-                            field=field)
+            raise ReadError(
+                path, f"a sample must hold {TRIPLETS} triplets, got {len(sample)}", field=field
+            )
         for i, triplet in enumerate(sample):
             label = f"{field}, triplet {i} ({joint_label(i)})"
             if not isinstance(triplet, list) or len(triplet) != 3:
@@ -148,15 +156,19 @@ def _explain(path: Path, samples: list, where: str) -> None:
                 raise ReadError(path, f"expected 3 numbers, got {size}", field=label)
             for value in triplet:
                 if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ReadError(path, f"expected numbers, got {type(value).__name__} "
-                                    f"{str(value)[:20]!r}", field=label)
+                    raise ReadError(
+                        path,
+                        f"expected numbers, got {type(value).__name__} {str(value)[:20]!r}",
+                        field=label,
+                    )
 
 
 def _frame_indices(path: Path, frame_index: Any, count: int) -> np.ndarray:
     if not isinstance(frame_index, list) or len(frame_index) != count:
         got = len(frame_index) if isinstance(frame_index, list) else type(frame_index).__name__
-        raise ReadError(path, f"'frame' must hold one index per sample ({count}), got {got}",
-                        field="frame")
+        raise ReadError(
+            path, f"'frame' must hold one index per sample ({count}), got {got}", field="frame"
+        )
     try:
         frames = np.array(frame_index).reshape(count, -1)
     except (ValueError, TypeError):
@@ -167,21 +179,31 @@ def _frame_indices(path: Path, frame_index: Any, count: int) -> np.ndarray:
             while isinstance(inner, list) and len(inner) == 1:
                 inner = inner[0]
             if isinstance(inner, bool) or not isinstance(inner, int):
-                raise ReadError(path, f"a frame index must be one whole number, got "
-                                f"{str(value)[:20]}", field=f"frame, sample {k}")
+                raise ReadError(
+                    path,
+                    f"a frame index must be one whole number, got {str(value)[:20]}",
+                    field=f"frame, sample {k}",
+                )
         raise ReadError(path, "frame indices must be whole numbers", field="frame")
     frames = frames[:, 0].astype(np.int64)
     back = np.flatnonzero(np.diff(frames) < 0)
     if back.size:
         k = int(back[0]) + 1
-        raise ReadError(path, f"frame index {frames[k]} is less than the one before "
-                        f"({frames[k - 1]}); frame indices must not go back",
-                        field=f"frame, sample {k}")
+        raise ReadError(
+            path,
+            f"frame index {frames[k]} is less than the one before "
+            f"({frames[k - 1]}); frame indices must not go back",
+            field=f"frame, sample {k}",
+        )
     jump = np.flatnonzero(np.diff(frames) > MAX_JUMP)
     if jump.size:
         k = int(jump[0]) + 1
-        raise ReadError(path, f"frame index jumps from {frames[k - 1]} to {frames[k]} (over an "
-                        f"hour without a sample): a damaged index?", field=f"frame, sample {k}")
+        raise ReadError(
+            path,
+            f"frame index jumps from {frames[k - 1]} to {frames[k]} (over an "
+            f"hour without a sample): a damaged index?",
+            field=f"frame, sample {k}",
+        )
     if frames[0] < 0:
         raise ReadError(path, f"frame index {frames[0]} is negative", field="frame, sample 0")
     return frames
@@ -201,10 +223,13 @@ def anchor_rotations(angles: np.ndarray) -> np.ndarray:
     """The anchor's rotations (N, 4) from the recorder's [pitch, yaw, roll] triplets: the
     conjugate of qz(yaw) qy(pitch) qx(roll)."""
     pitch, yaw, roll = angles[:, 0], angles[:, 1], angles[:, 2]
-    stored = rot.quat_multiply(rot.quat_multiply(
-        rot.axis_angle_to_quat(np.array([0.0, 0.0, 1.0]), yaw),
-        rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), pitch)),
-        rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), roll))
+    stored = rot.quat_multiply(
+        rot.quat_multiply(
+            rot.axis_angle_to_quat(np.array([0.0, 0.0, 1.0]), yaw),
+            rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), pitch),
+        ),
+        rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), roll),
+    )
     return rot.quat_conjugate(stored)
 
 
@@ -222,8 +247,9 @@ def _glitches(rotations: np.ndarray, usable: np.ndarray) -> np.ndarray:
     half = SNAP_WINDOW // 2
     window = np.lib.stride_tricks.sliding_window_view
     near_heading = np.median(window(np.pad(heading, half, mode="edge"), SNAP_WINDOW), axis=-1)
-    near_up = np.median(window(np.pad(up, ((half, half), (0, 0)), mode="edge"), SNAP_WINDOW,
-                               axis=0), axis=-1)
+    near_up = np.median(
+        window(np.pad(up, ((half, half), (0, 0)), mode="edge"), SNAP_WINDOW, axis=0), axis=-1
+    )
     near_up /= np.maximum(np.linalg.norm(near_up, axis=-1, keepdims=True), 1e-12)
     limit = np.radians(SNAP_DEGREES)
     tilt = np.arccos(np.clip(np.einsum("fi,fi->f", up, near_up), -1.0, 1.0))
@@ -234,21 +260,28 @@ def _glitches(rotations: np.ndarray, usable: np.ndarray) -> np.ndarray:
 def _capture(path: Path, version: str, values: np.ndarray, times: np.ndarray) -> Capture:
     base = builtin()
     count = len(values)
-    joints = values[:, :len(JOINTS)]
+    joints = values[:, : len(JOINTS)]
     finite = np.isfinite(values).all(axis=(1, 2))
     zeroed = (joints == 0).all(axis=2).any(axis=1) | (values[:, ANCHOR_POSITION] == 0).all(axis=1)
     usable = finite & ~zeroed
     if zeroed.any():
-        warn(f"{int(zeroed.sum())} sample(s) hold a joint at exactly 0, 0, 0 (the recorder "
-             f"writes NaN as 0), the first at sample {int(np.argmax(zeroed))}; they are gaps",
-             path)
-    anchor_q = anchor_rotations(np.where(np.isfinite(values[:, ANCHOR_ANGLES]),
-                                         values[:, ANCHOR_ANGLES], 0.0))
+        warn(
+            f"{int(zeroed.sum())} sample(s) hold a joint at exactly 0, 0, 0 (the recorder "
+            f"writes NaN as 0), the first at sample {int(np.argmax(zeroed))}; they are gaps",
+            path,
+        )
+    anchor_q = anchor_rotations(
+        np.where(np.isfinite(values[:, ANCHOR_ANGLES]), values[:, ANCHOR_ANGLES], 0.0)
+    )
     glitch = _glitches(anchor_q, usable)
     if glitch.any():
-        warn(f"{int(glitch.sum())} sample(s) whose body heading jumps away and back (a "
-             f"tracking snap, or the recorder's angle formula failing near a half turn) are "
-             f"gaps", path, frame=int(np.argmax(glitch)))
+        warn(
+            f"{int(glitch.sum())} sample(s) whose body heading jumps away and back (a "
+            f"tracking snap, or the recorder's angle formula failing near a half turn) are "
+            f"gaps",
+            path,
+            frame=int(np.argmax(glitch)),
+        )
     usable &= ~glitch
     if not usable.any():
         raise ReadError(path, "no sample is usable (every one holds zeros or glitches)")
@@ -258,20 +291,34 @@ def _capture(path: Path, version: str, values: np.ndarray, times: np.ndarray) ->
     positions[:, list(JOINTS)] = joints[solved]
     skeleton = base.skeleton()
     local = np.tile(rot.identity_quaternions(), (count, len(base.names), 1))
-    local[solved] = solve_rotations(skeleton, positions, recorded,
-                                    rot.identity_quaternions((solved.size,)))
+    local[solved] = solve_rotations(
+        skeleton, positions, recorded, rot.identity_quaternions((solved.size,))
+    )
     translations = skeleton.rest_translations[None].copy()
     translations[:, 0] = 0.0
     anchors = rot.column_major(anchor_q, values[:, ANCHOR_POSITION])
     _check_bone_lengths(path, skeleton, positions)
     return Capture(
-        path=path, header={}, timestamps=times, anchors=anchors,
-        transforms=np.empty((count, 0, 16), dtype=np.float32), kind="solved", usable=usable,
-        joints_tracked=None, scale_factors=np.ones(count), lines=np.arange(count),
-        local_rotations=local, local_translations=translations, nominal_fps=RATE,
-        meta={"recording": f"Blender Motion Capture {version} (motcap)",
-              "samples": count, "recorder_fps": RATE,
-              "solved": f"rotations from {len(JOINTS)} joint positions"})
+        path=path,
+        header={},
+        timestamps=times,
+        anchors=anchors,
+        transforms=np.empty((count, 0, 16), dtype=np.float32),
+        kind="solved",
+        usable=usable,
+        joints_tracked=None,
+        scale_factors=np.ones(count),
+        lines=np.arange(count),
+        local_rotations=local,
+        local_translations=translations,
+        nominal_fps=RATE,
+        meta={
+            "recording": f"Blender Motion Capture {version} (motcap)",
+            "samples": count,
+            "recorder_fps": RATE,
+            "solved": f"rotations from {len(JOINTS)} joint positions",
+        },
+    )
 
 
 def _check_bone_lengths(path: Path, skeleton, positions: np.ndarray) -> None:
@@ -281,12 +328,19 @@ def _check_bone_lengths(path: Path, skeleton, positions: np.ndarray) -> None:
     pairs = [(j, int(parents[j])) for j in JOINTS if int(parents[j]) in JOINTS]
     if not pairs:
         return
-    got = np.median(np.linalg.norm(np.stack([positions[:, a] - positions[:, b]
-                                             for a, b in pairs], axis=1), axis=-1), axis=0)
+    got = np.median(
+        np.linalg.norm(
+            np.stack([positions[:, a] - positions[:, b] for a, b in pairs], axis=1), axis=-1
+        ),
+        axis=0,
+    )
     want = np.linalg.norm(skeleton.rest_translations[[a for a, _ in pairs]], axis=-1)
     off = np.abs(got - want)
     if off.max() > 1e-3:
         worst = int(np.argmax(off))
-        warn(f"recorded bone lengths differ from ARKit's skeleton by up to "
-             f"{off[worst] * 1000:.1f} mm ({skeleton.names[pairs[worst][0]]}); joints land "
-             f"within about that of their recorded positions", path)
+        warn(
+            f"recorded bone lengths differ from ARKit's skeleton by up to "
+            f"{off[worst] * 1000:.1f} mm ({skeleton.names[pairs[worst][0]]}); joints land "
+            f"within about that of their recorded positions",
+            path,
+        )

@@ -16,19 +16,35 @@ from .smoothing import SMOOTH_BETA, SMOOTH_MIN_CUTOFF_HZ
 from .tmocap import MAGIC, read_tmocap
 
 
-def read_arkit(path: Path, *, fps: float | None = None, max_gap: float = 0.25,
-               origin: str = "floor", joints: str = "tracked", smooth: bool = False,
-               smooth_min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ, smooth_beta: float = SMOOTH_BETA,
-               scale_factor: str = "apply") -> Motion:
+def read_arkit(
+    path: Path,
+    *,
+    fps: float | None = None,
+    max_gap: float = 0.25,
+    origin: str = "floor",
+    joints: str = "tracked",
+    smooth: bool = False,
+    smooth_min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ,
+    smooth_beta: float = SMOOTH_BETA,
+    scale_factor: str = "apply",
+) -> Motion:
     """Read ``path``; see the plugin's option help for each option."""
     if max_gap < 0:
         raise ReadError(path, f"max_gap must not be negative, got {max_gap}")
     if smooth_min_cutoff <= 0:
         raise ReadError(path, f"smooth_min_cutoff must be positive, got {smooth_min_cutoff}")
     capture = _read_any(Path(path))
-    return capture_to_motion(capture, fps=fps, max_gap=max_gap, origin=origin, joints=joints,
-                             smooth=smooth, smooth_min_cutoff=smooth_min_cutoff,
-                             smooth_beta=smooth_beta, scale_factor=scale_factor)
+    return capture_to_motion(
+        capture,
+        fps=fps,
+        max_gap=max_gap,
+        origin=origin,
+        joints=joints,
+        smooth=smooth,
+        smooth_min_cutoff=smooth_min_cutoff,
+        smooth_beta=smooth_beta,
+        scale_factor=scale_factor,
+    )
 
 
 def _read_any(path: Path):

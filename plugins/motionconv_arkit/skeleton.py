@@ -29,9 +29,12 @@ class BuiltinSkeleton:
     rest_rotations: np.ndarray
 
     def skeleton(self) -> Skeleton:
-        return Skeleton(names=self.names, parents=self.parents,
-                        rest_translations=self.rest_translations,
-                        rest_rotations=self.rest_rotations)
+        return Skeleton(
+            names=self.names,
+            parents=self.parents,
+            rest_translations=self.rest_translations,
+            rest_rotations=self.rest_rotations,
+        )
 
 
 @lru_cache(maxsize=1)
@@ -41,10 +44,12 @@ def builtin() -> BuiltinSkeleton:
     data = json.loads(text)
     rot = np.asarray(data["rest_local_rotations_xyzw"], dtype=np.float64)
     return BuiltinSkeleton(
-        names=tuple(data["names"]), parents=np.asarray(data["parents"], dtype=np.int64),
+        names=tuple(data["names"]),
+        parents=np.asarray(data["parents"], dtype=np.int64),
         tracked=np.asarray(data["tracked"], dtype=bool),
         rest_translations=np.asarray(data["rest_local_translations_m"], dtype=np.float64),
-        rest_rotations=rot / np.linalg.norm(rot, axis=1, keepdims=True))
+        rest_rotations=rot / np.linalg.norm(rot, axis=1, keepdims=True),
+    )
 
 
 def is_finger(name: str) -> bool:

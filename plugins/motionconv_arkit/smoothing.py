@@ -20,8 +20,9 @@ def _alpha(cutoff: np.ndarray, rate: float) -> np.ndarray:
     return 1.0 / (1.0 + tau * rate)
 
 
-def one_euro(x: np.ndarray, rate: float, min_cutoff: float = 1.0, beta: float = 0.3,
-             d_cutoff: float = 1.0) -> np.ndarray:
+def one_euro(
+    x: np.ndarray, rate: float, min_cutoff: float = 1.0, beta: float = 0.3, d_cutoff: float = 1.0
+) -> np.ndarray:
     """Filter (F, N, D) samples along frames; groups of D values share one speed (norm)."""
     out = np.empty_like(x)
     if len(x) == 0:
@@ -42,8 +43,9 @@ SMOOTH_MIN_CUTOFF_HZ = 3.0  # the One Euro filter's cutoff at rest (the option's
 SMOOTH_BETA = 10.0  # how fast the cutoff opens with speed (the option's default)
 
 
-def smooth_motion(motion: Motion, min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ,
-                  beta: float = SMOOTH_BETA) -> Motion:
+def smooth_motion(
+    motion: Motion, min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ, beta: float = SMOOTH_BETA
+) -> Motion:
     """Smooth every joint's rotation and the roots' positions."""
     q = rot.make_quaternions_continuous(motion.rotations)
     q = rot.normalize(one_euro(q, motion.fps, min_cutoff, beta))

@@ -61,8 +61,9 @@ class Performance:
             for j, name in enumerate(self.names):
                 if name.endswith(("_leg_joint", "_forearm_joint")):
                     self.axes[j] = (0.0, 0.0, 1.0)
-                    self.hinge_sense[j] = np.sign(self.rest_rotations[j, 2] *
-                                                  self.rest_rotations[j, 3])
+                    self.hinge_sense[j] = np.sign(
+                        self.rest_rotations[j, 2] * self.rest_rotations[j, 3]
+                    )
         self.amps = rng.uniform(0.15, 0.6, size=(joints, 2)) * self.amplitude
         self.freqs = rng.uniform(0.25, 1.3, size=(joints, 2))
         self.phases = rng.uniform(0, 2 * np.pi, size=(joints, 2))
@@ -72,18 +73,22 @@ class Performance:
     def local(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint-local rotations (F, J, 4) and translations (F, J, 3) at times ``t``."""
         s = np.asarray(t, dtype=np.float64) - self.start
-        angle = self.amps[None] * np.sin(2 * np.pi * self.freqs[None] * s[:, None, None]
-                                         + self.phases[None])  # (F, J, 2)
+        angle = self.amps[None] * np.sin(
+            2 * np.pi * self.freqs[None] * s[:, None, None] + self.phases[None]
+        )  # (F, J, 2)
         hinge = np.flatnonzero(self.hinge_sense)
         if hinge.size:  # from 3 degrees over-straightened to 40-70 degrees bent, one way
             rest_bend = 2 * np.arcsin(np.abs(self.rest_rotations[hinge, 2]))
-            wave = 0.5 - 0.5 * np.cos(2 * np.pi * self.freqs[hinge, 0] * s[:, None]
-                                      + self.phases[hinge, 0])
+            wave = 0.5 - 0.5 * np.cos(
+                2 * np.pi * self.freqs[hinge, 0] * s[:, None] + self.phases[hinge, 0]
+            )
             bend = np.radians(-3.0) + (0.7 + self.amps[hinge, 0]) * wave
             angle[:, hinge, 0] = self.hinge_sense[hinge] * (bend - rest_bend)
             angle[:, hinge, 1] = 0.0
-        swing = rot.quat_multiply(rot.axis_angle_to_quat(self.axes[None, :, 0], angle[..., 0]),
-                                  rot.axis_angle_to_quat(self.axes[None, :, 1], angle[..., 1]))
+        swing = rot.quat_multiply(
+            rot.axis_angle_to_quat(self.axes[None, :, 0], angle[..., 0]),
+            rot.axis_angle_to_quat(self.axes[None, :, 1], angle[..., 1]),
+        )
         swing = np.where(self.moving[None, :, None], swing, rot.identity_quaternions())
         q = rot.quat_multiply(np.broadcast_to(self.rest_rotations, swing.shape), swing)
         trans = np.broadcast_to(self.rest_translations, (len(s), len(self.names), 3)).copy()
@@ -94,10 +99,13 @@ class Performance:
         s = np.asarray(t, dtype=np.float64) - self.start
         yaw = 0.6 + 0.9 * s + 0.2 * np.sin(1.7 * s)
         tilt = 0.05 * np.sin(2.3 * s)
-        q = rot.quat_multiply(rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), yaw),
-                              rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), tilt))
-        pos = np.stack([1.2 + 0.8 * np.sin(0.5 * s), 0.97 + 0.03 * np.sin(3.1 * s),
-                        -2.1 + 0.6 * s], axis=1)
+        q = rot.quat_multiply(
+            rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), yaw),
+            rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), tilt),
+        )
+        pos = np.stack(
+            [1.2 + 0.8 * np.sin(0.5 * s), 0.97 + 0.03 * np.sin(3.1 * s), -2.1 + 0.6 * s], axis=1
+        )
         return q, pos
 
     def model(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -137,9 +145,12 @@ class Walk(Performance):
     def skeleton_rest(self):
         from motionconv.model import Skeleton
 
-        return Skeleton(names=self.names, parents=self.parents,
-                        rest_translations=self.rest_translations,
-                        rest_rotations=self.rest_rotations)
+        return Skeleton(
+            names=self.names,
+            parents=self.parents,
+            rest_translations=self.rest_translations,
+            rest_rotations=self.rest_rotations,
+        )
 
     def _deltas(self, s: np.ndarray) -> dict[str, np.ndarray]:
         """Model-axis turns (F, 4) of the joints that move, at seconds ``s`` into the take."""
@@ -162,8 +173,9 @@ class Walk(Performance):
             out[f"{side}_foot_joint"] = turn(x, -0.12 * np.clip(np.sin(p - 0.9), 0, None))
             # Arms hang (about Z), then swing against the same side's leg (about X).
             out[f"{side}_shoulder_1_joint"] = turn(z, -sign * 0.12 + 0 * s)
-            out[f"{side}_arm_joint"] = both(turn(x, 0.35 * np.sin(p)),
-                                            turn(z, -sign * 1.18 + 0 * s))
+            out[f"{side}_arm_joint"] = both(
+                turn(x, 0.35 * np.sin(p)), turn(z, -sign * 1.18 + 0 * s)
+            )
             out[f"{side}_forearm_joint"] = turn(y, -sign * (0.35 + 0.15 * np.sin(p) + 0 * s))
         out["spine_3_joint"] = turn(y, 0.05 * np.sin(phase))
         out["spine_6_joint"] = turn(y, -0.08 * np.sin(phase))
@@ -197,8 +209,14 @@ class Walk(Performance):
         return q, np.stack([x, y, z], axis=1)
 
 
-def timestamps(seconds: float, rate: float = 60.0, start: float = 1000.0, jitter: float = 0.0,
-               drop_every: int = 0, seed: int = 1) -> np.ndarray:
+def timestamps(
+    seconds: float,
+    rate: float = 60.0,
+    start: float = 1000.0,
+    jitter: float = 0.0,
+    drop_every: int = 0,
+    seed: int = 1,
+) -> np.ndarray:
     """Frame times: ``start + k / rate``, optionally jittered (seconds, uniform +-) and with
     every ``drop_every``-th frame missing."""
     count = int(round(seconds * rate)) + 1
@@ -218,12 +236,24 @@ def _fmt(values: np.ndarray, digits: int) -> str:
     return ",".join([f"%.{digits}g"] * len(flat)) % tuple(flat)
 
 
-def write_capture(path: Path, perf: Performance, times: np.ndarray, *, kind: str = "model",
-                  container: str | None = None, untracked: tuple[float, float] | None = None,
-                  null_frames: tuple[int, ...] = (), scale_factor: float = 1.0,
-                  header_skeleton: bool = False, digits: int = 7, truncate: bool = False,
-                  joint_flags: bool = False, device: dict | None = None,
-                  rotation_noise: float = 0.0, seed: int = 2) -> Path:
+def write_capture(
+    path: Path,
+    perf: Performance,
+    times: np.ndarray,
+    *,
+    kind: str = "model",
+    container: str | None = None,
+    untracked: tuple[float, float] | None = None,
+    null_frames: tuple[int, ...] = (),
+    scale_factor: float = 1.0,
+    header_skeleton: bool = False,
+    digits: int = 7,
+    truncate: bool = False,
+    joint_flags: bool = False,
+    device: dict | None = None,
+    rotation_noise: float = 0.0,
+    seed: int = 2,
+) -> Path:
     """Write a capture of ``perf`` at ``times``. ``untracked`` = (start, end) seconds after
     the first frame with is_tracked false (stale data); ``null_frames`` = frame indices
     whose transforms are null. The container follows the extension (.jsonl / .json, +.gz)
@@ -232,23 +262,29 @@ def write_capture(path: Path, perf: Performance, times: np.ndarray, *, kind: str
     name = path.name.lower()
     container = container or ("json" if name.endswith((".json", ".json.gz")) else "jsonl")
     compress = name.endswith(".gz")
-    header: dict = {"format": "arkit-body-capture", "version": 1,
-                    "device": device or {"model": "synthetic", "os": "motionconv",
-                                         "app": "motionconv_arkit.synthetic"},
-                    "started_at": "2026-12-13T09:00:00Z"}
+    header: dict = {
+        "format": "arkit-body-capture",
+        "version": 1,
+        "device": device
+        or {"model": "synthetic", "os": "motionconv", "app": "motionconv_arkit.synthetic"},
+        "started_at": "2026-12-13T09:00:00Z",
+    }
     if header_skeleton:
         header["skeleton"] = {
-            "joint_names": list(perf.names), "parent_indices": perf.parents.tolist(),
-            "neutral_local_transforms": np.round(rot.column_major(perf.rest_rotations,
-                                                           perf.rest_translations),
-                                                 9).tolist()}
+            "joint_names": list(perf.names),
+            "parent_indices": perf.parents.tolist(),
+            "neutral_local_transforms": np.round(
+                rot.column_major(perf.rest_rotations, perf.rest_translations), 9
+            ).tolist(),
+        }
     local_q, local_t = perf.local(times)
     if rotation_noise:
         rng = np.random.default_rng(seed)
         axis = rng.normal(size=(*local_q.shape[:-1], 3))
         axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
-        noise = rot.axis_angle_to_quat(axis, rng.normal(scale=rotation_noise,
-                                                        size=local_q.shape[:-1]))
+        noise = rot.axis_angle_to_quat(
+            axis, rng.normal(scale=rotation_noise, size=local_q.shape[:-1])
+        )
         noise[:, ~perf.moving] = rot.identity_quaternions()
         local_q = rot.quat_multiply(local_q, noise)
     if kind == "model":
@@ -278,15 +314,16 @@ def write_capture(path: Path, perf: Performance, times: np.ndarray, *, kind: str
             joints = "[" + ",".join("[" + _fmt(m, digits) + "]" for m in mats[i]) + "]"
         extra = ""
         if joint_flags:
-            extra = ", \"joints_tracked\": " + json.dumps(builtin().tracked.tolist())
-        lines.append(f'{{"timestamp": {t:.6f}, "anchor_transform": [{_fmt(anchors[i], digits)}]'
-                     f', "estimated_scale_factor": {scale_factor:g}, "is_tracked": '
-                     f'{"true" if tracked[i] else "false"}{extra}, "{key}": {joints}}}')
+            extra = ', "joints_tracked": ' + json.dumps(builtin().tracked.tolist())
+        lines.append(
+            f'{{"timestamp": {t:.6f}, "anchor_transform": [{_fmt(anchors[i], digits)}]'
+            f', "estimated_scale_factor": {scale_factor:g}, "is_tracked": '
+            f'{"true" if tracked[i] else "false"}{extra}, "{key}": {joints}}}'
+        )
     if container == "jsonl":
         text = json.dumps(header) + "\n" + "\n".join(lines) + "\n"
     else:
-        text = '{"header": ' + json.dumps(header) + ', "frames": [\n' + ",\n".join(lines) + \
-            "\n]}\n"
+        text = '{"header": ' + json.dumps(header) + ', "frames": [\n' + ",\n".join(lines) + "\n]}\n"
     data = text.encode("utf-8")
     if truncate:
         data = data[: len(data) - len(lines[-1]) // 2 - 2]
@@ -307,9 +344,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jitter", type=float, default=0.002, help="timestamp jitter, s")
     parser.add_argument("--drop-every", type=int, default=47, help="drop every N-th frame")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--motion", choices=("walk", "random"), default="walk",
-                        help="walk: a person walking and turning (the example); random: every "
-                        "tracked joint swinging about its own axes (what the tests use)")
+    parser.add_argument(
+        "--motion",
+        choices=("walk", "random"),
+        default="walk",
+        help="walk: a person walking and turning (the example); random: every "
+        "tracked joint swinging about its own axes (what the tests use)",
+    )
     args = parser.parse_args(argv)
     perf = Walk(seed=args.seed) if args.motion == "walk" else Performance(seed=args.seed)
     times = timestamps(args.seconds, args.rate, jitter=args.jitter, drop_every=args.drop_every)

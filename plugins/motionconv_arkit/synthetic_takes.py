@@ -39,8 +39,9 @@ class Take:
     gaps: np.ndarray  # (N,) samples the writer damaged (zeros, snaps, broken angles)
 
 
-def update_times(seconds: float, rate: float = 60.0, start: float = 1000.0,
-                 jitter: float = 0.002, seed: int = 5) -> np.ndarray:
+def update_times(
+    seconds: float, rate: float = 60.0, start: float = 1000.0, jitter: float = 0.002, seed: int = 5
+) -> np.ndarray:
     """Times of ARKit's body-anchor updates: about ``rate`` Hz, jittered."""
     count = int(round(seconds * rate)) + 1
     t = start + np.arange(count) / rate
@@ -73,16 +74,27 @@ def app_euler_triplets(anchor_q: np.ndarray) -> np.ndarray:
         qz = (c[1][:, 0] - c[0][:, 1]) / four
         roll = np.arctan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
         sinp = 2 * (qw * qy - qz * qx)
-        pitch = np.where(np.abs(sinp) >= 1, np.copysign(np.float32(np.pi / 2), sinp),
-                         np.arcsin(np.clip(sinp, -1, 1)))
+        pitch = np.where(
+            np.abs(sinp) >= 1,
+            np.copysign(np.float32(np.pi / 2), sinp),
+            np.arcsin(np.clip(sinp, -1, 1)),
+        )
         yaw = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
     triplets = np.stack([pitch, yaw, roll], axis=-1).astype(np.float32)
     return np.where(np.isnan(triplets), np.float32(0), triplets)
 
 
-def write_motcap(path: Path, perf: Performance, seconds: float, *, version: str = "1.3",
-                 zero_joints: tuple[tuple[int, int], ...] = (), broken_angles: tuple[int, ...] = (),
-                 snaps: tuple[tuple[int, int, float], ...] = (), seed: int = 5) -> Take:
+def write_motcap(
+    path: Path,
+    perf: Performance,
+    seconds: float,
+    *,
+    version: str = "1.3",
+    zero_joints: tuple[tuple[int, int], ...] = (),
+    broken_angles: tuple[int, ...] = (),
+    snaps: tuple[tuple[int, int, float], ...] = (),
+    seed: int = 5,
+) -> Take:
     """Record ``perf`` as the app would. ``zero_joints``: (sample, triplet) pairs written as
     0, 0, 0 (NaN); ``broken_angles``: samples whose angle triplet is broken (alternately
     NaN-as-zero and a garbage branch); ``snaps``: (first sample, count, degrees) heading
@@ -101,8 +113,8 @@ def write_motcap(path: Path, perf: Performance, seconds: float, *, version: str 
     gaps = np.zeros(len(times), dtype=bool)
     for first, count, degrees in snaps:
         turn = rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), np.radians(degrees))
-        anchor_q[first:first + count] = rot.quat_multiply(turn, anchor_q[first:first + count])
-        gaps[first:first + count] = True
+        anchor_q[first : first + count] = rot.quat_multiply(turn, anchor_q[first : first + count])
+        gaps[first : first + count] = True
     values = np.zeros((len(times), 17, 3), dtype=np.float32)
     values[:, :15] = model[:, list(JOINTS)]
     values[:, 15] = anchor_p
@@ -119,8 +131,9 @@ def write_motcap(path: Path, perf: Performance, seconds: float, *, version: str 
         ints = np.empty(values.shape, dtype=np.int64)
         ints[:, :16] = np.rint(values[:, :16].astype(np.float64) / POSITION_SCALE_14)
         ints[:, 16] = np.rint(values[:, 16].astype(np.float64) / ANGLE_SCALE_14)
-        text = json.dumps({"moto": ints.tolist(), "frame": frames[:, None, None].tolist()},
-                          separators=(",", ":"))
+        text = json.dumps(
+            {"moto": ints.tolist(), "frame": frames[:, None, None].tolist()}, separators=(",", ":")
+        )
     Path(path).write_text(text)
     return Take(times=times, frames=frames, world=perf.world_positions(times), gaps=gaps)
 
@@ -129,14 +142,14 @@ def _float32_lists(values: np.ndarray) -> str:
     """The samples as JSON arrays of the float32 values' 9-digit forms (which read back as
     the same float32), as the app's JSON holds them."""
     numbers = ("%.9g," * values.size % tuple(values.ravel().tolist())).split(",")[:-1]
-    triplets = [",".join(numbers[i:i + 3]) for i in range(0, len(numbers), 3)]
-    samples = ["[[" + "],[".join(triplets[i:i + 17]) + "]]"
-               for i in range(0, len(triplets), 17)]
+    triplets = [",".join(numbers[i : i + 3]) for i in range(0, len(numbers), 3)]
+    samples = ["[[" + "],[".join(triplets[i : i + 17]) + "]]" for i in range(0, len(triplets), 17)]
     return "[" + ",".join(samples) + "]"
 
 
-def write_tmocap(path: Path, perf: Performance, times: np.ndarray, *, version: int = 1,
-                 magic: bytes = b"TMCP") -> Path:
+def write_tmocap(
+    path: Path, perf: Performance, times: np.ndarray, *, version: int = 1, magic: bytes = b"TMCP"
+) -> Path:
     """A tyraX ``.tmocap`` take of ``perf`` at device ``times``: header, joint table,
     neutral local transforms, then per frame its time, the anchor and local transforms."""
     names, parents = perf.names, perf.parents
@@ -146,15 +159,36 @@ def write_tmocap(path: Path, perf: Performance, times: np.ndarray, *, version: i
     anchor_q, anchor_p = perf.anchor(times)
     rest = rot.column_major(perf.rest_rotations, perf.rest_translations)
     duration = float(times[-1] - times[0])
-    header = np.zeros(1, dtype=[("magic", "S4"), ("version", "<u4"), ("flags", "<u4"),
-                                ("fps", "<f4"), ("joints", "<u4"), ("frames", "<u4"),
-                                ("duration", "<f4")])
-    header[0] = (magic, version, 0, len(times) / max(duration, 0.001), len(names), len(times),
-                 duration)
-    table = b"".join(len(n.encode()).to_bytes(2, "little") + n.encode()
-                     + int(p).to_bytes(2, "little", signed=True) for n, p in zip(names, parents))
-    frame = np.zeros(len(times), dtype=[("t", "<f4"), ("anchor", "<f4", 16),
-                                        ("joints", "<f4", (len(names), 16))])
+    header = np.zeros(
+        1,
+        dtype=[
+            ("magic", "S4"),
+            ("version", "<u4"),
+            ("flags", "<u4"),
+            ("fps", "<f4"),
+            ("joints", "<u4"),
+            ("frames", "<u4"),
+            ("duration", "<f4"),
+        ],
+    )
+    header[0] = (
+        magic,
+        version,
+        0,
+        len(times) / max(duration, 0.001),
+        len(names),
+        len(times),
+        duration,
+    )
+    table = b"".join(
+        len(n.encode()).to_bytes(2, "little")
+        + n.encode()
+        + int(p).to_bytes(2, "little", signed=True)
+        for n, p in zip(names, parents)
+    )
+    frame = np.zeros(
+        len(times), dtype=[("t", "<f4"), ("anchor", "<f4", 16), ("joints", "<f4", (len(names), 16))]
+    )
     frame["t"] = times - times[0]
     frame["anchor"] = rot.column_major(anchor_q, anchor_p)
     frame["joints"] = rot.column_major(local_q, local_t)
@@ -167,8 +201,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Write a synthetic motcap or .tmocap take.")
     parser.add_argument("output", type=Path)
     parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--version", default="1.4", choices=("1.3", "1.4"),
-                        help="motcap version (ignored for .tmocap)")
+    parser.add_argument(
+        "--version",
+        default="1.4",
+        choices=("1.3", "1.4"),
+        help="motcap version (ignored for .tmocap)",
+    )
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     perf = Performance(seed=args.seed, hips_still=True)

@@ -73,9 +73,15 @@ class _Parser:
         self.stack: list[int] = []  # open node indices
         self.pending: int | None = None  # declared node waiting for its "{"
         self.seen_hierarchy = False
-        self.handlers = {"HIERARCHY": self._hierarchy, "ROOT": self._joint,
-                         "JOINT": self._joint, "END": self._end_site, "OFFSET": self._offset,
-                         "CHANNELS": self._channels, "MOTION": self._motion}
+        self.handlers = {
+            "HIERARCHY": self._hierarchy,
+            "ROOT": self._joint,
+            "JOINT": self._joint,
+            "END": self._end_site,
+            "OFFSET": self._offset,
+            "CHANNELS": self._channels,
+            "MOTION": self._motion,
+        }
 
     def error(self, message: str, line_no: int) -> ReadError:
         return ReadError(self.path, message, line=line_no)
@@ -95,11 +101,14 @@ class _Parser:
             tail = parts[1] if len(parts) > 1 else ""
             if keyword.endswith(("{", "}")) and keyword.rstrip("{}") in _KEYWORDS:
                 keyword = keyword.rstrip("{}")
-                tail = parts[0][len(keyword):] + " " + tail
+                tail = parts[0][len(keyword) :] + " " + tail
             handler = self.handlers.get(keyword)
             if handler is None:
-                raise self.error(f"unexpected {parts[0]!r} (expected ROOT, JOINT, End Site, "
-                                 f"OFFSET, CHANNELS or a brace)", line_no)
+                raise self.error(
+                    f"unexpected {parts[0]!r} (expected ROOT, JOINT, End Site, "
+                    f"OFFSET, CHANNELS or a brace)",
+                    line_no,
+                )
             rest = handler(line_no, keyword, tail)
 
     def _open(self, line_no: int, rest: str) -> str:
@@ -111,8 +120,7 @@ class _Parser:
 
     def _close(self, line_no: int, rest: str) -> str:
         if self.pending is not None:
-            raise self.error(f"'}}' before the '{{' of {self.nodes[self.pending].name!r}",
-                             line_no)
+            raise self.error(f"'}}' before the '{{' of {self.nodes[self.pending].name!r}", line_no)
         if not self.stack:
             raise self.error("unbalanced '}' (no joint is open)", line_no)
         self.stack.pop()
@@ -123,8 +131,11 @@ class _Parser:
     def declare(self, name: str, line_no: int, end_site: bool) -> None:
         nodes = self.nodes
         if self.pending is not None:
-            raise self.error(f"expected '{{' after {nodes[self.pending].name!r} "
-                             f"(declared on line {nodes[self.pending].line})", line_no)
+            raise self.error(
+                f"expected '{{' after {nodes[self.pending].name!r} "
+                f"(declared on line {nodes[self.pending].line})",
+                line_no,
+            )
         parent = self.stack[-1] if self.stack else -1
         if parent >= 0 and nodes[parent].is_end_site:
             raise self.error("an End Site cannot contain joints", line_no)
@@ -137,8 +148,9 @@ class _Parser:
 
     def current(self, line_no: int, what: str) -> Node:
         if self.pending is not None:
-            raise self.error(f"{what} before the '{{' of {self.nodes[self.pending].name!r}",
-                             line_no)
+            raise self.error(
+                f"{what} before the '{{' of {self.nodes[self.pending].name!r}", line_no
+            )
         if not self.stack:
             raise self.error(f"{what} outside any joint", line_no)
         return self.nodes[self.stack[-1]]
@@ -155,8 +167,10 @@ class _Parser:
         if not name:
             raise self.error(f"{keyword} without a joint name", line_no)
         if keyword == "ROOT" and self.stack:
-            raise self.error(f"ROOT {name!r} inside joint {self.nodes[self.stack[-1]].name!r} "
-                             f"(missing '}}'?)", line_no)
+            raise self.error(
+                f"ROOT {name!r} inside joint {self.nodes[self.stack[-1]].name!r} (missing '}}'?)",
+                line_no,
+            )
         if keyword == "JOINT" and not self.stack and self.pending is None:
             raise self.error(f"JOINT {name!r} outside any ROOT", line_no)
         self.declare(name, line_no, end_site=False)
@@ -186,13 +200,16 @@ class _Parser:
             raise self.error("an End Site cannot have CHANNELS", line_no)
         tokens = _braces_apart(tail)
         count = self._channel_count(line_no, tokens)
-        names, after = tokens[1:1 + count], tokens[1 + count:]
+        names, after = tokens[1 : 1 + count], tokens[1 + count :]
         if len(names) < count or any(n in ("{", "}") for n in names):
             listed = len([n for n in names if n not in "{}"])
             raise self.error(f"CHANNELS declares {count} channels but lists {listed}", line_no)
         if after and after[0].upper() not in _KEYWORDS:
-            raise self.error(f"CHANNELS declares {count} channels but lists "
-                             f"{count + len([a for a in after if a not in '{}'])}", line_no)
+            raise self.error(
+                f"CHANNELS declares {count} channels but lists "
+                f"{count + len([a for a in after if a not in '{}'])}",
+                line_no,
+            )
         if node.channels_declared:
             raise self.error(f"second CHANNELS for {node.name!r}", line_no)
         node.channels = names
@@ -205,8 +222,9 @@ class _Parser:
         try:
             count = int(tokens[0])
         except ValueError:
-            raise self.error(f"CHANNELS count must be a whole number, got {tokens[0]!r}",
-                             line_no) from None
+            raise self.error(
+                f"CHANNELS count must be a whole number, got {tokens[0]!r}", line_no
+            ) from None
         if count < 0:
             raise self.error(f"CHANNELS count must not be negative, got {count}", line_no)
         return count
@@ -219,8 +237,9 @@ class _Parser:
     def finish(self, first_line: int, last: int) -> Hierarchy:
         nodes = self.nodes
         if self.pending is not None:
-            raise self.error(f"missing '{{' after {nodes[self.pending].name!r}",
-                             nodes[self.pending].line)
+            raise self.error(
+                f"missing '{{' after {nodes[self.pending].name!r}", nodes[self.pending].line
+            )
         if self.stack:
             node = nodes[self.stack[-1]]
             raise self.error(f"missing '}}' for {node.name!r} opened on line {node.line}", last)
@@ -254,8 +273,11 @@ def _finish(path: Path, nodes: list[Node]) -> Hierarchy:
         parents.append(joint_index[node.parent] if node.parent >= 0 else -1)
         joints.append(node)
         if not node.channels_declared:
-            warn(f"joint {node.name!r} has no CHANNELS line; reading it as CHANNELS 0",
-                 path, line=node.line)
+            warn(
+                f"joint {node.name!r} has no CHANNELS line; reading it as CHANNELS 0",
+                path,
+                line=node.line,
+            )
     if missing_offsets:
         warn(f"{missing_offsets} joint(s) or End Site(s) without OFFSET; using 0 0 0", path)
     return Hierarchy(joints=joints, end_sites=end_sites, parents=parents)

@@ -52,31 +52,32 @@ def _parse_header(path: Path, lines: list[str], start_line: int) -> tuple[int, s
     while i < len(lines) and not lines[i].strip():
         i += 1
     if i >= len(lines):
-        raise ReadError(path, "MOTION section ends before its 'Frames:' line",
-                        line=start_line + i)
+        raise ReadError(path, "MOTION section ends before its 'Frames:' line", line=start_line + i)
     m = _FRAMES.match(lines[i])
     if not m:
-        raise ReadError(path, f"expected 'Frames: N', got {lines[i].strip()[:40]!r}",
-                        line=start_line + i)
+        raise ReadError(
+            path, f"expected 'Frames: N', got {lines[i].strip()[:40]!r}", line=start_line + i
+        )
     try:
         frames = int(m.group(1))
     except ValueError:
         try:
             frames = int(float(m.group(1)))
         except (ValueError, OverflowError):
-            raise ReadError(path, f"frame count must be a whole number, got {m.group(1)!r}",
-                            line=start_line + i) from None
+            raise ReadError(
+                path, f"frame count must be a whole number, got {m.group(1)!r}", line=start_line + i
+            ) from None
     if frames < 0:
-        raise ReadError(path, f"frame count must not be negative, got {frames}",
-                        line=start_line + i)
+        raise ReadError(
+            path, f"frame count must not be negative, got {frames}", line=start_line + i
+        )
     i += 1
     while i < len(lines) and not lines[i].strip():
         i += 1
     m = _FRAME_TIME.match(lines[i]) if i < len(lines) else None
     if not m:
         got = lines[i].strip()[:40] if i < len(lines) else "end of file"
-        raise ReadError(path, f"expected 'Frame Time: seconds', got {got!r}",
-                        line=start_line + i)
+        raise ReadError(path, f"expected 'Frame Time: seconds', got {got!r}", line=start_line + i)
     return frames, m.group(1), i + 1
 
 
@@ -86,8 +87,12 @@ def parse_frame_time(path: Path, text: str, line: int) -> float:
     except ValueError:
         raise ReadError(path, f"Frame Time must be a number, got {text!r}", line=line) from None
     if not np.isfinite(value) or value <= 0:
-        raise ReadError(path, f"Frame Time must be positive seconds, got {text!r} "
-                        f"(give the rate with the reader option fps=N)", line=line)
+        raise ReadError(
+            path,
+            f"Frame Time must be positive seconds, got {text!r} "
+            f"(give the rate with the reader option fps=N)",
+            line=line,
+        )
     return value
 
 
@@ -150,26 +155,34 @@ def read_motion_header(path: Path, fh, start_line: int) -> tuple[int, str, int]:
     return declared, frame_time_text, start_line + consumed
 
 
-def read_values(path: Path, fh, first_data_line: int, channel_count: int, declared: int,
-                frames_line: int) -> MotionBlock:
+def read_values(
+    path: Path, fh, first_data_line: int, channel_count: int, declared: int, frames_line: int
+) -> MotionBlock:
     """The frame values from the file's current position: numpy's C parser for the common
     layout (one frame per line), else the general stream parser on the remaining text."""
     start = fh.tell()
     fast = _parse_uniform_file(fh, channel_count)
     if fast is not None:
         if fast.shape[0] != declared:
-            warn(f"declares {declared} frames but the data holds {fast.shape[0]}; "
-                 f"using the data", path, line=frames_line)
-        return MotionBlock(declared_frames=declared, values=fast,
-                           first_data_line=first_data_line,
-                           trailing_text_line=None)
+            warn(
+                f"declares {declared} frames but the data holds {fast.shape[0]}; using the data",
+                path,
+                line=frames_line,
+            )
+        return MotionBlock(
+            declared_frames=declared,
+            values=fast,
+            first_data_line=first_data_line,
+            trailing_text_line=None,
+        )
     fh.seek(start)
     data = fh.read()
     return parse_values(path, data, first_data_line, channel_count, declared, frames_line)
 
 
-def parse_values(path: Path, data: str, first_data_line: int, channel_count: int,
-                 declared: int, frames_line: int) -> MotionBlock:
+def parse_values(
+    path: Path, data: str, first_data_line: int, channel_count: int, declared: int, frames_line: int
+) -> MotionBlock:
     """The general parser: one numeric stream, MSVC tokens, text after the data."""
     if "#" in data and _MSVC.search(data):
         count = len(_MSVC.findall(data))
@@ -194,16 +207,23 @@ def parse_values(path: Path, data: str, first_data_line: int, channel_count: int
     trailing_line = None
     if stop_at is not None:
         trailing_line = first_data_line + data.count("\n", 0, stop_at)
-        token = data[stop_at:stop_at + 30].split()[0]
+        token = data[stop_at : stop_at + 30].split()[0]
         if channel_count and flat.size % channel_count:
-            raise ReadError(path, f"expected a number, got {token!r} (frame "
-                            f"{flat.size // channel_count}, channel "
-                            f"{flat.size % channel_count})", line=trailing_line)
+            raise ReadError(
+                path,
+                f"expected a number, got {token!r} (frame "
+                f"{flat.size // channel_count}, channel "
+                f"{flat.size % channel_count})",
+                line=trailing_line,
+            )
         warn(f"text after the motion data ignored from {token!r} on", path, line=trailing_line)
     if channel_count == 0:
         if flat.size:
-            raise ReadError(path, "the hierarchy declares no channels but the MOTION section "
-                            "holds numbers", line=first_data_line)
+            raise ReadError(
+                path,
+                "the hierarchy declares no channels but the MOTION section holds numbers",
+                line=first_data_line,
+            )
         frames = min(declared, 1)
         if declared > 1:
             warn(f"declares {declared} frames but no joint has channels; reading 1 frame", path)
@@ -211,18 +231,29 @@ def parse_values(path: Path, data: str, first_data_line: int, channel_count: int
     else:
         if flat.size % channel_count:
             frame = flat.size // channel_count
-            raise ReadError(path, f"the data ends inside frame {frame}: it holds {flat.size} "
-                            f"numbers, not a multiple of the {channel_count} channels the "
-                            f"hierarchy declares (truncated file, or a CHANNELS count that "
-                            f"lies?)", line=_line_of_token(data, first_data_line, flat.size - 1))
+            raise ReadError(
+                path,
+                f"the data ends inside frame {frame}: it holds {flat.size} "
+                f"numbers, not a multiple of the {channel_count} channels the "
+                f"hierarchy declares (truncated file, or a CHANNELS count that "
+                f"lies?)",
+                line=_line_of_token(data, first_data_line, flat.size - 1),
+            )
         _check_line_lengths(path, data, first_data_line, channel_count, flat.size)
         values = flat.reshape(-1, channel_count)
         if values.shape[0] != declared:
-            warn(f"declares {declared} frames but the data holds {values.shape[0]}; "
-                 f"using the data", path, line=frames_line)
-    return MotionBlock(declared_frames=declared, values=values,
-                       first_data_line=first_data_line, trailing_text_line=trailing_line,
-                       data_text=data)
+            warn(
+                f"declares {declared} frames but the data holds {values.shape[0]}; using the data",
+                path,
+                line=frames_line,
+            )
+    return MotionBlock(
+        declared_frames=declared,
+        values=values,
+        first_data_line=first_data_line,
+        trailing_text_line=trailing_line,
+        data_text=data,
+    )
 
 
 def _parse_uniform_file(fh, channels: int) -> np.ndarray | None:
@@ -241,19 +272,22 @@ def _parse_uniform_file(fh, channels: int) -> np.ndarray | None:
     return values if values.shape[1] == channels else None
 
 
-def _check_line_lengths(path: Path, data: str, first_line: int, channels: int,
-                        total: int) -> None:
+def _check_line_lengths(path: Path, data: str, first_line: int, channels: int, total: int) -> None:
     """Catch a CHANNELS count that lies while the totals still divide evenly: every data
     line holding the same number of values, but not the declared channel count."""
     stripped = data.strip()
     if not stripped:
         return
-    first = stripped[:stripped.find("\n")] if "\n" in stripped else stripped
-    last = stripped[stripped.rfind("\n") + 1:]
+    first = stripped[: stripped.find("\n")] if "\n" in stripped else stripped
+    last = stripped[stripped.rfind("\n") + 1 :]
     per_line = len(first.split())
     if per_line == channels or per_line != len(last.split()):
         return
     line_count = stripped.count("\n") + 1
     if per_line * line_count == total and per_line % channels != 0:
-        raise ReadError(path, f"every frame line holds {per_line} numbers but the hierarchy "
-                        f"declares {channels} channels", line=first_line)
+        raise ReadError(
+            path,
+            f"every frame line holds {per_line} numbers but the hierarchy "
+            f"declares {channels} channels",
+            line=first_line,
+        )

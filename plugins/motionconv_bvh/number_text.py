@@ -76,6 +76,6 @@ def _format_with_percent(values: np.ndarray, precision: int) -> bytes:
     values = values + 0.0  # no "-0.000" from negative zeros
     chunks = []
     for start in range(0, len(values), 256):
-        block = values[start:start + 256]
+        block = values[start : start + 256]
         chunks.append((row * len(block)) % tuple(block.ravel().tolist()))
     return "".join(chunks).encode("ascii")

@@ -36,10 +36,13 @@ def guess_units(height: float, names: tuple[str, ...] | list[str] = ()) -> tuple
         return "dm", "MakeHuman's rig, in decimetres"
     if height <= 0:
         return "m", "no rest extent to judge by"
-    unit = min(_COMMON_UNITS,
-               key=lambda u: abs(np.log(height * UNIT_METRES[u] / _TYPICAL_HEIGHT_M)))
-    return unit, f"the unit that makes the rest skeleton ({height:.4g} file units) about a " \
-                 f"person's height"
+    unit = min(
+        _COMMON_UNITS, key=lambda u: abs(np.log(height * UNIT_METRES[u] / _TYPICAL_HEIGHT_M))
+    )
+    return (
+        unit,
+        f"the unit that makes the rest skeleton ({height:.4g} file units) about a person's height",
+    )
 
 
 def guess_up(skeleton: Skeleton) -> str:
@@ -63,8 +66,11 @@ def _upright(path: Path, motion: Motion, up: str) -> Motion:
     if axis == "Y":
         return motion
     if up == "auto":
-        warn("the rest pose's spine runs along +Z: read as a Z-up file and turned Y-up "
-             "(-r up=Y reads it as it is)", path)
+        warn(
+            "the rest pose's spine runs along +Z: read as a Z-up file and turned Y-up "
+            "(-r up=Y reads it as it is)",
+            path,
+        )
     turned = ops.convert_up_axis(motion, "Z", "Y")
     turned.meta["up_axis"] = axis
     return turned
@@ -92,9 +98,12 @@ def _unique_names(path: Path, names: list[str]) -> tuple[list[str], dict[str, st
         out.append(candidate)
         renamed[candidate] = name
     if renamed:
-        warn(f"{len(renamed)} duplicate joint name(s) made unique, e.g. "
-             f"{next(iter(renamed.values()))!r} -> {next(iter(renamed))!r}; BVH output "
-             f"restores the originals", path)
+        warn(
+            f"{len(renamed)} duplicate joint name(s) made unique, e.g. "
+            f"{next(iter(renamed.values()))!r} -> {next(iter(renamed))!r}; BVH output "
+            f"restores the originals",
+            path,
+        )
     return out, renamed
 
 
@@ -127,19 +136,30 @@ def _interpolate_nan(path: Path, values: np.ndarray, labels: list[str]) -> np.nd
         else:
             out[:, c] = 0.0
             warn(f"channel {labels[c]} has no finite value in any frame; set to 0", path)
-    warn(f"interpolated {int(bad.sum())} non-finite value(s) in {int(bad.any(axis=0).sum())} "
-         f"channel(s)", path)
+    warn(
+        f"interpolated {int(bad.sum())} non-finite value(s) in {int(bad.any(axis=0).sum())} "
+        f"channel(s)",
+        path,
+    )
     return out
 
 
-def read_bvh(path: Path, *, units: str = "auto", scale: float | None = None,
-             up: str = "auto", position_channels: str = "auto",
-             nan: str = "error", fps: float | None = None) -> Motion:
+def read_bvh(
+    path: Path,
+    *,
+    units: str = "auto",
+    scale: float | None = None,
+    up: str = "auto",
+    position_channels: str = "auto",
+    nan: str = "error",
+    fps: float | None = None,
+) -> Motion:
     """Read ``path``; see the plugin's option help for what each option does."""
     path = Path(path)
     if scale is not None and (not np.isfinite(scale) or scale <= 0):
-        raise ReadError(path, f"option scale must be a positive number of metres per file "
-                        f"unit, got {scale}")
+        raise ReadError(
+            path, f"option scale must be a positive number of metres per file unit, got {scale}"
+        )
     encoding = _probe_encoding(path)
     try:
         with open(path, encoding=encoding, newline=None) as fh:
@@ -158,8 +178,9 @@ def _probe_encoding(path: Path) -> str:
     with open(path, "rb") as fh:
         head = fh.read(65536)
     if b"\x00" in head[:4096]:
-        raise ReadError(path, "not a BVH file (binary data); expected text starting with "
-                        "HIERARCHY", line=1)
+        raise ReadError(
+            path, "not a BVH file (binary data); expected text starting with HIERARCHY", line=1
+        )
     cut = head.rfind(b"\n") if len(head) == 65536 else len(head)
     try:
         head[:cut].decode("utf-8-sig")
@@ -178,14 +199,16 @@ def _read_hierarchy_lines(path: Path, fh) -> list[str]:
             if not any(ln.strip() for ln in lines):
                 raise ReadError(path, "empty file; expected a BVH HIERARCHY", line=1)
             parse_hierarchy(path, lines)  # a broken hierarchy is the more precise error
-            raise ReadError(path, "no MOTION section after the hierarchy",
-                            line=len(lines) + 1)
+            raise ReadError(path, "no MOTION section after the hierarchy", line=len(lines) + 1)
         text = line.rstrip("\r\n")
         if not lines or not any(ln.strip() for ln in lines):
             first = text.strip()
             if first and not first[:9].upper().startswith(("HIERARCHY", "ROOT")):
-                raise ReadError(path, f"not a BVH file: expected HIERARCHY, got "
-                                f"{first[:40]!r}", line=len(lines) + 1)
+                raise ReadError(
+                    path,
+                    f"not a BVH file: expected HIERARCHY, got {first[:40]!r}",
+                    line=len(lines) + 1,
+                )
         if text.strip().upper() == "MOTION":
             return lines
         lines.append(text)
@@ -202,14 +225,20 @@ class _Layout:
     columns: int
 
 
-def _read_open(path: Path, fh, units: str, scale: float | None, position_channels: str,
-               nan: str, fps: float | None) -> Motion:
+def _read_open(
+    path: Path,
+    fh,
+    units: str,
+    scale: float | None,
+    position_channels: str,
+    nan: str,
+    fps: float | None,
+) -> Motion:
     """Read an open BVH file: hierarchy, column layout, values, rotations, translations."""
     hier_lines = _read_hierarchy_lines(path, fh)
     hierarchy = parse_hierarchy(path, hier_lines)
     layout = _column_layout(path, hierarchy)
-    declared, frame_time_text, first_data_line = read_motion_header(path, fh,
-                                                                    len(hier_lines) + 2)
+    declared, frame_time_text, first_data_line = read_motion_header(path, fh, len(hier_lines) + 2)
     frame_time_line = first_data_line - 1
     block = read_values(path, fh, first_data_line, layout.columns, declared, frame_time_line - 1)
     rate = _frame_rate(path, fps, frame_time_text, frame_time_line)
@@ -218,14 +247,19 @@ def _read_open(path: Path, fh, units: str, scale: float | None, position_channel
     offsets = np.array([n.offset for n in hierarchy.joints], dtype=np.float64)
     rotations = _rotations(values, layout.rotation_groups, len(names))
     unit, why, scale = _units(path, _rest_height(hierarchy), names, units, scale)
-    translations, mode = _translations(path, values, offsets, layout.positions,
-                                       position_channels, scale)
+    translations, mode = _translations(
+        path, values, offsets, layout.positions, position_channels, scale
+    )
     tips_parent = np.array([e.parent for e in hierarchy.end_sites], dtype=np.int64)
     tips = np.array([e.offset for e in hierarchy.end_sites], dtype=np.float64).reshape(-1, 3)
-    skeleton = Skeleton(names=tuple(names), parents=np.array(hierarchy.parents, dtype=np.int64),
-                        rest_translations=offsets * scale,
-                        rest_rotations=rot.identity_quaternions((len(names),)),
-                        tip_parents=tips_parent, tip_offsets=tips * scale)
+    skeleton = Skeleton(
+        names=tuple(names),
+        parents=np.array(hierarchy.parents, dtype=np.int64),
+        rest_translations=offsets * scale,
+        rest_rotations=rot.identity_quaternions((len(names),)),
+        tip_parents=tips_parent,
+        tip_offsets=tips * scale,
+    )
     meta = {
         "source_format": "bvh",
         "units": unit,
@@ -239,8 +273,9 @@ def _read_open(path: Path, fh, units: str, scale: float | None, position_channel
         meta["original_names"] = renamed
     del values
     # Every rotation above is a closed-form conversion of finite angles (or normalised).
-    return Motion.with_unit_rotations(skeleton=skeleton, fps=rate, rotations=rotations,
-                                      translations=translations, meta=meta)
+    return Motion.with_unit_rotations(
+        skeleton=skeleton, fps=rate, rotations=rotations, translations=translations, meta=meta
+    )
 
 
 def _column_layout(path: Path, hierarchy: Hierarchy) -> _Layout:
@@ -265,8 +300,11 @@ def _column_layout(path: Path, hierarchy: Hierarchy) -> _Layout:
         if axes:
             layout.rotation_groups.setdefault("".join(axes), []).append((j, cols))
     if unknown:
-        warn(f"ignored {len(unknown)} channel(s) of unknown kind, e.g. {unknown[0]!r} "
-             f"(their columns are skipped)", path)
+        warn(
+            f"ignored {len(unknown)} channel(s) of unknown kind, e.g. {unknown[0]!r} "
+            f"(their columns are skipped)",
+            path,
+        )
     return layout
 
 
@@ -286,15 +324,19 @@ def _finite(path: Path, block, labels: list[str], nan: str) -> np.ndarray:
     bad = ~np.isfinite(values)
     if nan == "error":
         frame, col = (int(i) for i in np.argwhere(bad)[0])
-        raise ReadError(path, f"non-finite value {values[frame, col]} in frame {frame}, "
-                        f"channel {labels[col]} (reader option nan=interpolate fills it "
-                        f"from neighbouring frames)",
-                        line=block.line_of_value(frame * values.shape[1] + col))
+        raise ReadError(
+            path,
+            f"non-finite value {values[frame, col]} in frame {frame}, "
+            f"channel {labels[col]} (reader option nan=interpolate fills it "
+            f"from neighbouring frames)",
+            line=block.line_of_value(frame * values.shape[1] + col),
+        )
     return _interpolate_nan(path, values, labels)
 
 
-def _rotations(values: np.ndarray, rot_groups: dict[str, list[tuple[int, list[int]]]],
-               count: int) -> np.ndarray:
+def _rotations(
+    values: np.ndarray, rot_groups: dict[str, list[tuple[int, list[int]]]], count: int
+) -> np.ndarray:
     """Rotations (F, J, 4): one closed-form Euler conversion per distinct axis sequence;
     joints with one or two rotation channels use the completed order with zero missing
     angles; joints without any keep identity."""
@@ -319,8 +361,9 @@ def _rotations(values: np.ndarray, rot_groups: dict[str, list[tuple[int, list[in
     return rotations
 
 
-def _euler_blocks(values: np.ndarray, rotations: np.ndarray, axes: str, joints: np.ndarray,
-                  cols: np.ndarray) -> None:
+def _euler_blocks(
+    values: np.ndarray, rotations: np.ndarray, axes: str, joints: np.ndarray, cols: np.ndarray
+) -> None:
     """Three-axis Euler channels into ``rotations``, in blocks of frames (motionconv.blocks'
     size keeps the conversion's ~30 passes in cache). Evenly spaced columns and joints (the
     usual layout) are strided views written in place; anything else is gathered."""
@@ -331,16 +374,21 @@ def _euler_blocks(values: np.ndarray, rotations: np.ndarray, axes: str, joints: 
         hi = min(lo + step, values.shape[0])
         degrees = [values[lo:hi, src] for src in source]
         if isinstance(target, slice):
-            rot.euler_to_quat_parts(degrees, axes, scale=np.pi / 360.0,
-                                    out=[rotations[lo:hi, target, a] for a in range(4)])
+            rot.euler_to_quat_parts(
+                degrees,
+                axes,
+                scale=np.pi / 360.0,
+                out=[rotations[lo:hi, target, a] for a in range(4)],
+            )
             continue
         parts = rot.euler_to_quat_parts(degrees, axes, scale=np.pi / 360.0)
         for axis, part in enumerate(parts):
             rotations[lo:hi, target, axis] = part
 
 
-def _units(path: Path, height: float, names: list[str], units: str, scale: float | None
-           ) -> tuple[str, str, float]:
+def _units(
+    path: Path, height: float, names: list[str], units: str, scale: float | None
+) -> tuple[str, str, float]:
     """The unit, why it was chosen, and metres per file unit; unusual guesses warn."""
     if scale is not None:
         return "scale", f"given: {scale:g} m per file unit", float(scale)
@@ -348,14 +396,22 @@ def _units(path: Path, height: float, names: list[str], units: str, scale: float
         return units, "given", UNIT_METRES[units]
     unit, why = guess_units(height, names)
     if unit not in ("m", "cm"):
-        warn(f"units=auto: read as {unit} ({why}), the figure {height * UNIT_METRES[unit]:.2f} "
-             f"m across; -r units=... or -r scale=... overrides", path)
+        warn(
+            f"units=auto: read as {unit} ({why}), the figure {height * UNIT_METRES[unit]:.2f} "
+            f"m across; -r units=... or -r scale=... overrides",
+            path,
+        )
     return unit, why, UNIT_METRES[unit]
 
 
-def _translations(path: Path, values: np.ndarray, offsets: np.ndarray,
-                  pos_cols: list[tuple[int, int, int]], position_channels: str, scale: float
-                  ) -> tuple[np.ndarray, str]:
+def _translations(
+    path: Path,
+    values: np.ndarray,
+    offsets: np.ndarray,
+    pos_cols: list[tuple[int, int, int]],
+    position_channels: str,
+    scale: float,
+) -> tuple[np.ndarray, str]:
     """Translations in metres: the OFFSET, with position channels absolute or added to it
     (``auto``: additive only on strong evidence, with a warning)."""
     frames, count = values.shape[0], len(offsets)
@@ -367,9 +423,12 @@ def _translations(path: Path, values: np.ndarray, offsets: np.ndarray,
     if mode == "auto":
         mode = _decide_position_mode(values, offsets, pj, pa, pc)
         if mode == "additive":
-            warn("position channels read as additive (frame 0 is at zero while the OFFSET is "
-                 "not); Blender reads them as absolute, which -r position_channels=absolute "
-                 "keeps", path)
+            warn(
+                "position channels read as additive (frame 0 is at zero while the OFFSET is "
+                "not); Blender reads them as absolute, which -r position_channels=absolute "
+                "keeps",
+                path,
+            )
     channel = values[:, pc] + (offsets[pj, pa] if mode == "additive" else 0)
     translations[:, pj, pa] = channel * scale
     return translations, mode
@@ -386,8 +445,9 @@ def _spaced(index: np.ndarray) -> slice | np.ndarray:
     return index
 
 
-def _decide_position_mode(values: np.ndarray, offsets: np.ndarray, pj: np.ndarray,
-                          pa: np.ndarray, pc: np.ndarray) -> str:
+def _decide_position_mode(
+    values: np.ndarray, offsets: np.ndarray, pj: np.ndarray, pa: np.ndarray, pc: np.ndarray
+) -> str:
     """Additive only on strong evidence: frame 0's position channels are (near) zero while
     the OFFSETs they belong to are not. Otherwise absolute, Blender's reading."""
     if values.shape[0] == 0:

@@ -71,8 +71,9 @@ def _source_layouts(motion: Motion) -> dict[str, list[str]] | None:
     return layouts if isinstance(layouts, dict) else None
 
 
-def plan_channels(motion: Motion, rotation_order: str | None, positions: str,
-                  keep_partial_rotations: bool = False) -> list[list[str]]:
+def plan_channels(
+    motion: Motion, rotation_order: str | None, positions: str, keep_partial_rotations: bool = False
+) -> list[list[str]]:
     """The channel list of every joint: the source layout (repaired where it cannot hold
     the motion), else position channels where needed plus three rotation channels."""
     sk = motion.skeleton
@@ -99,20 +100,27 @@ def plan_channels(motion: Motion, rotation_order: str | None, positions: str,
             lost.append(name)
         plans.append((_FULL_POSITION if wants_position else []) + _rotation_channels(order))
     if lost:
-        warn(f"positions=root: the translation of {len(lost)} non-root joint(s) moves and "
-             f"is not written (e.g. {lost[0]!r}); use positions=moving to keep it")
+        warn(
+            f"positions=root: the translation of {len(lost)} non-root joint(s) moves and "
+            f"is not written (e.g. {lost[0]!r}); use positions=moving to keep it"
+        )
     return plans
 
 
-def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool,
-                   keep_partial: bool) -> list[str]:
+def _repair_layout(
+    motion: Motion, j: int, layout: list[str], moves: bool, keep_partial: bool
+) -> list[str]:
     """Keep a BVH joint's own channel list when it can hold the motion, else extend it.
 
     One- and two-axis rotation lists are completed to three axes (listed axes first)
     unless ``keep_partial``: Blender's importer cannot read them.
     """
-    known = [c for c in layout if c.upper() in ("XPOSITION", "YPOSITION", "ZPOSITION",
-                                                  "XROTATION", "YROTATION", "ZROTATION")]
+    known = [
+        c
+        for c in layout
+        if c.upper()
+        in ("XPOSITION", "YPOSITION", "ZPOSITION", "XROTATION", "YROTATION", "ZROTATION")
+    ]
     canonical = [c[0].upper() + c[1:].lower() for c in known]
     rot_axes = "".join(c[0] for c in canonical if c.endswith("rotation"))
     pos_axes = {c[0] for c in canonical if c.endswith("position")}
@@ -128,27 +136,38 @@ def _repair_layout(motion: Motion, j: int, layout: list[str], moves: bool,
         rot_axes = ""
     if 0 < len(rot_axes) < 3 and not keep_partial:
         full = rot_axes + "".join(a for a in "XYZ" if a not in rot_axes)
-        warn(f"joint {name!r}: its {len(rot_axes)} rotation channel(s) are written as 3 "
-             f"({full}) because Blender's importer cannot read fewer; "
-             f"-w keep_partial_rotations=true keeps them")
+        warn(
+            f"joint {name!r}: its {len(rot_axes)} rotation channel(s) are written as 3 "
+            f"({full}) because Blender's importer cannot read fewer; "
+            f"-w keep_partial_rotations=true keeps them"
+        )
         return [c for c in out if c.endswith("position")] + _rotation_channels(full)
     if len(rot_axes) < 3:
         full = rot_axes + "".join(a for a in "XYZ" if a not in rot_axes)
         q = motion.rotations[:, j]
         if motion.frame_count:
             angles = rot.quat_to_euler(q, full)
-            residual = rot.quat_angle(rot.euler_to_quat(
-                np.concatenate([angles[:, :len(rot_axes)],
-                                np.zeros((len(q), 3 - len(rot_axes)))], axis=1), full), q)
+            residual = rot.quat_angle(
+                rot.euler_to_quat(
+                    np.concatenate(
+                        [angles[:, : len(rot_axes)], np.zeros((len(q), 3 - len(rot_axes)))], axis=1
+                    ),
+                    full,
+                ),
+                q,
+            )
             if residual.max(initial=0.0) > _PARTIAL_TOLERANCE:
-                warn(f"joint {name!r}: rotates about more axes than its {len(rot_axes)} "
-                     f"rotation channel(s); writing 3")
+                warn(
+                    f"joint {name!r}: rotates about more axes than its {len(rot_axes)} "
+                    f"rotation channel(s); writing 3"
+                )
                 out = [c for c in out if c.endswith("position")] + _rotation_channels(full)
     return out
 
 
-def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precision: int,
-                    names: list[str]) -> str:
+def _hierarchy_text(
+    motion: Motion, plans: list[list[str]], scale: float, precision: int, names: list[str]
+) -> str:
     sk = motion.skeleton
     fmt = f"{{:.{precision}f}}"
 
@@ -187,8 +206,7 @@ def _hierarchy_text(motion: Motion, plans: list[list[str]], scale: float, precis
             own = sk.rest_translations[j]
             joint_tips = [own if np.linalg.norm(own) > 0 else np.zeros(3)]
         for off in joint_tips:
-            lines += [f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {vec(off)}",
-                      f"{pad}\t}}"]
+            lines += [f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {vec(off)}", f"{pad}\t}}"]
         stack.append((j, depth, True))
         for c in reversed(children[j]):
             stack.append((c, depth + 1, False))
@@ -220,8 +238,9 @@ class _Columns:
                 joints, cols = groups.setdefault(full, ([], []))
                 joints.append(j)
                 cols.append([rot_cols.get(a, -1) for a in full])
-        self.groups = [(order, np.array(joints), np.array(cols))
-                       for order, (joints, cols) in groups.items()]
+        self.groups = [
+            (order, np.array(joints), np.array(cols)) for order, (joints, cols) in groups.items()
+        ]
 
     def block(self, start: int, stop: int, carry: list | None) -> tuple[np.ndarray, list]:
         """Values of frames [start, stop) and the last frame's angles for the next block."""
@@ -242,8 +261,9 @@ class _Columns:
             next_carry.append((a[-1], b[-1], c[-1]))
             for k, part in enumerate((a, b, c)):
                 present = cols[:, k] >= 0  # partial layouts write only their own axes
-                values[:, cols[present, k]] = (part if present.all() else part[:, present]) \
-                    * (180.0 / np.pi)
+                values[:, cols[present, k]] = (part if present.all() else part[:, present]) * (
+                    180.0 / np.pi
+                )
         return values, next_carry
 
 
@@ -262,8 +282,10 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
         return
     step = max(_MIN_FRAMES_PER_BLOCK, _VALUES_PER_BLOCK // max(columns.total, 1))
     starts = list(range(0, frames, step))
-    with ThreadPoolExecutor(max_workers=1) as pool, \
-            progress.bar(frames, "writing BVH", unit="frame") as advance:
+    with (
+        ThreadPoolExecutor(max_workers=1) as pool,
+        progress.bar(frames, "writing BVH", unit="frame") as advance,
+    ):
         pending = pool.submit(columns.block, 0, min(step, frames), None)
         for n in range(len(starts)):
             values, carry = pending.result()
@@ -274,21 +296,31 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
             advance(len(values))
 
 
-def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
-              rotation_order: str | None = None, positions: str = "auto",
-              precision: int | None = None, keep_partial_rotations: bool = False,
-              safe_names: bool = False, up: str = "auto") -> None:
+def write_bvh(
+    motion: Motion,
+    path: Path,
+    *,
+    units: str = "auto",
+    rotation_order: str | None = None,
+    positions: str = "auto",
+    precision: int | None = None,
+    keep_partial_rotations: bool = False,
+    safe_names: bool = False,
+    up: str = "auto",
+) -> None:
     """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
     if precision is not None and (precision < 0 or precision > 17):
         raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
     if rotation_order is not None:
         rotation_order = rotation_order.upper()
         if rotation_order not in rot.EULER_ORDERS:
-            raise WriteError(path, f"rotation_order must be one of "
-                             f"{', '.join(rot.EULER_ORDERS)}, got {rotation_order!r}")
+            raise WriteError(
+                path,
+                f"rotation_order must be one of "
+                f"{', '.join(rot.EULER_ORDERS)}, got {rotation_order!r}",
+            )
     if up == "auto":
-        up = motion.meta.get("up_axis", "Y") if motion.meta.get("source_format") == "bvh" \
-            else "Y"
+        up = motion.meta.get("up_axis", "Y") if motion.meta.get("source_format") == "bvh" else "Y"
     if not ops.has_identity_rest(motion.skeleton):
         motion = ops.rebase_rest(motion)
     if up.upper() != "Y":  # a Z-up source stays Z-up (identity rest orientations stay so)
@@ -296,8 +328,9 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
     # BVH lists joints depth-first, and the MOTION columns follow that listing.
     motion = ops.reorder(motion, ops.depth_first_order(motion.skeleton))
     if units == "auto":
-        source_units = motion.meta.get("units") if motion.meta.get("source_format") == "bvh" \
-            else None
+        source_units = (
+            motion.meta.get("units") if motion.meta.get("source_format") == "bvh" else None
+        )
         units = source_units if source_units in ops.UNIT_METRES else "m"
     scale = 1.0 / ops.UNIT_METRES[units]
     if precision is None:  # metres need two more decimals than centimetres for the same 0.01 um
@@ -314,6 +347,8 @@ def write_bvh(motion: Motion, path: Path, *, units: str = "auto",
     columns = _Columns(motion, plans, scale)
     with open(path, "wb") as fh:
         fh.write(header.encode("utf-8"))
-        fh.write(f"MOTION\nFrames: {motion.frame_count}\n"
-                 f"Frame Time: {frame_time_text(motion.fps)}\n".encode("ascii"))
+        fh.write(
+            f"MOTION\nFrames: {motion.frame_count}\n"
+            f"Frame Time: {frame_time_text(motion.fps)}\n".encode("ascii")
+        )
         _write_motion(fh, columns, motion.frame_count, precision)

@@ -5,10 +5,16 @@ from __future__ import annotations
 from motionconv import FormatSpec, Option, hookimpl
 
 WRITE_OPTIONS = (
-    Option("embed", bool, False, ".gltf only: embed the buffer as base64 instead of a .bin "
-           "beside it"),
-    Option("mesh", bool, True, "a skinned bone mesh at the scene root (Blender builds an "
-           "armature only with one; viewers show nothing without geometry)"),
+    Option(
+        "embed", bool, False, ".gltf only: embed the buffer as base64 instead of a .bin beside it"
+    ),
+    Option(
+        "mesh",
+        bool,
+        True,
+        "a skinned bone mesh at the scene root (Blender builds an "
+        "armature only with one; viewers show nothing without geometry)",
+    ),
 )
 READ_OPTIONS = (
     Option("skin", int, None, "index of the skin whose joints to read (default: the first)"),
@@ -18,10 +24,16 @@ READ_OPTIONS = (
 
 @hookimpl
 def motionconv_register_formats(register) -> None:
-    register(FormatSpec(
-        name="gltf", extensions=(".glb", ".gltf"),
-        description="glTF 2.0 skinned animation (pygltflib)",
-        reader="motionconv_gltf.reader:read_gltf", writer="motionconv_gltf.writer:write_gltf",
-        read_options=READ_OPTIONS, write_options=WRITE_OPTIONS, extra="gltf",
-        cannot_hold=("timestamps", "tracking flags"),
-    ))
+    register(
+        FormatSpec(
+            name="gltf",
+            extensions=(".glb", ".gltf"),
+            description="glTF 2.0 skinned animation (pygltflib)",
+            reader="motionconv_gltf.reader:read_gltf",
+            writer="motionconv_gltf.writer:write_gltf",
+            read_options=READ_OPTIONS,
+            write_options=WRITE_OPTIONS,
+            extra="gltf",
+            cannot_hold=("timestamps", "tracking flags"),
+        )
+    )

@@ -19,8 +19,14 @@ from motionconv import rotations as rot
 from motionconv.errors import ReadError, warn
 from motionconv.model import Motion, Skeleton
 
-_COMPONENTS = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
-               5125: np.uint32, 5126: np.float32}
+_COMPONENTS = {
+    5120: np.int8,
+    5121: np.uint8,
+    5122: np.int16,
+    5123: np.uint16,
+    5125: np.uint32,
+    5126: np.float32,
+}
 _SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 _NORMALIZE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
 COMMON_RATES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 100.0, 120.0, 240.0)
@@ -32,8 +38,9 @@ def _load(path: Path):
     try:
         gltf = g.GLTF2().load(str(path))
     except Exception as exc:  # pygltflib raises many kinds for bad files
-        raise ReadError(path, f"not a readable glTF file ({type(exc).__name__}: "
-                        f"{str(exc)[:120]})") from None
+        raise ReadError(
+            path, f"not a readable glTF file ({type(exc).__name__}: {str(exc)[:120]})"
+        ) from None
     if gltf is None:
         raise ReadError(path, "not a readable glTF file")
     return gltf
@@ -53,11 +60,15 @@ def _buffers(gltf, path: Path) -> list[bytes]:
             try:
                 if not comma:
                     raise ValueError("no comma")
-                out.append(base64.b64decode(data, validate=True) if head.endswith(";base64")
-                           else unquote(data).encode("latin-1"))
+                out.append(
+                    base64.b64decode(data, validate=True)
+                    if head.endswith(";base64")
+                    else unquote(data).encode("latin-1")
+                )
             except (ValueError, binascii.Error, UnicodeEncodeError):
-                raise ReadError(path, "a data: URI that does not decode",
-                                field=f"buffers[{i}].uri") from None
+                raise ReadError(
+                    path, "a data: URI that does not decode", field=f"buffers[{i}].uri"
+                ) from None
         else:
             out.append(_buffer_file(path, uri, i))
     return out
@@ -69,13 +80,20 @@ def _buffer_file(path: Path, uri: str, i: int) -> bytes:
     rel = unquote(uri)
     field = f"buffers[{i}].uri"
     if "://" in rel or rel.startswith(("/", "\\")) or PureWindowsPath(rel).drive:
-        raise ReadError(path, f"buffer URI {uri!r} is an absolute path or URL; only files in "
-                        f"the glTF's own folder are read", field=field)
+        raise ReadError(
+            path,
+            f"buffer URI {uri!r} is an absolute path or URL; only files in "
+            f"the glTF's own folder are read",
+            field=field,
+        )
     folder = path.parent.resolve()
     target = (folder / rel).resolve()
     if folder not in target.parents:
-        raise ReadError(path, f"buffer URI {uri!r} leaves the glTF's folder; only files in it "
-                        f"are read", field=field)
+        raise ReadError(
+            path,
+            f"buffer URI {uri!r} leaves the glTF's folder; only files in it are read",
+            field=field,
+        )
     if not target.exists():
         raise ReadError(path, f"buffer file {uri!r} is missing", field=field)
     if not target.is_file():
@@ -95,12 +113,19 @@ def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
     stride = view.byteStride or width * dtype.itemsize
     try:
         rows = np.lib.stride_tricks.as_strided(
-            np.frombuffer(data, dtype=np.uint8, offset=start,
-                          count=max(0, (acc.count - 1) * stride + width * dtype.itemsize)),
-            shape=(acc.count, width * dtype.itemsize), strides=(stride, 1))
+            np.frombuffer(
+                data,
+                dtype=np.uint8,
+                offset=start,
+                count=max(0, (acc.count - 1) * stride + width * dtype.itemsize),
+            ),
+            shape=(acc.count, width * dtype.itemsize),
+            strides=(stride, 1),
+        )
     except ValueError:
-        raise ReadError(path, f"accessor {index} reaches past its buffer",
-                        field=f"accessors[{index}]") from None
+        raise ReadError(
+            path, f"accessor {index} reaches past its buffer", field=f"accessors[{index}]"
+        ) from None
     values = np.ascontiguousarray(rows).view(dtype).reshape(acc.count, width).astype(np.float64)
     if acc.normalized and acc.componentType in _NORMALIZE:
         values = np.maximum(values / _NORMALIZE[acc.componentType], -1.0)
@@ -129,8 +154,9 @@ def _infer_fps(times: np.ndarray) -> float:
     return rate
 
 
-def _sample(times: np.ndarray, values: np.ndarray, grid: np.ndarray, mode: str,
-            is_rotation: bool) -> np.ndarray:
+def _sample(
+    times: np.ndarray, values: np.ndarray, grid: np.ndarray, mode: str, is_rotation: bool
+) -> np.ndarray:
     if len(times) == 1:
         return np.repeat(values, len(grid), axis=0)
     hi = np.clip(np.searchsorted(times, grid, side="right"), 1, len(times) - 1)
@@ -148,11 +174,13 @@ def _joint_set(gltf, path: Path, skin_index: int | None) -> list[int]:
     if gltf.skins:
         index = skin_index or 0
         if index >= len(gltf.skins):
-            raise ReadError(path, f"no skin {index} (the file has {len(gltf.skins)})",
-                            field="skins")
+            raise ReadError(
+                path, f"no skin {index} (the file has {len(gltf.skins)})", field="skins"
+            )
         return list(gltf.skins[index].joints)
-    animated = {c.target.node for a in gltf.animations for c in a.channels
-                if c.target.node is not None}
+    animated = {
+        c.target.node for a in gltf.animations for c in a.channels if c.target.node is not None
+    }
     if not animated:
         raise ReadError(path, "no skin and no animated node: nothing to read", field="skins")
     parent = _parents_of(gltf)
@@ -176,8 +204,11 @@ def _tracks(gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Pa
     """(joint, path, key times, values, interpolation) of every channel on a joint."""
     tracks = []
     for c in anim.channels:
-        if c.target.node not in index_of or c.target.path not in ("translation", "rotation",
-                                                                   "scale"):
+        if c.target.node not in index_of or c.target.path not in (
+            "translation",
+            "rotation",
+            "scale",
+        ):
             continue
         sampler = anim.samplers[c.sampler]
         times = _accessor(gltf, buffers, sampler.input, path)[:, 0]
@@ -191,8 +222,9 @@ def _tracks(gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Pa
     return tracks
 
 
-def _on_grid(tracks: list, rest_q: np.ndarray, rest_t: np.ndarray, fps: float | None
-             ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray | None]:
+def _on_grid(
+    tracks: list, rest_q: np.ndarray, rest_t: np.ndarray, fps: float | None
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray | None]:
     """The tracks sampled on one frame grid: fps, rotations, translations, scales."""
     all_times = [t for _, _, t, _, _ in tracks]
     times = np.unique(np.concatenate(all_times)) if all_times else np.zeros(1)
@@ -233,8 +265,10 @@ def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Mot
     if len(order) != len(in_set):
         raise ReadError(path, "the skin's joints do not form a hierarchy", field="skins")
     skin_rank = {n: i for i, n in enumerate(joint_nodes)}
-    if all(parent_of.get(n) not in in_set or skin_rank[parent_of[n]] < skin_rank[n]
-           for n in joint_nodes):
+    if all(
+        parent_of.get(n) not in in_set or skin_rank[parent_of[n]] < skin_rank[n]
+        for n in joint_nodes
+    ):
         order = list(joint_nodes)  # the skin's own order already lists parents first
     index_of = {n: i for i, n in enumerate(order)}
     parents = np.array([index_of.get(parent_of.get(n), -1) for n in order], dtype=np.int64)
@@ -246,8 +280,9 @@ def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Mot
         names.append(gltf.nodes[n].name or f"joint_{i}")
     if len(set(names)) != len(names):
         warn("duplicate joint names made unique with their node index", path)
-        names = [f"{name}~{order[i]}" if names.count(name) > 1 else name
-                 for i, name in enumerate(names)]
+        names = [
+            f"{name}~{order[i]}" if names.count(name) > 1 else name for i, name in enumerate(names)
+        ]
 
     extras = gltf.extras if isinstance(gltf.extras, dict) else {}
     ours: dict[str, Any] = extras.get("motionconv") or {}
@@ -270,7 +305,14 @@ def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Mot
             frames_t[:, j] = rot.quat_apply(q, frames_t[:, j]) + t
             frames_q[:, j] = rot.quat_multiply(q, frames_q[:, j])
             n = parent_of.get(n)
-    skeleton = Skeleton(names=tuple(names), parents=parents, rest_translations=rest_t,
-                        rest_rotations=rest_q)
-    return Motion(skeleton=skeleton, fps=fps, rotations=frames_q, translations=frames_t,
-                  scales=scales, meta={"source_format": "gltf", "units": "m"})
+    skeleton = Skeleton(
+        names=tuple(names), parents=parents, rest_translations=rest_t, rest_rotations=rest_q
+    )
+    return Motion(
+        skeleton=skeleton,
+        fps=fps,
+        rotations=frames_q,
+        translations=frames_t,
+        scales=scales,
+        meta={"source_format": "gltf", "units": "m"},
+    )

@@ -43,8 +43,15 @@ class _Buffer:
         self.chunks: list[bytes] = []
         self.size = 0
 
-    def add(self, data: np.ndarray, component: int, count_type: int, *, target: int | None = None,
-            minmax: bool = False) -> int:
+    def add(
+        self,
+        data: np.ndarray,
+        component: int,
+        count_type: int,
+        *,
+        target: int | None = None,
+        minmax: bool = False,
+    ) -> int:
         raw = np.ascontiguousarray(data).tobytes()
         pad = (-self.size) % 4
         if pad:
@@ -58,8 +65,12 @@ class _Buffer:
         views = self.doc.setdefault("bufferViews", [])
         views.append(view)
         flat = data.reshape(len(data), -1)
-        accessor: dict[str, Any] = {"bufferView": len(views) - 1, "componentType": component,
-                                    "count": len(data), "type": _TYPES[flat.shape[1]]}
+        accessor: dict[str, Any] = {
+            "bufferView": len(views) - 1,
+            "componentType": component,
+            "count": len(data),
+            "type": _TYPES[flat.shape[1]],
+        }
         if minmax:
             cast = float if component == FLOAT else int
             accessor["min"] = [cast(v) for v in flat.min(axis=0)]
@@ -88,8 +99,11 @@ def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes
     rest_r = rot.normalize(sk.rest_rotations).tolist()
     nodes: list[dict[str, Any]] = []
     for j in range(count):
-        node: dict[str, Any] = {"name": sk.names[j], "rotation": rest_r[j],
-                                "translation": rest_t[j]}
+        node: dict[str, Any] = {
+            "name": sk.names[j],
+            "rotation": rest_r[j],
+            "translation": rest_t[j],
+        }
         if children[j]:
             node["children"] = children[j]
         nodes.append(node)
@@ -121,8 +135,7 @@ def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes
             for path, values in tracks:
                 out = buf.add(values, FLOAT, values.shape[1])
                 samplers.append({"input": time_acc, "output": out, "interpolation": "LINEAR"})
-                channels.append({"sampler": len(samplers) - 1,
-                                 "target": {"node": j, "path": path}})
+                channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": path}})
         doc["animations"] = [{"name": "motion", "channels": channels, "samplers": samplers}]
 
     if mesh:
@@ -146,8 +159,11 @@ def _add_skinned_mesh(doc: dict[str, Any], buf: _Buffer, motion: Motion) -> None
     inverse = np.linalg.inv(rot.transform_matrices(rest_r, rest_p))
     inverse_bind = np.swapaxes(inverse, -1, -2).reshape(-1, 16)  # column-major
     ibm = buf.add(inverse_bind.astype(np.float32), FLOAT, 16)
-    skin: dict[str, Any] = {"name": "skeleton", "joints": list(range(sk.joint_count)),
-                            "inverseBindMatrices": ibm}
+    skin: dict[str, Any] = {
+        "name": "skeleton",
+        "joints": list(range(sk.joint_count)),
+        "inverseBindMatrices": ibm,
+    }
     if len(sk.roots) == 1:
         skin["skeleton"] = int(sk.roots[0])
     doc["skins"] = [skin]
@@ -161,12 +177,32 @@ def _add_skinned_mesh(doc: dict[str, Any], buf: _Buffer, motion: Motion) -> None
     index_type = USHORT if len(vertices) < 65535 else UINT
     indices = faces.astype(np.uint16 if index_type == USHORT else np.uint32).reshape(-1, 1)
     index_acc = buf.add(indices, index_type, 1, target=ELEMENT_ARRAY_BUFFER)
-    doc["materials"] = [{"name": "bones", "pbrMetallicRoughness": {
-        "baseColorFactor": [0.8, 0.55, 0.2, 1.0], "metallicFactor": 0.0,
-        "roughnessFactor": 0.8}}]
-    doc["meshes"] = [{"name": "bones", "primitives": [{
-        "attributes": {"POSITION": position, "JOINTS_0": joints_acc, "WEIGHTS_0": weights_acc},
-        "indices": index_acc, "material": 0}]}]
+    doc["materials"] = [
+        {
+            "name": "bones",
+            "pbrMetallicRoughness": {
+                "baseColorFactor": [0.8, 0.55, 0.2, 1.0],
+                "metallicFactor": 0.0,
+                "roughnessFactor": 0.8,
+            },
+        }
+    ]
+    doc["meshes"] = [
+        {
+            "name": "bones",
+            "primitives": [
+                {
+                    "attributes": {
+                        "POSITION": position,
+                        "JOINTS_0": joints_acc,
+                        "WEIGHTS_0": weights_acc,
+                    },
+                    "indices": index_acc,
+                    "material": 0,
+                }
+            ],
+        }
+    ]
     doc["nodes"].append({"name": "bones", "mesh": 0, "skin": 0})
 
 
@@ -181,8 +217,14 @@ def glb_bytes(doc: dict[str, Any], blob: bytes) -> bytes:
     return struct.pack("<III", _GLB_MAGIC, _GLB_VERSION, 12 + len(body)) + body
 
 
-def write_gltf(motion: Motion, path: Path, *, target: Path | None = None, embed: bool = False,
-               mesh: bool = True) -> None:
+def write_gltf(
+    motion: Motion,
+    path: Path,
+    *,
+    target: Path | None = None,
+    embed: bool = False,
+    mesh: bool = True,
+) -> None:
     """Write ``motion`` to ``path`` (.glb, or .gltf with a .bin beside it unless embed)."""
     path = Path(path)
     target = Path(target) if target is not None else path
@@ -197,8 +239,9 @@ def write_gltf(motion: Motion, path: Path, *, target: Path | None = None, embed:
         return
     if embed or not blob:
         if blob:
-            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + \
-                base64.b64encode(blob).decode("ascii")
+            doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(
+                blob
+            ).decode("ascii")
         Path(path).write_bytes(orjson.dumps(doc, option=orjson.OPT_INDENT_2))
         return
     bin_path = target.with_suffix(".bin")

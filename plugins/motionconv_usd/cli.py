@@ -4,5 +4,6 @@ from __future__ import annotations
 
 from motionconv.cli import convert_script
 
-main = convert_script("motion2usd", "Convert any readable motion file to USD (UsdSkel).",
-                      to_format="usd")
+main = convert_script(
+    "motion2usd", "Convert any readable motion file to USD (UsdSkel).", to_format="usd"
+)

@@ -41,8 +41,11 @@ def _find_skeleton(stage, path: Path, wanted: str | None):
     if not skeletons:
         raise ReadError(path, "no UsdSkel Skeleton in this stage")
     if len(skeletons) > 1:
-        warn(f"{len(skeletons)} skeletons; reading {skeletons[0].GetPath()} (choose with "
-             f"-r skeleton=PATH)", path)
+        warn(
+            f"{len(skeletons)} skeletons; reading {skeletons[0].GetPath()} (choose with "
+            f"-r skeleton=PATH)",
+            path,
+        )
     return skeletons[0]
 
 
@@ -61,15 +64,19 @@ def read_usd(path: Path, *, skeleton: str | None = None) -> Motion:
     cache = UsdSkel.Cache()
     query = cache.GetSkelQuery(skel)
     if not query:
-        raise ReadError(path, f"the Skeleton {skel.GetPath()} is not valid (joints and "
-                        f"transforms disagree?)")
+        raise ReadError(
+            path, f"the Skeleton {skel.GetPath()} is not valid (joints and transforms disagree?)"
+        )
     joints = list(query.GetJointOrder())
     if not joints:
         raise ReadError(path, f"the Skeleton {skel.GetPath()} has no joints")
     parents = np.asarray(query.GetTopology().GetParentIndices(), dtype=np.int64)
     stored = skel.GetPrim().GetCustomDataByKey(NAMES_KEY)
-    names = tuple(stored) if stored is not None and len(stored) == len(joints) else \
-        tuple(from_identifier(str(j).rsplit("/", 1)[-1]) for j in joints)
+    names = (
+        tuple(stored)
+        if stored is not None and len(stored) == len(joints)
+        else tuple(from_identifier(str(j).rsplit("/", 1)[-1]) for j in joints)
+    )
 
     rest = skel.GetRestTransformsAttr().Get()
     if rest is not None and len(rest) == len(joints):
@@ -83,15 +90,17 @@ def read_usd(path: Path, *, skeleton: str | None = None) -> Motion:
     times = list(anim_query.GetJointTransformTimeSamples()) if anim_query else []
     codes = np.array(times if times else [0.0], dtype=np.float64)
     if times:
-        local = np.stack([np.array(query.ComputeJointLocalTransforms(Usd.TimeCode(t)))
-                          for t in times])
+        local = np.stack(
+            [np.array(query.ComputeJointLocalTransforms(Usd.TimeCode(t))) for t in times]
+        )
     else:
         local = np.array(query.ComputeJointLocalTransforms(Usd.TimeCode.Default()))[None]
     q, t, s = _decompose(local)
 
     # The skeleton prim's own transform places the roots.
-    xf = np.array(UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(
-        Usd.TimeCode.Default()))
+    xf = np.array(
+        UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
+    )
     if not np.allclose(xf, np.eye(4)):
         xq, xt, _ = _decompose(xf)
         roots = parents < 0
@@ -109,19 +118,39 @@ def read_usd(path: Path, *, skeleton: str | None = None) -> Motion:
     tip_parents = skel.GetPrim().GetCustomDataByKey(TIP_PARENTS_KEY)
     tip_offsets = skel.GetPrim().GetCustomDataByKey(TIP_OFFSETS_KEY)
     tips = {}
-    if tip_parents is not None and tip_offsets is not None and \
-            len(tip_offsets) == 3 * len(tip_parents):
-        tips = {"tip_parents": np.array(list(tip_parents), dtype=np.int64),
-                "tip_offsets": np.array(list(tip_offsets), dtype=np.float64).reshape(-1, 3)}
-    sk = Skeleton(names=names, parents=parents, rest_translations=rest_t * meters,
-                  rest_rotations=rest_q, **tips)
+    if (
+        tip_parents is not None
+        and tip_offsets is not None
+        and len(tip_offsets) == 3 * len(tip_parents)
+    ):
+        tips = {
+            "tip_parents": np.array(list(tip_parents), dtype=np.int64),
+            "tip_offsets": np.array(list(tip_offsets), dtype=np.float64).reshape(-1, 3),
+        }
+    sk = Skeleton(
+        names=names,
+        parents=parents,
+        rest_translations=rest_t * meters,
+        rest_rotations=rest_q,
+        **tips,
+    )
     scales = s if np.abs(s - 1.0).max(initial=0.0) > 1e-3 else None
-    motion = Motion(skeleton=sk, fps=fps, rotations=q, translations=t * meters, scales=scales,
-                    times=None if uniform else seconds,
-                    meta={"source_format": "usd", "units": "m",
-                          "meters_per_unit": meters, "up_axis": up,
-                          "skeleton_path": str(skel.GetPath()),
-                          "time_offset": float(seconds[0])})
+    motion = Motion(
+        skeleton=sk,
+        fps=fps,
+        rotations=q,
+        translations=t * meters,
+        scales=scales,
+        times=None if uniform else seconds,
+        meta={
+            "source_format": "usd",
+            "units": "m",
+            "meters_per_unit": meters,
+            "up_axis": up,
+            "skeleton_path": str(skel.GetPath()),
+            "time_offset": float(seconds[0]),
+        },
+    )
     if up == "Z":
         motion = ops.convert_up_axis(motion, "Z", "Y")
     return motion

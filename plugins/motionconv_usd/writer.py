@@ -73,10 +73,18 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     translations = np.multiply(motion.translations, scale, dtype=np.float32)
     rotations = rot.make_quaternions_continuous(motion.rotations, dtype=np.float32)
     # Scales that never change are one default value (UsdSkel reads it at every time).
-    animated_scales = motion.scales is not None and frames > 1 and \
-        np.abs(motion.scales - motion.scales[:1]).max() > 1e-9
-    scales = (motion.scales if animated_scales else motion.scales[:1] if motion.scales is not None
-              else np.ones((1, sk.joint_count, 3))).astype(np.float16)
+    animated_scales = (
+        motion.scales is not None
+        and frames > 1
+        and np.abs(motion.scales - motion.scales[:1]).max() > 1e-9
+    )
+    scales = (
+        motion.scales
+        if animated_scales
+        else motion.scales[:1]
+        if motion.scales is not None
+        else np.ones((1, sk.joint_count, 3))
+    ).astype(np.float16)
     # Prims and attributes are created through Usd first; the bulk of the data (one array
     # per time code) is then authored inside a single Sdf.ChangeBlock.
     skel.CreateJointsAttr(tokens)
@@ -87,8 +95,9 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     skel.GetPrim().SetCustomDataByKey(FPS_KEY, float(motion.fps))
     if sk.tip_parents.size:
         skel.GetPrim().SetCustomDataByKey(TIP_PARENTS_KEY, Vt.IntArray(sk.tip_parents.tolist()))
-        skel.GetPrim().SetCustomDataByKey(TIP_OFFSETS_KEY,
-                                          Vt.DoubleArray(sk.tip_offsets.ravel().tolist()))
+        skel.GetPrim().SetCustomDataByKey(
+            TIP_OFFSETS_KEY, Vt.DoubleArray(sk.tip_offsets.ravel().tolist())
+        )
     anim.CreateJointsAttr(tokens)
     t_attr = anim.CreateTranslationsAttr()
     r_attr = anim.CreateRotationsAttr()
@@ -100,10 +109,12 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
     extent = _extent(motion, scale)
     root.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*extent[0]), Gf.Vec3f(*extent[1])]))
     with Sdf.ChangeBlock():
-        rest_attr.Set(Vt.Matrix4dArray.FromNumpy(
-            _usd_matrices(sk.rest_rotations, sk.rest_translations * scale)))
-        bind_attr.Set(Vt.Matrix4dArray.FromNumpy(
-            _usd_matrices(rest_world_r, rest_world_p * scale)))
+        rest_attr.Set(
+            Vt.Matrix4dArray.FromNumpy(
+                _usd_matrices(sk.rest_rotations, sk.rest_translations * scale)
+            )
+        )
+        bind_attr.Set(Vt.Matrix4dArray.FromNumpy(_usd_matrices(rest_world_r, rest_world_p * scale)))
         # USD holds one array per time sample, so one call per frame and attribute is
         # the floor: the layer's own SetTimeSample costs half of UsdAttribute.Set, and
         # slicing one Vt array of all frames is cheaper than an array per frame.
@@ -118,8 +129,7 @@ def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT
         for attr, values, array in sampled:
             path = attr.GetPath()
             every = array.FromNumpy(values.reshape(-1, values.shape[-1]))
-            for f, sample in enumerate([every[f * count:(f + 1) * count]
-                                        for f in range(frames)]):
+            for f, sample in enumerate([every[f * count : (f + 1) * count] for f in range(frames)]):
                 set_sample(path, f, sample)
     return stage
 
@@ -142,8 +152,9 @@ def _extent(motion: Motion, scale: float) -> np.ndarray:
     return np.stack([roots.min(axis=0) - radius, roots.max(axis=0) + radius]) * scale
 
 
-def _add_mesh(stage, root_name: str, skel, sk, scale: float,
-              rest_world: tuple[np.ndarray, np.ndarray]) -> None:
+def _add_mesh(
+    stage, root_name: str, skel, sk, scale: float, rest_world: tuple[np.ndarray, np.ndarray]
+) -> None:
     from pxr import Gf, UsdGeom, UsdSkel, Vt
 
     from motionconv.bones import bone_mesh
@@ -160,10 +171,10 @@ def _add_mesh(stage, root_name: str, skel, sk, scale: float,
     mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(0.8, 0.55, 0.2)]))
     binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
     binding.CreateSkeletonRel().SetTargets([skel.GetPath()])
-    binding.CreateJointIndicesPrimvar(False, 1).Set(Vt.IntArray.FromNumpy(
-        owners.astype(np.int32)))
-    binding.CreateJointWeightsPrimvar(False, 1).Set(Vt.FloatArray.FromNumpy(
-        np.ones(len(owners), np.float32)))
+    binding.CreateJointIndicesPrimvar(False, 1).Set(Vt.IntArray.FromNumpy(owners.astype(np.int32)))
+    binding.CreateJointWeightsPrimvar(False, 1).Set(
+        Vt.FloatArray.FromNumpy(np.ones(len(owners), np.float32))
+    )
     binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
 
 
@@ -179,8 +190,13 @@ def write_usd(motion: Motion, path: Path, *, units: str = "m", mesh: str = "auto
     stage = build_stage(motion, units=units, mesh=with_mesh, root_name=ROOT_NAME)
     layer = stage.GetRootLayer()
     if suffix != ".usdz":
-        _usd_write(path, "could not write the layer", layer.Export, str(path),
-                   args={"format": "usda" if suffix == ".usda" else "usdc"})
+        _usd_write(
+            path,
+            "could not write the layer",
+            layer.Export,
+            str(path),
+            args={"format": "usda" if suffix == ".usda" else "usdc"},
+        )
         return
     from pxr import UsdUtils
 
@@ -188,8 +204,13 @@ def write_usd(motion: Motion, path: Path, *, units: str = "m", mesh: str = "auto
     try:
         inner = tmpdir / f"{ROOT_NAME}.usdc"
         _usd_write(path, "could not write the package's layer", layer.Export, str(inner))
-        _usd_write(path, "could not create the .usdz package",
-                   UsdUtils.CreateNewARKitUsdzPackage, str(inner), str(path))
+        _usd_write(
+            path,
+            "could not create the .usdz package",
+            UsdUtils.CreateNewARKitUsdzPackage,
+            str(inner),
+            str(path),
+        )
         _check_package(path, inner)
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
@@ -234,9 +255,14 @@ def _usd_write(path: Path, what: str, call, *args, **kwargs) -> None:
     except Tf.ErrorException as exc:
         text = str(exc)
         found = _OS_REASON.search(text)
-        reason = found.group(1).strip() if found else \
-            next((ln.split(" : ", 1)[-1].strip(" '") for ln in text.splitlines() if ln.strip()),
-                 "usd-core error")
+        reason = (
+            found.group(1).strip()
+            if found
+            else next(
+                (ln.split(" : ", 1)[-1].strip(" '") for ln in text.splitlines() if ln.strip()),
+                "usd-core error",
+            )
+        )
         raise WriteError(path, f"cannot write: {reason}") from None
     if not ok:
         raise WriteError(path, f"usd-core {what}")

@@ -20,8 +20,14 @@ def main(src: str, dst: str, fps: str | None = None, up: str | None = None) -> N
     ext = src.lower().rsplit(".", 1)[-1]
     if ext == "bvh":
         axes = {"axis_forward": "Y", "axis_up": "Z"} if up == "Z" else {}
-        bpy.ops.import_anim.bvh(filepath=src, global_scale=1.0, use_fps_scale=False,
-                                update_scene_fps=True, update_scene_duration=True, **axes)
+        bpy.ops.import_anim.bvh(
+            filepath=src,
+            global_scale=1.0,
+            use_fps_scale=False,
+            update_scene_fps=True,
+            update_scene_duration=True,
+            **axes,
+        )
     elif ext.startswith("usd"):
         bpy.ops.wm.usd_import(filepath=src, set_frame_range=True)
     else:

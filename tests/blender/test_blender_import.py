@@ -19,19 +19,29 @@ from motionconv import ops
 from ..conftest import corpus_file, corpus_files
 
 BLENDER_PYTHON = os.environ.get("MOTIONCONV_BLENDER_PYTHON")
-pytestmark = [pytest.mark.blender,
-              pytest.mark.skipif(not BLENDER_PYTHON, reason="set MOTIONCONV_BLENDER_PYTHON")]
+pytestmark = [
+    pytest.mark.blender,
+    pytest.mark.skipif(not BLENDER_PYTHON, reason="set MOTIONCONV_BLENDER_PYTHON"),
+]
 SCRIPT = Path(__file__).with_name("bone_heads.py")
 ALL_CORPUS = [f"{p.parent.name}/{p.name}" for p in corpus_files()]
-OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
-           "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
+OPTIONS = {
+    "nan_inf_values.bvh": {"nan": "interpolate"},
+    "msvc_nan_tokens.bvh": {"nan": "interpolate"},
+    "zero_frame_time.bvh": {"fps": 30},
+}
 
 
-def blender_bone_heads(bvh: Path, tmp_path: Path, up: str = "Y"
-                       ) -> tuple[list[str], np.ndarray, float]:
+def blender_bone_heads(
+    bvh: Path, tmp_path: Path, up: str = "Y"
+) -> tuple[list[str], np.ndarray, float]:
     out = tmp_path / "heads.npz"
-    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(bvh), str(out), "", up], check=True,
-                   capture_output=True, timeout=300)
+    subprocess.run(
+        [BLENDER_PYTHON, str(SCRIPT), str(bvh), str(out), "", up],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     data = np.load(out)
     return list(data["names"]), data["heads"], float(data["fps"])
 
@@ -56,9 +66,17 @@ def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) ->
     return float(np.abs(heads[:frames] - ours[:frames][:, idx]).max() / height)
 
 
-@pytest.mark.parametrize("rel", ALL_CORPUS or ["bvh-toolbox/walk01.bvh", "mixamo/test_freebvh.bvh",
-                                 "makehuman/walk1.bvh", "secondlife-opencollar/StiffNeck.bvh",
-                                 "cmu-cgspeed/01_01.bvh"])
+@pytest.mark.parametrize(
+    "rel",
+    ALL_CORPUS
+    or [
+        "bvh-toolbox/walk01.bvh",
+        "mixamo/test_freebvh.bvh",
+        "makehuman/walk1.bvh",
+        "secondlife-opencollar/StiffNeck.bvh",
+        "cmu-cgspeed/01_01.bvh",
+    ],
+)
 def test_blender_opens_converted_corpus_files_at_the_original_positions(rel, corpus, tmp_path):
     source = motionconv.read(corpus_file(rel), **OPTIONS.get(Path(rel).name, {}))
     if source.frame_count == 0:
@@ -98,7 +116,7 @@ def test_blender_plays_our_usd_armature(tmp_path, corpus, ext):
     idx = [source.skeleton.names.index(n) for n in names]
     assert len(heads) >= source.frame_count
     height = ops.skeleton_height(source.skeleton)
-    assert np.abs(heads[:source.frame_count] - ours[:, idx]).max() < 1e-5 * height
+    assert np.abs(heads[: source.frame_count] - ours[:, idx]).max() < 1e-5 * height
 
 
 @pytest.mark.parametrize("ext", [".glb", ".gltf"])
@@ -112,8 +130,12 @@ def test_blender_builds_an_armature_from_our_gltf_following_the_true_positions(t
     out = tmp_path / f"take{ext}"
     motionconv.convert(capture, out, read_options={"origin": "world"})
     data = tmp_path / "heads.npz"
-    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(out), str(data), "60"], check=True,
-                   capture_output=True, timeout=300)
+    subprocess.run(
+        [BLENDER_PYTHON, str(SCRIPT), str(out), str(data), "60"],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     result = np.load(data)
     names, heads = list(result["names"]), result["heads"]
     truth = blender_axes(perf.world_positions(times))
@@ -143,8 +165,9 @@ def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path
     from ..plugins.arkit.test_recordings import RECORDED, first_of_each_frame, recorded_world
 
     take_path = tmp_path / "motcap.json"
-    take = write_motcap(take_path, Performance(seed=0, hips_still=True, hinges=True), 20.0,
-                        version=version)
+    take = write_motcap(
+        take_path, Performance(seed=0, hips_still=True, hinges=True), 20.0, version=version
+    )
     out = tmp_path / "take.bvh"
     assert arkit2bvh([str(take_path), str(out)]) == 0
     names, heads, fps = blender_bone_heads(out, tmp_path)
@@ -152,15 +175,17 @@ def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path
     count = len(take.times) if take.frames is None else take.frames[-1] + 1
     assert len(heads) >= count  # the importer's scene range may end one frame later
     heads = heads[:count]
-    samples = np.arange(count) if take.frames is None else first_of_each_frame(take.frames,
-                                                                               count)
+    samples = np.arange(count) if take.frames is None else first_of_each_frame(take.frames, count)
     recorded = blender_axes(recorded_world(take_path)[samples])
     ours = heads[:, [names.index(n) for n in RECORDED]]
     err = rigid_fit_residuals(ours.reshape(-1, 3), recorded.reshape(-1, 3))
-    print(f"motcap {version}: median {np.median(err) * 1000:.4f} mm, p99 "
-          f"{np.percentile(err, 99) * 1000:.4f} mm, max {err.max() * 1000:.4f} mm")
-    assert np.median(err) < 1e-3 and np.percentile(err, 99) < 5e-3, \
+    print(
+        f"motcap {version}: median {np.median(err) * 1000:.4f} mm, p99 "
+        f"{np.percentile(err, 99) * 1000:.4f} mm, max {err.max() * 1000:.4f} mm"
+    )
+    assert np.median(err) < 1e-3 and np.percentile(err, 99) < 5e-3, (
         f"median {np.median(err) * 1000:.3f} mm, p99 {np.percentile(err, 99) * 1000:.3f} mm"
+    )
 
 
 @pytest.mark.parametrize("rel", ALL_CORPUS or ["bvh-toolbox/walk01.bvh"])
@@ -173,13 +198,17 @@ def test_blender_plays_corpus_files_converted_to_gltf_at_our_positions(rel, corp
     out = tmp_path / "out.glb"
     motionconv.write(source, out)
     data = tmp_path / "heads.npz"
-    subprocess.run([BLENDER_PYTHON, str(SCRIPT), str(out), str(data), repr(source.fps)],
-                   check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [BLENDER_PYTHON, str(SCRIPT), str(out), str(data), repr(source.fps)],
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     result = np.load(data)
     names, heads = list(result["names"]), result["heads"]
     ours = blender_axes(ops.forward_kinematics(source)[0])
     idx = [source.skeleton.names.index(n) for n in names]
     assert len(heads) >= source.frame_count
     height = ops.skeleton_height(source.skeleton)
-    err = np.abs(heads[:source.frame_count] - ours[:, idx]).max()
+    err = np.abs(heads[: source.frame_count] - ours[:, idx]).max()
     assert err < 1e-4 * height, f"{err:.3g} m"

@@ -30,8 +30,7 @@ def test_convert_succeeds_and_prints_a_summary(tmp_path, simple, capsys):
 
 def test_bad_input_is_one_line_naming_file_and_line_exit_1(tmp_path, capsys):
     bad = tmp_path / "bad.bvh"
-    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n}\nMOTION\nFrames: 0\n"
-                   "Frame Time: 0.1\n")
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n}\nMOTION\nFrames: 0\nFrame Time: 0.1\n")
     out = tmp_path / "out.bvh"
     assert main(["convert", str(bad), str(out)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
@@ -69,10 +68,12 @@ def test_the_library_keeps_existing_outputs_too_and_names_its_keyword(tmp_path, 
     out = tmp_path / "out.bvh"
     out.write_text("keep me")
     motion = motionconv.read(simple)
-    for attempt in (lambda: motionconv.write(motion, out),
-                    lambda: motionconv.convert(simple, out)):
-        with pytest.raises(motionconv.WriteError, match=r"already exists \(force=True "
-                                                          r"replaces it\)"):
+    for attempt in (lambda: motionconv.write(motion, out), lambda: motionconv.convert(simple, out)):
+        with pytest.raises(
+            motionconv.WriteError,
+            match=r"already exists \(force=True "
+            r"replaces it\)",
+        ):
             attempt()
     assert out.read_text() == "keep me"
     motionconv.write(motion, out, force=True)
@@ -130,8 +131,16 @@ def test_info_text_and_json(corpus, capsys):
     path = corpus / "makehuman" / "walk1.bvh"
     assert main(["info", str(path)]) == 0
     text = capsys.readouterr().out
-    for needle in ("format:    bvh", "joints:    75", "frames:    14", "fps:       24",
-                   "position_channels: additive", "units:", "tree:", "    Spine1"):
+    for needle in (
+        "format:    bvh",
+        "joints:    75",
+        "frames:    14",
+        "fps:       24",
+        "position_channels: additive",
+        "units:",
+        "tree:",
+        "    Spine1",
+    ):
         assert needle in text
     assert main(["info", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -154,10 +163,21 @@ def test_formats_text_and_json(capsys):
 def test_motion2bvh_console_script_with_flags(tmp_path, corpus):
     src = corpus / "bvh-toolbox" / "walk01.bvh"
     out = tmp_path / "o.bvh"
-    run = subprocess.run([sys.executable, "-c",
-                          "import sys; from motionconv_bvh.cli import main; sys.exit(main())",
-                          str(src), str(out), "--rotation-order", "ZYX", "--units", "m"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys; from motionconv_bvh.cli import main; sys.exit(main())",
+            str(src),
+            str(out),
+            "--rotation-order",
+            "ZYX",
+            "--units",
+            "m",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     text = out.read_text()
     assert "Zrotation Yrotation Xrotation" in text and "OFFSET -0.10781300 -0.03445210" in text
@@ -169,19 +189,26 @@ def test_library_errors_are_exceptions_not_exits(tmp_path):
         motionconv.read(tmp_path / "missing.bvh")
 
 
-@pytest.mark.parametrize("argv", [
-    ["motion2bvh", "IN", "OUT/out.glb"],
-    ["motionconv", "convert", "IN", "OUT/x.glb", "--to", "bvh"],
-    ["motion2gltf", "IN", "OUT/out.usda"],
-    ["motion2usd", "IN", "OUT/out.bvh"],
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["motion2bvh", "IN", "OUT/out.glb"],
+        ["motionconv", "convert", "IN", "OUT/x.glb", "--to", "bvh"],
+        ["motion2gltf", "IN", "OUT/out.usda"],
+        ["motion2usd", "IN", "OUT/out.bvh"],
+    ],
+)
 def test_a_writer_refuses_an_extension_not_its_own_before_reading(tmp_path, argv, capsys):
     from motionconv_bvh.cli import main as motion2bvh
     from motionconv_gltf.cli import main as motion2gltf
     from motionconv_usd.cli import main as motion2usd
 
-    scripts = {"motion2bvh": motion2bvh, "motionconv": main, "motion2gltf": motion2gltf,
-               "motion2usd": motion2usd}
+    scripts = {
+        "motion2bvh": motion2bvh,
+        "motionconv": main,
+        "motion2gltf": motion2gltf,
+        "motion2usd": motion2usd,
+    }
     missing = tmp_path / "never-read.bvh"  # refused before the input is even looked at
     args = [a.replace("IN", str(missing)).replace("OUT", str(tmp_path)) for a in argv[1:]]
     assert scripts[argv[0]](args) == 1

@@ -26,8 +26,9 @@ PNG = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x00\x10" + bytes(range(256))
 
 @pytest.fixture(scope="module")
 def capture_lines(tmp_path_factory) -> list[str]:
-    path = write_capture(tmp_path_factory.mktemp("hostile") / "c.jsonl", Performance(seed=0),
-                         timestamps(0.2, 60.0))
+    path = write_capture(
+        tmp_path_factory.mktemp("hostile") / "c.jsonl", Performance(seed=0), timestamps(0.2, 60.0)
+    )
     return path.read_text().splitlines()
 
 
@@ -40,66 +41,99 @@ def capture_case(edit):
         out = [json.loads(line) for line in lines]
         edit(out)
         return ("\n".join("null" if o is None else json.dumps(o) for o in out) + "\n").encode()
+
     return make
 
 
 def _frame(i, fn):
     def edit(objs):
         fn(objs[i])
+
     return edit
 
 
 BVH_CASES = {
     "truncated in the hierarchy": (bvh_case(lambda t: t[:400]), "missing|no MOTION section"),
     "truncated in the motion data": (bvh_case(lambda t: t[: len(t) - 100]), "ends inside frame"),
-    "random bytes": (lambda _: bytes(np.random.default_rng(0).integers(0, 256, 3000,
-                                                                       dtype=np.uint8)),
-                     "not a BVH file"),
+    "random bytes": (
+        lambda _: bytes(np.random.default_rng(0).integers(0, 256, 3000, dtype=np.uint8)),
+        "not a BVH file",
+    ),
     "a PNG renamed .bvh": (lambda _: PNG, "not a BVH file"),
-    "unbalanced braces": (bvh_case(lambda t: t.replace("}\nMOTION", "MOTION", 1)),
-                          "missing '}'"),
-    "extra closing brace": (bvh_case(lambda t: t.replace("}\nMOTION", "}\n}\nMOTION", 1)),
-                            "unbalanced '}'"),
-    "OFFSET with two numbers": (bvh_case(lambda t: t.replace("OFFSET\t 0.00\t 5.21\t 0.00",
-                                                             "OFFSET 0.00 5.21")),
-                                "OFFSET expects 3 numbers, got 2"),
-    "a CHANNELS count that lies": (bvh_case(lambda t: t.replace(
-        "CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
-        "CHANNELS 4 Zrotation Xrotation Yrotation\n\t\tJOINT Neck", 1)),
-        "CHANNELS declares 4 channels but lists 3"),
-    "a bad number": (bvh_case(lambda t: t.replace(" 13.09", " 13,09", 1)),
-                     "expected a number, got '13,09'"),
+    "unbalanced braces": (bvh_case(lambda t: t.replace("}\nMOTION", "MOTION", 1)), "missing '}'"),
+    "extra closing brace": (
+        bvh_case(lambda t: t.replace("}\nMOTION", "}\n}\nMOTION", 1)),
+        "unbalanced '}'",
+    ),
+    "OFFSET with two numbers": (
+        bvh_case(lambda t: t.replace("OFFSET\t 0.00\t 5.21\t 0.00", "OFFSET 0.00 5.21")),
+        "OFFSET expects 3 numbers, got 2",
+    ),
+    "a CHANNELS count that lies": (
+        bvh_case(
+            lambda t: t.replace(
+                "CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
+                "CHANNELS 4 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
+                1,
+            )
+        ),
+        "CHANNELS declares 4 channels but lists 3",
+    ),
+    "a bad number": (
+        bvh_case(lambda t: t.replace(" 13.09", " 13,09", 1)),
+        "expected a number, got '13,09'",
+    ),
     "no MOTION section": (bvh_case(lambda t: t.split("MOTION")[0]), "no MOTION section"),
-    "negative frame time": (bvh_case(lambda t: t.replace("Frame Time: 0.033333",
-                                                         "Frame Time: -0.03")),
-                            "Frame Time must be positive"),
-    "zero frame time": (bvh_case(lambda t: t.replace("Frame Time: 0.033333",
-                                                     "Frame Time: 0")),
-                        "Frame Time must be positive"),
+    "negative frame time": (
+        bvh_case(lambda t: t.replace("Frame Time: 0.033333", "Frame Time: -0.03")),
+        "Frame Time must be positive",
+    ),
+    "zero frame time": (
+        bvh_case(lambda t: t.replace("Frame Time: 0.033333", "Frame Time: 0")),
+        "Frame Time must be positive",
+    ),
     "an empty file": (lambda _: b"", "empty file"),
     "only white space": (lambda _: b"  \n\n\t\n", "empty file"),
 }
 
 ARKIT_CASES = {
-    "the wrong format": (capture_case(lambda o: o[0].update(format="something-else")),
-                         "format must be 'arkit-body-capture'"),
+    "the wrong format": (
+        capture_case(lambda o: o[0].update(format="something-else")),
+        "format must be 'arkit-body-capture'",
+    ),
     "version 99": (capture_case(lambda o: o[0].update(version=99)), "version 99 is newer"),
-    "missing anchor_transform": (capture_case(_frame(2, lambda f: f.pop("anchor_transform"))),
-                                 "without 'anchor_transform'"),
-    "missing timestamp": (capture_case(_frame(3, lambda f: f.pop("timestamp"))),
-                          "without 'timestamp'"),
-    "matrices with 15 numbers": (capture_case(_frame(
-        2, lambda f: f["joint_model_transforms"][5].pop())), "91 matrices of 16 numbers"),
-    "90 joints instead of 91": (capture_case(_frame(
-        2, lambda f: f["joint_model_transforms"].pop())), "91 matrices of 16 numbers"),
-    "string timestamps": (capture_case(_frame(2, lambda f: f.update(timestamp="1000.1"))),
-                          "timestamp must be a number"),
-    "timestamps that go backwards": (capture_case(_frame(4, lambda f: f.update(timestamp=1.0))),
-                                     "does not increase"),
+    "missing anchor_transform": (
+        capture_case(_frame(2, lambda f: f.pop("anchor_transform"))),
+        "without 'anchor_transform'",
+    ),
+    "missing timestamp": (
+        capture_case(_frame(3, lambda f: f.pop("timestamp"))),
+        "without 'timestamp'",
+    ),
+    "matrices with 15 numbers": (
+        capture_case(_frame(2, lambda f: f["joint_model_transforms"][5].pop())),
+        "91 matrices of 16 numbers",
+    ),
+    "90 joints instead of 91": (
+        capture_case(_frame(2, lambda f: f["joint_model_transforms"].pop())),
+        "91 matrices of 16 numbers",
+    ),
+    "string timestamps": (
+        capture_case(_frame(2, lambda f: f.update(timestamp="1000.1"))),
+        "timestamp must be a number",
+    ),
+    "timestamps that go backwards": (
+        capture_case(_frame(4, lambda f: f.update(timestamp=1.0))),
+        "does not increase",
+    ),
     "an empty file": (lambda _: b"", "empty file"),
-    "random bytes": (lambda _: b'{"format": "arkit-body-capture", "version": 1}\n' +
-                     bytes(np.random.default_rng(1).integers(0, 256, 2000, dtype=np.uint8)),
-                     "not UTF-8|not valid JSON|incomplete|holds no frames"),
+    "random bytes": (
+        lambda _: (
+            b'{"format": "arkit-body-capture", "version": 1}\n'
+            + bytes(np.random.default_rng(1).integers(0, 256, 2000, dtype=np.uint8))
+        ),
+        "not UTF-8|not valid JSON|incomplete|holds no frames",
+    ),
     "a header that is not an object": (lambda _: b"[1, 2, 3]\n", "no header|not an ARKit"),
 }
 
@@ -153,8 +187,11 @@ def test_usd_and_gltf_hostile_input(tmp_path, capsys, ext, kind, corpus):
         data = PNG
     else:
         good = tmp_path / f"good{ext}"
-        motionconv.write(motionconv.read(corpus / "bvh_anim-rust" / "test_simple.bvh"), good,
-                         **({"embed": True} if ext == ".gltf" else {}))
+        motionconv.write(
+            motionconv.read(corpus / "bvh_anim-rust" / "test_simple.bvh"),
+            good,
+            **({"embed": True} if ext == ".gltf" else {}),
+        )
         data = good.read_bytes()[: good.stat().st_size // 2]
         good.unlink()
     code, err = run_cli(tmp_path, data, f"bad{ext}", capsys)
@@ -167,11 +204,15 @@ def test_usd_and_gltf_hostile_input(tmp_path, capsys, ext, kind, corpus):
 
 def test_a_skeleton_nested_5000_joints_deep(tmp_path):
     depth = 5000
-    lines = ["HIERARCHY", "ROOT j0", "{", "OFFSET 0 0 0",
-             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    lines = [
+        "HIERARCHY",
+        "ROOT j0",
+        "{",
+        "OFFSET 0 0 0",
+        "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation",
+    ]
     for i in range(1, depth):
-        lines += [f"JOINT j{i}", "{", "OFFSET 0 0.01 0", "CHANNELS 3 Zrotation Xrotation "
-                  "Yrotation"]
+        lines += [f"JOINT j{i}", "{", "OFFSET 0 0.01 0", "CHANNELS 3 Zrotation Xrotation Yrotation"]
     lines += ["End Site", "{", "OFFSET 0 0.01 0", "}"] + ["}"] * depth
     row = " ".join(["0"] * (6 + 3 * (depth - 1)))
     lines += ["MOTION", "Frames: 2", "Frame Time: 0.04", row, row]
@@ -212,17 +253,22 @@ def test_library_errors_are_the_documented_subclasses(tmp_path):
         motionconv.read(bad)
     assert info.value.path == str(bad) and info.value.line == 4
     with pytest.raises(motionconv.UnknownFormatError, match="known formats"):
-        motionconv.write(motionconv.read(CORPUS / "bvh_anim-rust" / "test_simple.bvh"),
-                         tmp_path / "x.nope")
+        motionconv.write(
+            motionconv.read(CORPUS / "bvh_anim-rust" / "test_simple.bvh"), tmp_path / "x.nope"
+        )
     with pytest.raises(motionconv.WriteError, match="does not exist"):
-        motionconv.write(motionconv.read(CORPUS / "bvh_anim-rust" / "test_simple.bvh"),
-                         tmp_path / "missing" / "x.bvh")
+        motionconv.write(
+            motionconv.read(CORPUS / "bvh_anim-rust" / "test_simple.bvh"),
+            tmp_path / "missing" / "x.bvh",
+        )
 
 
 def test_no_sys_exit_from_the_library(tmp_path):
-    code = ("import motionconv, sys\n"
-            "try:\n    motionconv.read(sys.argv[1])\n"
-            "except motionconv.MotionConvError as e:\n    print('caught', type(e).__name__)\n")
+    code = (
+        "import motionconv, sys\n"
+        "try:\n    motionconv.read(sys.argv[1])\n"
+        "except motionconv.MotionConvError as e:\n    print('caught', type(e).__name__)\n"
+    )
     bad = tmp_path / "bad.bvh"
     bad.write_bytes(PNG)
     out = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True)

@@ -14,13 +14,21 @@ RNG = np.random.default_rng(3)
 
 def chain_skeleton(rest_rotations: bool = True) -> Skeleton:
     """root -> a -> b (leaf with a tip), root -> c: a small branching skeleton."""
-    rest_r = Rotation.random(4, random_state=1).as_quat() if rest_rotations \
+    rest_r = (
+        Rotation.random(4, random_state=1).as_quat()
+        if rest_rotations
         else rot.identity_quaternions((4,))
-    return Skeleton(names=("root", "a", "b", "c"), parents=np.array([-1, 0, 1, 0]),
-                    rest_translations=np.array([[0, 1, 0], [0, 0.5, 0], [0.3, 0, 0],
-                                                [-0.2, 0, 0.1]], dtype=float),
-                    rest_rotations=rest_r, tip_parents=np.array([2]),
-                    tip_offsets=np.array([[0.1, 0.0, 0.0]]))
+    )
+    return Skeleton(
+        names=("root", "a", "b", "c"),
+        parents=np.array([-1, 0, 1, 0]),
+        rest_translations=np.array(
+            [[0, 1, 0], [0, 0.5, 0], [0.3, 0, 0], [-0.2, 0, 0.1]], dtype=float
+        ),
+        rest_rotations=rest_r,
+        tip_parents=np.array([2]),
+        tip_offsets=np.array([[0.1, 0.0, 0.0]]),
+    )
 
 
 def random_motion(frames: int = 40, rest_rotations: bool = True) -> Motion:
@@ -59,8 +67,9 @@ def test_rebase_rest_keeps_world_positions_and_makes_rest_identity():
     motion = random_motion()
     rebased = ops.rebase_rest(motion)
     assert ops.has_identity_rest(rebased.skeleton)
-    np.testing.assert_allclose(ops.forward_kinematics(rebased)[0],
-                               ops.forward_kinematics(motion)[0], atol=1e-12)
+    np.testing.assert_allclose(
+        ops.forward_kinematics(rebased)[0], ops.forward_kinematics(motion)[0], atol=1e-12
+    )
     # Tips keep their world positions too.
     for m in (motion, rebased):
         p, r = ops.forward_kinematics(m)
@@ -94,8 +103,11 @@ def test_subset_gives_dropped_leaves_an_end_site_along_the_chain():
 
 def test_scale_units_scales_world_positions():
     motion = random_motion()
-    np.testing.assert_allclose(ops.forward_kinematics(ops.scale_units(motion, 100))[0],
-                               100 * ops.forward_kinematics(motion)[0], atol=1e-9)
+    np.testing.assert_allclose(
+        ops.forward_kinematics(ops.scale_units(motion, 100))[0],
+        100 * ops.forward_kinematics(motion)[0],
+        atol=1e-9,
+    )
 
 
 def test_up_axis_conversion_maps_positions_and_round_trips():
@@ -122,40 +134,56 @@ def test_resample_slerps_and_lerps_onto_exact_grid():
         dots = np.abs(np.sum(expected * out.rotations[:, j], axis=1))
         assert dots.min() > 1 - 1e-10
         for axis in range(3):
-            np.testing.assert_allclose(out.translations[:, j, axis],
-                                       np.interp(grid, times, motion.translations[:, j, axis]),
-                                       atol=1e-12)
+            np.testing.assert_allclose(
+                out.translations[:, j, axis],
+                np.interp(grid, times, motion.translations[:, j, axis]),
+                atol=1e-12,
+            )
     assert out.fps == 60 and out.times is None
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(parents=np.array([-1, 2, 0, 0])), "parent"),
-    (dict(names=("root", "a", "a", "c")), "more than once"),
-    (dict(rest_translations=np.zeros((3, 3))), "rest pose"),
-    (dict(rest_rotations=np.tile([0, 0, 0, 2.0], (4, 1))), "unit quaternion"),
-    (dict(rest_translations=np.full((4, 3), np.nan)), "non-finite"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (dict(parents=np.array([-1, 2, 0, 0])), "parent"),
+        (dict(names=("root", "a", "a", "c")), "more than once"),
+        (dict(rest_translations=np.zeros((3, 3))), "rest pose"),
+        (dict(rest_rotations=np.tile([0, 0, 0, 2.0], (4, 1))), "unit quaternion"),
+        (dict(rest_translations=np.full((4, 3), np.nan)), "non-finite"),
+    ],
+)
 def test_skeleton_validation(change, message):
     sk = chain_skeleton()
-    fields = dict(names=sk.names, parents=sk.parents, rest_translations=sk.rest_translations,
-                  rest_rotations=sk.rest_rotations)
+    fields = dict(
+        names=sk.names,
+        parents=sk.parents,
+        rest_translations=sk.rest_translations,
+        rest_rotations=sk.rest_rotations,
+    )
     fields.update(change)
     with pytest.raises(ModelError, match=message):
         Skeleton(**fields)
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(fps=0), "fps"),
-    (dict(fps=None), "fps"),
-    (dict(rotations=np.zeros((5, 4, 4))), "unit quaternion"),
-    (dict(translations=np.zeros((4, 4, 3))), "translations must be"),
-    (dict(times=np.zeros(5)), "increase"),
-    (dict(valid=np.ones((5, 3), dtype=bool)), "valid"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (dict(fps=0), "fps"),
+        (dict(fps=None), "fps"),
+        (dict(rotations=np.zeros((5, 4, 4))), "unit quaternion"),
+        (dict(translations=np.zeros((4, 4, 3))), "translations must be"),
+        (dict(times=np.zeros(5)), "increase"),
+        (dict(valid=np.ones((5, 3), dtype=bool)), "valid"),
+    ],
+)
 def test_motion_validation(change, message):
     sk = chain_skeleton()
-    fields = dict(skeleton=sk, fps=30, rotations=np.tile(rot.identity_quaternions(), (5, 4, 1)),
-                  translations=np.zeros((5, 4, 3)))
+    fields = dict(
+        skeleton=sk,
+        fps=30,
+        rotations=np.tile(rot.identity_quaternions(), (5, 4, 1)),
+        translations=np.zeros((5, 4, 3)),
+    )
     fields.update(change)
     with pytest.raises(ModelError, match=message):
         Motion(**fields)
@@ -179,16 +207,23 @@ def test_motion_finite_check_survives_an_overflowing_sum():
         motion.replace(translations=t)
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(fps=-1), "fps"),
-    (dict(translations=np.zeros((4, 4, 3))), "translations must be"),
-    (dict(translations=np.full((5, 4, 3), np.nan)), "non-finite"),
-    (dict(rotations=np.zeros((5, 3, 4))), "rotations must be"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (dict(fps=-1), "fps"),
+        (dict(translations=np.zeros((4, 4, 3))), "translations must be"),
+        (dict(translations=np.full((5, 4, 3), np.nan)), "non-finite"),
+        (dict(rotations=np.zeros((5, 3, 4))), "rotations must be"),
+    ],
+)
 def test_with_unit_rotations_checks_all_but_the_rotation_values(change, message):
     sk = chain_skeleton()
-    fields = dict(skeleton=sk, fps=30, rotations=np.tile(rot.identity_quaternions(), (5, 4, 1)),
-                  translations=np.zeros((5, 4, 3)))
+    fields = dict(
+        skeleton=sk,
+        fps=30,
+        rotations=np.tile(rot.identity_quaternions(), (5, 4, 1)),
+        translations=np.zeros((5, 4, 3)),
+    )
     assert Motion.with_unit_rotations(**fields).frame_count == 5
     fields.update(change)
     with pytest.raises(ModelError, match=message):
@@ -197,15 +232,20 @@ def test_with_unit_rotations_checks_all_but_the_rotation_values(change, message)
 
 def test_with_unit_rotations_fills_defaults_and_rejects_unknown_fields():
     sk = chain_skeleton()
-    fields = dict(skeleton=sk, fps=30, rotations=np.tile(rot.identity_quaternions(), (2, 4, 1)),
-                  translations=np.zeros((2, 4, 3)))
+    fields = dict(
+        skeleton=sk,
+        fps=30,
+        rotations=np.tile(rot.identity_quaternions(), (2, 4, 1)),
+        translations=np.zeros((2, 4, 3)),
+    )
     motion = Motion.with_unit_rotations(**fields, meta={"a": 1})
     assert motion.scales is None and motion.times is None and motion.meta == {"a": 1}
     with pytest.raises(TypeError, match="bogus"):
         Motion.with_unit_rotations(**fields, bogus=1)
     with pytest.raises(TypeError, match="fps"):
-        Motion.with_unit_rotations(skeleton=sk, rotations=fields["rotations"],
-                                   translations=fields["translations"])
+        Motion.with_unit_rotations(
+            skeleton=sk, rotations=fields["rotations"], translations=fields["translations"]
+        )
 
 
 def test_subset_of_a_motion_read_from_bvh_keeps_its_channel_layouts(corpus, tmp_path):

@@ -25,16 +25,22 @@ from ..conftest import CORPUS, ROOT
 def library(tmp_path) -> Path:
     folder = tmp_path / "library"
     folder.mkdir()
-    for rel in ("bvh-toolbox/walk01.bvh", "biovision-example-bvhio/example.bvh",
-                "pfnn-fairmotion/pfnn_hierarchy.bvh"):
+    for rel in (
+        "bvh-toolbox/walk01.bvh",
+        "biovision-example-bvhio/example.bvh",
+        "pfnn-fairmotion/pfnn_hierarchy.bvh",
+    ):
         shutil.copy(CORPUS / rel, folder)
     return folder
 
 
 def readme_batch_lines() -> list[str]:
     text = (ROOT / "README.md").read_text()
-    return [ln.split("#")[0].strip() for ln in text.splitlines()
-            if ln.startswith("motionconv convert library/")]
+    return [
+        ln.split("#")[0].strip()
+        for ln in text.splitlines()
+        if ln.startswith("motionconv convert library/")
+    ]
 
 
 def test_the_readme_batch_example_works_as_pasted(library, capsys, monkeypatch):
@@ -61,24 +67,45 @@ def test_a_rerun_with_skip_existing_keeps_the_outputs_and_exits_0(library, tmp_p
     assert {p: p.stat().st_mtime_ns for p in out.iterdir()} == before
 
 
-@pytest.mark.parametrize("to, ext", [("glb", ".glb"), ("usdz", ".usdz"), ("usda", ".usda"),
-                                     ("gltf", ".glb"), (".gltf", ".gltf"), (".bvh", ".bvh"),
-                                     ("usd", ".usda")])
+@pytest.mark.parametrize(
+    "to, ext",
+    [
+        ("glb", ".glb"),
+        ("usdz", ".usdz"),
+        ("usda", ".usda"),
+        ("gltf", ".glb"),
+        (".gltf", ".gltf"),
+        (".bvh", ".bvh"),
+        ("usd", ".usda"),
+    ],
+)
 def test_to_takes_a_format_name_or_an_extension(library, tmp_path, to, ext):
-    pytest.importorskip("pxr" if to.startswith("usd") else "pygltflib"
-                        if "gl" in to else "numpy")
+    pytest.importorskip("pxr" if to.startswith("usd") else "pygltflib" if "gl" in to else "numpy")
     out = tmp_path / "out"
-    assert main(["convert", str(library / "walk01.bvh"), str(library / "example.bvh"),
-                 "--to", to, "--out-dir", str(out), "-q"]) == 0
-    assert sorted(p.name for p in out.iterdir() if not p.name.endswith(".bin")) == \
-        sorted(["walk01" + ext, "example" + ext])
+    assert (
+        main(
+            [
+                "convert",
+                str(library / "walk01.bvh"),
+                str(library / "example.bvh"),
+                "--to",
+                to,
+                "--out-dir",
+                str(out),
+                "-q",
+            ]
+        )
+        == 0
+    )
+    assert sorted(p.name for p in out.iterdir() if not p.name.endswith(".bin")) == sorted(
+        ["walk01" + ext, "example" + ext]
+    )
     single = tmp_path / f"one{ext}"
     assert main(["convert", str(library / "walk01.bvh"), str(single), "--to", to, "-q"]) == 0
     assert motionconv.read(single).frame_count == 101
 
 
-def test_quiet_prints_nothing_on_success_and_errors_still_go_to_stderr(library, tmp_path,
-                                                                       capsys):
+def test_quiet_prints_nothing_on_success_and_errors_still_go_to_stderr(library, tmp_path, capsys):
     out = tmp_path / "q"
     assert main(["convert", str(library), "--to", "bvh", "--out-dir", str(out), "-q"]) == 0
     assert main(["convert", str(library / "walk01.bvh"), str(tmp_path / "a.bvh"), "-q"]) == 0
@@ -86,8 +113,12 @@ def test_quiet_prints_nothing_on_success_and_errors_still_go_to_stderr(library, 
     captured = capsys.readouterr()
     assert captured.out == "" and captured.err == ""
     (library / "broken.bvh").write_text("HIERARCHY\nROOT a\n{\nOFFSET 0 0\n}\n")
-    assert main(["convert", str(library), "--to", "bvh", "--out-dir", str(out), "-q",
-                 "--skip-existing"]) == 1
+    assert (
+        main(
+            ["convert", str(library), "--to", "bvh", "--out-dir", str(out), "-q", "--skip-existing"]
+        )
+        == 1
+    )
     err = capsys.readouterr().err
     assert "broken.bvh" in err and "error" in err
 
@@ -101,8 +132,10 @@ def test_per_file_lines_are_printed_above_the_progress_bar(library, tmp_path, mo
     terminal = _Terminal()
     monkeypatch.setattr(sys, "stderr", terminal)
     monkeypatch.setenv("MOTIONCONV_PROGRESS_DELAY", "0")
-    assert main(["convert", str(library), "--to", "bvh", "--out-dir", str(tmp_path / "o"),
-                 "-j", "1"]) == 0
+    assert (
+        main(["convert", str(library), "--to", "bvh", "--out-dir", str(tmp_path / "o"), "-j", "1"])
+        == 0
+    )
     text = terminal.getvalue()
     assert "file/s" in text or "it/s" in text or "files" in text  # a bar was drawn
     for name in ("walk01.bvh", "example.bvh", "pfnn_hierarchy.bvh"):
@@ -116,10 +149,26 @@ def test_per_file_lines_are_printed_above_the_progress_bar(library, tmp_path, mo
 def test_an_unreachable_scheduler_fails_fast_and_says_what_it_tried(library, tmp_path):
     pytest.importorskip("distributed")
     start = time.perf_counter()
-    run = subprocess.run([sys.executable, "-m", "motionconv.cli", "convert", str(library),
-                          "--to", "bvh", "--out-dir", str(tmp_path / "o"),
-                          "--dask-scheduler", "tcp://127.0.0.1:9", "--dask-timeout", "2"],
-                         capture_output=True, text=True, timeout=60)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "motionconv.cli",
+            "convert",
+            str(library),
+            "--to",
+            "bvh",
+            "--out-dir",
+            str(tmp_path / "o"),
+            "--dask-scheduler",
+            "tcp://127.0.0.1:9",
+            "--dask-timeout",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     elapsed = time.perf_counter() - start
     assert run.returncode == 1 and elapsed < 20
     assert "connecting to the Dask scheduler at tcp://127.0.0.1:9 (up to 2 s)" in run.stderr
@@ -136,11 +185,15 @@ def test_debug_and_quiet_work_after_the_subcommand(library, tmp_path, capsys):
 
 
 def test_a_usage_error_prints_the_subcommands_usage(library, tmp_path):
-    run = subprocess.run([sys.executable, "-m", "motionconv.cli", "convert", "a", "b", "c"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "motionconv.cli", "convert", "a", "b", "c"],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 2 and run.stderr.startswith("usage: motionconv convert")
-    run = subprocess.run([sys.executable, "-m", "motionconv.cli", "info"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "motionconv.cli", "info"], capture_output=True, text=True
+    )
     assert run.returncode == 2 and run.stderr.startswith("usage: motionconv info")
 
 
@@ -148,20 +201,36 @@ SCRIPTS = ["motionconv", "arkit2bvh", "motion2bvh", "motion2usd", "motion2gltf"]
 
 
 def _help(argv: list[str]) -> str:
-    run = subprocess.run([sys.executable, "-c", "import sys\nfrom motionconv.cli import main\n"
-                          "from motionconv_arkit.cli import main as arkit2bvh\n"
-                          "from motionconv_bvh.cli import main as motion2bvh\n"
-                          "from motionconv_usd.cli import main as motion2usd\n"
-                          "from motionconv_gltf.cli import main as motion2gltf\n"
-                          f"sys.exit({argv[0]}({argv[1:]!r}))"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import sys\nfrom motionconv.cli import main\n"
+            "from motionconv_arkit.cli import main as arkit2bvh\n"
+            "from motionconv_bvh.cli import main as motion2bvh\n"
+            "from motionconv_usd.cli import main as motion2usd\n"
+            "from motionconv_gltf.cli import main as motion2gltf\n"
+            f"sys.exit({argv[0]}({argv[1:]!r}))",
+        ],
+        capture_output=True,
+        text=True,
+    )
     return run.stdout
 
 
-@pytest.mark.parametrize("argv", [["main", "convert", "-h"], ["main", "info", "-h"],
-                                  ["main", "preview", "-h"], ["main", "formats", "-h"],
-                                  ["arkit2bvh", "-h"], ["motion2bvh", "-h"],
-                                  ["motion2usd", "-h"], ["motion2gltf", "-h"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["main", "convert", "-h"],
+        ["main", "info", "-h"],
+        ["main", "preview", "-h"],
+        ["main", "formats", "-h"],
+        ["arkit2bvh", "-h"],
+        ["motion2bvh", "-h"],
+        ["motion2usd", "-h"],
+        ["motion2gltf", "-h"],
+    ],
+)
 def test_every_flag_has_help_and_none_shows_a_default_of_none(argv):
     text = _help(argv)
     assert "usage:" in text
@@ -176,11 +245,36 @@ def test_choices_ignore_case_where_case_means_nothing(library, tmp_path):
     from motionconv_bvh.cli import main as motion2bvh
 
     out = tmp_path / "z.bvh"
-    assert motion2bvh([str(library / "walk01.bvh"), str(out), "--rotation-order", "zxy",
-                       "--units", "CM", "-q"]) == 0
+    assert (
+        motion2bvh(
+            [
+                str(library / "walk01.bvh"),
+                str(out),
+                "--rotation-order",
+                "zxy",
+                "--units",
+                "CM",
+                "-q",
+            ]
+        )
+        == 0
+    )
     assert "Zrotation Xrotation Yrotation" in out.read_text()
-    assert main(["convert", str(library / "walk01.bvh"), str(tmp_path / "y.bvh"), "-w",
-                 "rotation_order=yxz", "-r", "up=y", "-q"]) == 0
+    assert (
+        main(
+            [
+                "convert",
+                str(library / "walk01.bvh"),
+                str(tmp_path / "y.bvh"),
+                "-w",
+                "rotation_order=yxz",
+                "-r",
+                "up=y",
+                "-q",
+            ]
+        )
+        == 0
+    )
 
 
 def test_a_folder_as_output_says_to_use_out_dir(library, tmp_path, capsys):

@@ -26,7 +26,8 @@ def install_plugin(tmp_path: Path, module: str, code: str, monkeypatch) -> None:
     dist.mkdir()
     (dist / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {module}\nVersion: 1.0\n")
     (dist / "entry_points.txt").write_text(
-        f"[motionconv.plugins]\n{module.removeprefix('motionconv_')} = {module}\n")
+        f"[motionconv.plugins]\n{module.removeprefix('motionconv_')} = {module}\n"
+    )
     monkeypatch.syspath_prepend(str(site))
     monkeypatch.delitem(sys.modules, module, raising=False)
     plugins.reset()
@@ -53,8 +54,9 @@ def test_documented_example_plugin_installs_and_converts(tmp_path, monkeypatch, 
 
 
 def test_broken_plugin_is_reported_and_others_keep_working(tmp_path, monkeypatch, capsys):
-    install_plugin(tmp_path, "motionconv_broken", "raise ImportError('needs libfoo')\n",
-                   monkeypatch)
+    install_plugin(
+        tmp_path, "motionconv_broken", "raise ImportError('needs libfoo')\n", monkeypatch
+    )
     assert main(["plugins"]) == 0
     out = capsys.readouterr().out
     assert re.search(r"broken .*FAILED: ImportError: needs libfoo", out)
@@ -100,11 +102,13 @@ def test_unknown_format_lists_known_formats(tmp_path):
 
 
 def test_content_sniffing_beats_the_extension(tmp_path, monkeypatch, corpus):
-    code = ("from motionconv import FormatSpec, hookimpl\n"
-            "@hookimpl\n"
-            "def motionconv_register_formats(register):\n"
-            "    register(FormatSpec(name='sniffy', extensions=('.bvh',),\n"
-            "        reader=lambda path: 1/0, sniff=lambda head: head.startswith(b'SNIFFY')))\n")
+    code = (
+        "from motionconv import FormatSpec, hookimpl\n"
+        "@hookimpl\n"
+        "def motionconv_register_formats(register):\n"
+        "    register(FormatSpec(name='sniffy', extensions=('.bvh',),\n"
+        "        reader=lambda path: 1/0, sniff=lambda head: head.startswith(b'SNIFFY')))\n"
+    )
     install_plugin(tmp_path, "motionconv_sniffy", code, monkeypatch)
     reg = plugins.registry()
     ordinary = corpus / "bvh_anim-rust" / "test_simple.bvh"
@@ -117,9 +121,11 @@ def test_content_sniffing_beats_the_extension(tmp_path, monkeypatch, corpus):
 def test_import_motionconv_loads_no_plugin_or_heavy_library():
     import subprocess
 
-    code = ("import sys, motionconv; "
-            "bad = [m for m in ('pxr', 'pygltflib', 'trimesh', 'motionconv_bvh') "
-            "if m in sys.modules]; print(bad)")
+    code = (
+        "import sys, motionconv; "
+        "bad = [m for m in ('pxr', 'pygltflib', 'trimesh', 'motionconv_bvh') "
+        "if m in sys.modules]; print(bad)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
@@ -138,8 +144,10 @@ def test_a_missing_optional_library_is_a_clear_error(tmp_path, monkeypatch, corp
     motion = motionconv.read(corpus / "bvh_anim-rust" / "test_simple.bvh")
     from motionconv.install import pip_install
 
-    with pytest.raises(motionconv.MotionConvError,
-                       match=r"usd format needs the pxr module: " + re.escape(pip_install("usd"))):
+    with pytest.raises(
+        motionconv.MotionConvError,
+        match=r"usd format needs the pxr module: " + re.escape(pip_install("usd")),
+    ):
         motionconv.write(motion, tmp_path / "x.usda")
     assert not list(tmp_path.iterdir())
 

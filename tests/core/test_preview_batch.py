@@ -52,8 +52,9 @@ def _has(module: str) -> bool:
 def figure_pixels(image) -> int:
     """Pixels in the stick figure's colour (orange-brown lines)."""
     rgb = np.asarray(image.convert("RGB")).astype(int)
-    return int(((rgb[..., 0] > 150) & (rgb[..., 1] > 60) & (rgb[..., 1] < 140)
-                & (rgb[..., 2] < 90)).sum())
+    return int(
+        ((rgb[..., 0] > 150) & (rgb[..., 1] > 60) & (rgb[..., 1] < 140) & (rgb[..., 2] < 90)).sum()
+    )
 
 
 @pytest.mark.parametrize("fmt", ["arkit", "bvh", "usd", "gltf"])
@@ -71,22 +72,64 @@ def test_png_contact_sheet_for_every_format(tmp_path, inputs, fmt):
 
 def test_png_size_option_and_minimum(tmp_path, inputs, capsys):
     out = tmp_path / "big.png"
-    assert main(["preview", str(inputs["bvh"]), "-o", str(out), "--size", "2000x900",
-                 "--frames", "5", "-q"]) == 0
+    assert (
+        main(
+            [
+                "preview",
+                str(inputs["bvh"]),
+                "-o",
+                str(out),
+                "--size",
+                "2000x900",
+                "--frames",
+                "5",
+                "-q",
+            ]
+        )
+        == 0
+    )
     assert PIL.open(out).size == (2000, 900)
-    assert main(["preview", str(inputs["bvh"]), "-o", str(tmp_path / "t.png"), "--size",
-                 "256x256", "-q"]) == 0  # a thumbnail
+    assert (
+        main(
+            [
+                "preview",
+                str(inputs["bvh"]),
+                "-o",
+                str(tmp_path / "t.png"),
+                "--size",
+                "256x256",
+                "-q",
+            ]
+        )
+        == 0
+    )  # a thumbnail
     assert PIL.open(tmp_path / "t.png").size == (256, 256)
-    assert main(["preview", str(inputs["bvh"]), "-o", str(tmp_path / "s.png"), "--size",
-                 "200x400"]) == 1
+    assert (
+        main(["preview", str(inputs["bvh"]), "-o", str(tmp_path / "s.png"), "--size", "200x400"])
+        == 1
+    )
     assert "at least 256x256" in capsys.readouterr().err
     assert not (tmp_path / "s.png").exists()
 
 
 def test_gif_animation_at_the_requested_rate(tmp_path, inputs):
     out = tmp_path / "anim.gif"
-    assert main(["preview", str(inputs["arkit"]), "-o", str(out), "--fps", "10", "--size",
-                 "480x270", "-q"]) == 0
+    assert (
+        main(
+            [
+                "preview",
+                str(inputs["arkit"]),
+                "-o",
+                str(out),
+                "--fps",
+                "10",
+                "--size",
+                "480x270",
+                "-q",
+            ]
+        )
+        == 0
+    )
     image = PIL.open(out)
     assert image.size == (480, 270)
     motion = motionconv.read(inputs["arkit"])
@@ -105,8 +148,10 @@ def test_mp4_animation(tmp_path, inputs):
 
 
 def test_preview_does_not_load_matplotlib_for_other_commands():
-    code = ("import sys; from motionconv.cli import main; main(['formats']); "
-            "print('matplotlib' in sys.modules)")
+    code = (
+        "import sys; from motionconv.cli import main; main(['formats']); "
+        "print('matplotlib' in sys.modules)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip().endswith("False")
 
@@ -140,15 +185,21 @@ def run_on_terminal(args: list[str]) -> str:
 
 def test_progress_bar_on_a_terminal_only(tmp_path):
     capture = write_capture(tmp_path / "long.jsonl", Performance(seed=0), timestamps(20.0, 60.0))
-    script = [sys.executable, "-c", "import sys; from motionconv_arkit.cli import main; "
-              "sys.exit(main())"]
+    script = [
+        sys.executable,
+        "-c",
+        "import sys; from motionconv_arkit.cli import main; sys.exit(main())",
+    ]
     shown = run_on_terminal(script + [str(capture), str(tmp_path / "a.bvh")])
     assert "reading long.jsonl" in shown and "%|" in shown
     quiet = run_on_terminal(script + [str(capture), str(tmp_path / "b.bvh"), "-q"])
     assert "%|" not in quiet
-    piped = subprocess.run(script + [str(capture), str(tmp_path / "c.bvh")],
-                           capture_output=True, text=True,
-                           env=dict(os.environ, MOTIONCONV_PROGRESS_DELAY="0"))
+    piped = subprocess.run(
+        script + [str(capture), str(tmp_path / "c.bvh")],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, MOTIONCONV_PROGRESS_DELAY="0"),
+    )
     assert piped.returncode == 0 and "%|" not in piped.stderr
 
 
@@ -162,7 +213,8 @@ def library(tmp_path) -> Path:
     for rel in ("bvh-toolbox/walk01.bvh", "biovision-example-bvhio/example.bvh"):
         (folder / Path(rel).name).write_bytes((CORPUS / rel).read_bytes())
     (folder / "walks" / "pfnn.bvh").write_bytes(
-        (CORPUS / "pfnn-fairmotion" / "pfnn_hierarchy.bvh").read_bytes())
+        (CORPUS / "pfnn-fairmotion" / "pfnn_hierarchy.bvh").read_bytes()
+    )
     (folder / "broken.bvh").write_text("HIERARCHY\nROOT a\n{\nOFFSET 0 0\n}\n")
     return folder
 
@@ -170,8 +222,9 @@ def library(tmp_path) -> Path:
 def test_batch_converts_the_rest_and_names_the_failures(tmp_path, library, capsys):
     out = tmp_path / "out"
     out.mkdir()
-    code = main(["convert", str(library), "--to", "bvh", "--out-dir", str(out), "-j", "2",
-                 "-w", "units=m"])
+    code = main(
+        ["convert", str(library), "--to", "bvh", "--out-dir", str(out), "-j", "2", "-w", "units=m"]
+    )
     err = capsys.readouterr().err
     assert code == 1
     assert "converted 3 of 4 file(s); 1 failed" in err and str(library / "broken.bvh") in err
@@ -179,8 +232,11 @@ def test_batch_converts_the_rest_and_names_the_failures(tmp_path, library, capsy
     for rel in ("walk01.bvh", "example.bvh", "walks/pfnn.bvh"):
         back = motionconv.read(out / rel, units="m")
         source = motionconv.read(library / rel)
-        np.testing.assert_allclose(motionconv.ops.forward_kinematics(back)[0],
-                                   motionconv.ops.forward_kinematics(source)[0], atol=1e-6)
+        np.testing.assert_allclose(
+            motionconv.ops.forward_kinematics(back)[0],
+            motionconv.ops.forward_kinematics(source)[0],
+            atol=1e-6,
+        )
     assert not (out / "broken.bvh").exists()
 
 
@@ -188,14 +244,30 @@ def test_batch_with_globs_and_a_format_extension(tmp_path, library, capsys):
     pytest.importorskip("pygltflib")
     out = tmp_path / "glb"
     out.mkdir()
-    assert main(["convert", str(library / "*.bvh"), "--to", "gltf", "--out-dir", str(out),
-                 "-j", "1", "-q"]) == 1
+    assert (
+        main(
+            [
+                "convert",
+                str(library / "*.bvh"),
+                "--to",
+                "gltf",
+                "--out-dir",
+                str(out),
+                "-j",
+                "1",
+                "-q",
+            ]
+        )
+        == 1
+    )
     assert sorted(p.name for p in out.iterdir()) == ["example.glb", "walk01.glb"]
 
 
 def test_batch_needs_an_output_folder_and_format(tmp_path, library, capsys):
-    for paths in ([library / "walk01.bvh"],
-                  [library / "walk01.bvh", library / "example.bvh", tmp_path / "x.bvh"]):
+    for paths in (
+        [library / "walk01.bvh"],
+        [library / "walk01.bvh", library / "example.bvh", tmp_path / "x.bvh"],
+    ):
         with pytest.raises(SystemExit) as info:
             main(["convert", *map(str, paths)])
         assert info.value.code == 2
@@ -209,10 +281,22 @@ def test_dask_cluster_gives_the_same_outputs(tmp_path, library):
     local.mkdir()
     remote.mkdir()
     assert main(["convert", str(library), "--to", "bvh", "--out-dir", str(local), "-q"]) == 1
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
-        code = main(["convert", str(library), "--to", "bvh", "--out-dir", str(remote),
-                     "--dask-scheduler", cluster.scheduler_address, "-q"])
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
+        code = main(
+            [
+                "convert",
+                str(library),
+                "--to",
+                "bvh",
+                "--out-dir",
+                str(remote),
+                "--dask-scheduler",
+                cluster.scheduler_address,
+                "-q",
+            ]
+        )
     assert code == 1  # the broken file fails the same way
     names = sorted(str(p.relative_to(local)) for p in local.rglob("*.bvh"))
     assert names == sorted(str(p.relative_to(remote)) for p in remote.rglob("*.bvh"))
@@ -223,14 +307,24 @@ def test_dask_cluster_gives_the_same_outputs(tmp_path, library):
 
 def test_unreachable_dask_scheduler_is_a_clear_error(tmp_path, library, capsys):
     pytest.importorskip("distributed")
-    code = main(["convert", str(library / "walk01.bvh"), "--to", "bvh", "--out-dir",
-                 str(tmp_path), "--dask-scheduler", "tcp://127.0.0.1:9", "-q"])
+    code = main(
+        [
+            "convert",
+            str(library / "walk01.bvh"),
+            "--to",
+            "bvh",
+            "--out-dir",
+            str(tmp_path),
+            "--dask-scheduler",
+            "tcp://127.0.0.1:9",
+            "-q",
+        ]
+    )
     assert code == 1 and "cannot reach the Dask scheduler" in capsys.readouterr().err
 
 
 def test_info_for_many_files(library, capsys):
-    files = [str(library / "walk01.bvh"), str(library / "example.bvh"),
-             str(library / "broken.bvh")]
+    files = [str(library / "walk01.bvh"), str(library / "example.bvh"), str(library / "broken.bvh")]
     assert main(["info", *files]) == 1
     captured = capsys.readouterr()
     lines = captured.out.strip().splitlines()

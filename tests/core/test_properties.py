@@ -21,9 +21,30 @@ from ..conftest import CORPUS
 from ..helpers import assert_same_positions
 
 BVH_SEED = (CORPUS / "biovision-example-bvhio" / "example.bvh").read_bytes()
-NASTY_TOKENS = [b"nan", b"-", b"{", b"}", b"1e999", b"JOINT", b"999999999999", b"", b"\x00",
-                b"End", b"CHANNELS", b"-0", b"1.#QNAN", b"null", b"[", b"]", b",", b'"',
-                b"MOTION", b"Frames:", b"\xff\xfe", b"9" * 400]
+NASTY_TOKENS = [
+    b"nan",
+    b"-",
+    b"{",
+    b"}",
+    b"1e999",
+    b"JOINT",
+    b"999999999999",
+    b"",
+    b"\x00",
+    b"End",
+    b"CHANNELS",
+    b"-0",
+    b"1.#QNAN",
+    b"null",
+    b"[",
+    b"]",
+    b",",
+    b'"',
+    b"MOTION",
+    b"Frames:",
+    b"\xff\xfe",
+    b"9" * 400,
+]
 
 
 def _capture_seed() -> bytes:
@@ -51,22 +72,29 @@ def _take_seeds() -> dict[str, bytes]:
 
 TAKE_SEEDS = _take_seeds()
 
-byte_edit = st.tuples(st.sampled_from(["delete", "duplicate", "replace", "truncate"]),
-                      st.floats(0, 1), st.integers(1, 64), st.integers(0, 255))
-token_edit = st.tuples(st.sampled_from(["delete", "duplicate", "replace"]), st.floats(0, 1),
-                       st.sampled_from(NASTY_TOKENS))
+byte_edit = st.tuples(
+    st.sampled_from(["delete", "duplicate", "replace", "truncate"]),
+    st.floats(0, 1),
+    st.integers(1, 64),
+    st.integers(0, 255),
+)
+token_edit = st.tuples(
+    st.sampled_from(["delete", "duplicate", "replace"]),
+    st.floats(0, 1),
+    st.sampled_from(NASTY_TOKENS),
+)
 
 
 def mutate(data: bytes, byte_edits, token_edits) -> bytes:
     for kind, where, length, value in byte_edits:
         at = int(where * len(data))
         if kind == "delete":
-            data = data[:at] + data[at + length:]
+            data = data[:at] + data[at + length :]
         elif kind == "duplicate":
-            data = data[:at] + data[at:at + length] + data[at:]
+            data = data[:at] + data[at : at + length] + data[at:]
         elif kind == "replace" and data:
             at = min(at, len(data) - 1)
-            data = data[:at] + bytes([value]) + data[at + 1:]
+            data = data[:at] + bytes([value]) + data[at + 1 :]
         else:
             data = data[:at]
     tokens = data.split(b" ")
@@ -99,8 +127,7 @@ def read_mutated(data: bytes, name: str, fmt: str) -> None:
         assert time.perf_counter() - start < 5
 
 
-SETTINGS = settings(max_examples=150, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 @SETTINGS
@@ -136,7 +163,8 @@ def test_mutated_tmocap_takes_raise_only_motionconv_errors(byte_edits):
 
 
 names = st.text(alphabet="abcXYZ019:._-左 ", min_size=1, max_size=10).filter(
-    lambda s: s.strip() == s)
+    lambda s: s.strip() == s
+)
 
 
 @st.composite
@@ -150,22 +178,32 @@ def motions(draw) -> Motion:
     frames = draw(st.integers(1, 12))
     fps = draw(st.sampled_from([24.0, 25.0, 30.0, 30000 / 1001, 60.0, 120.0, 47.5]))
     rest_t = rng.uniform(-0.5, 0.5, size=(count, 3))
-    rest_r = rng.normal(size=(count, 4)) if draw(st.booleans()) else np.tile([0, 0, 0, 1.0],
-                                                                               (count, 1))
+    rest_r = (
+        rng.normal(size=(count, 4)) if draw(st.booleans()) else np.tile([0, 0, 0, 1.0], (count, 1))
+    )
     rest_r /= np.linalg.norm(rest_r, axis=1, keepdims=True)
     q = rng.normal(size=(frames, count, 4))
     q /= np.linalg.norm(q, axis=2, keepdims=True)
     t = np.broadcast_to(rest_t, (frames, count, 3)).copy()
     t[:, 0] += rng.uniform(-2, 2, size=(frames, 3))
-    skeleton = Skeleton(names=tuple(joint_names), parents=np.array(parents),
-                        rest_translations=rest_t, rest_rotations=rest_r)
+    skeleton = Skeleton(
+        names=tuple(joint_names),
+        parents=np.array(parents),
+        rest_translations=rest_t,
+        rest_rotations=rest_r,
+    )
     return Motion(skeleton=skeleton, fps=fps, rotations=q, translations=t)
 
 
-@pytest.mark.parametrize("ext, options", [(".bvh", {"precision": 10}), (".bvh", {}),
-                                          (".usda", {}), (".glb", {}), (".gltf", {})])
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                 HealthCheck.data_too_large])
+@pytest.mark.parametrize(
+    "ext, options",
+    [(".bvh", {"precision": 10}), (".bvh", {}), (".usda", {}), (".glb", {}), (".gltf", {})],
+)
+@settings(
+    max_examples=25,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 @given(motion=motions())
 def test_random_motions_survive_every_writer_and_reader(ext, options, motion):
     if ext != ".bvh":

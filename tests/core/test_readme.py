@@ -26,7 +26,11 @@ def test_readme_starts_with_exactly_two_commands():
 
 
 def test_ci_runs_the_readme_test_command():
-    out = subprocess.run(["bash", str(ROOT / ".ci" / "readme-test-command")],
-                         capture_output=True, text=True, check=True)
+    out = subprocess.run(
+        ["bash", str(ROOT / ".ci" / "readme-test-command")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert out.stdout.strip() == setup_commands()[1]
     assert "bash .ci/readme-test-command" in (ROOT / ".ci" / "run").read_text()

@@ -19,8 +19,7 @@ def random_quats(n: int) -> np.ndarray:
 
 def test_quat_to_matrix_matches_scipy():
     q = random_quats(500)
-    np.testing.assert_allclose(rot.quat_to_matrix(q), Rotation.from_quat(q).as_matrix(),
-                               atol=1e-12)
+    np.testing.assert_allclose(rot.quat_to_matrix(q), Rotation.from_quat(q).as_matrix(), atol=1e-12)
 
 
 def test_matrix_to_quat_inverts_at_every_angle_including_half_turns():
@@ -28,7 +27,7 @@ def test_matrix_to_quat_inverts_at_every_angle_including_half_turns():
     # Half turns (w = 0) and the identity are the hard cases for matrix -> quaternion.
     q[:3] = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0]]
     q[3] = [0, 0, 0, 1]
-    q[4] = [0.5 ** 0.5, 0.5 ** 0.5, 0, 0]
+    q[4] = [0.5**0.5, 0.5**0.5, 0, 0]
     back = rot.matrix_to_quat(rot.quat_to_matrix(q))
     assert np.all(np.abs(np.sum(back * q, axis=1)) > 1 - 1e-12)
 
@@ -76,8 +75,7 @@ def test_gimbal_lock_is_exact(order):
 def test_euler_continuity_through_full_turns_and_gimbal_lock(order):
     t = np.linspace(0, 1, 2001)
     # Spins through several full turns and swings the middle angle through +-90 degrees.
-    angles = np.stack([6 * np.pi * t, 0.8 * np.pi * np.sin(2 * np.pi * t), -4 * np.pi * t],
-                      axis=1)
+    angles = np.stack([6 * np.pi * t, 0.8 * np.pi * np.sin(2 * np.pi * t), -4 * np.pi * t], axis=1)
     m = rot.euler_to_matrix(angles, order)
     continuous = rot.make_euler_continuous(rot.matrix_to_euler(m, order))
     np.testing.assert_allclose(rot.euler_to_matrix(continuous, order), m, atol=1e-8)
@@ -88,8 +86,7 @@ def test_euler_continuity_through_full_turns_and_gimbal_lock(order):
 def test_euler_continuity_keeps_channels_close_to_source_curves():
     t = np.linspace(0, 1, 500)
     angles = np.stack([5 * np.pi * t, 0.3 * np.sin(9 * t), np.pi * t], axis=1)
-    got = rot.make_euler_continuous(rot.matrix_to_euler(rot.euler_to_matrix(angles, "ZXY"),
-                                                         "ZXY"))
+    got = rot.make_euler_continuous(rot.matrix_to_euler(rot.euler_to_matrix(angles, "ZXY"), "ZXY"))
     # The same curves, up to one constant multiple of a full turn per channel.
     offset = got[0] - angles[0]
     np.testing.assert_allclose(np.round(offset / (2 * np.pi)) * 2 * np.pi, offset, atol=1e-9)
@@ -116,8 +113,12 @@ def test_slerp_matches_scipy_slerp():
 
 
 def test_sin_cos_from_the_half_tangent_matches_sin_and_cos():
-    x = np.concatenate([RNG.uniform(-4 * np.pi, 4 * np.pi, 200_000),
-                        np.array([0.0, -0.0, np.pi, -np.pi, np.pi / 2, 2 * np.pi, 1e-300])])
+    x = np.concatenate(
+        [
+            RNG.uniform(-4 * np.pi, 4 * np.pi, 200_000),
+            np.array([0.0, -0.0, np.pi, -np.pi, np.pi / 2, 2 * np.pi, 1e-300]),
+        ]
+    )
     s, c = rot.sin_cos(x)
     # within a few ulp of libm's sin / cos (numpy's tan differs by CPU: SIMD or libm)
     assert np.abs(s - np.sin(x)).max() <= 1e-15
@@ -132,8 +133,9 @@ def test_euler_parts_write_into_strided_views(order):
     degrees = RNG.uniform(-400, 400, size=(50, 6, 3))
     out = np.full((50, 7, 4), np.nan)
     columns = [degrees[..., k] for k in range(3)]
-    rot.euler_to_quat_parts(columns, order, scale=np.pi / 360,
-                            out=[out[:, 1:, axis] for axis in range(4)])
+    rot.euler_to_quat_parts(
+        columns, order, scale=np.pi / 360, out=[out[:, 1:, axis] for axis in range(4)]
+    )
     assert np.isnan(out[:, 0]).all()
     expected = Rotation.from_euler(order, degrees.reshape(-1, 3), degrees=True).as_quat()
     got = out[:, 1:].reshape(-1, 4)
@@ -154,8 +156,10 @@ def test_matrix_to_quat_matches_scipy_in_every_branch_and_in_blocks():
     assert np.abs(np.abs(np.sum(got32 * q, axis=1)) - 1).max() < 1e-6
 
 
-@pytest.mark.parametrize("shape_a, shape_b", [((20_000, 1), (20_000, 3)), ((), (20_000,)),
-                                              ((1, 5), (9_000, 5)), ((9_000, 5), (5,))])
+@pytest.mark.parametrize(
+    "shape_a, shape_b",
+    [((20_000, 1), (20_000, 3)), ((), (20_000,)), ((1, 5), (9_000, 5)), ((9_000, 5), (5,))],
+)
 def test_blocked_quaternion_maths_matches_scipy_under_broadcasting(shape_a, shape_b):
     a = random_quats(int(np.prod(shape_a, dtype=int))).reshape(*shape_a, 4)
     b = random_quats(int(np.prod(shape_b, dtype=int))).reshape(*shape_b, 4)
@@ -169,9 +173,11 @@ def test_blocked_quaternion_maths_matches_scipy_under_broadcasting(shape_a, shap
     assert dots.min() > 1 - 1e-12
     moved = rot.quat_apply(a, v)
     assert moved.shape == (*full, 3)
-    np.testing.assert_allclose(moved.reshape(-1, 3),
-                               ra.apply(np.broadcast_to(v, (*full, 3)).reshape(-1, 3).copy()),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        moved.reshape(-1, 3),
+        ra.apply(np.broadcast_to(v, (*full, 3)).reshape(-1, 3).copy()),
+        atol=1e-12,
+    )
     np.testing.assert_allclose(rot.normalize(3.0 * b), b, atol=1e-15)
 
 

@@ -53,22 +53,34 @@ def test_joints_nothing_determines_keep_their_rest_rotation():
 def _leg() -> Skeleton:
     """Hips (root), thigh, shin, foot: bones along -Y, the knee's rest bend 10 degrees."""
     knee_rest = rot.axis_angle_to_quat(np.array([1.0, 0, 0]), np.radians(-10.0))
-    return Skeleton(names=("hips", "thigh", "shin", "foot"), parents=np.array([-1, 0, 1, 2]),
-                    rest_translations=np.array([[0, 1, 0], [0.1, 0, 0], [0, -0.45, 0],
-                                                [0, -0.42, 0]], dtype=float),
-                    rest_rotations=np.stack([rot.identity_quaternions(), rot.identity_quaternions(),
-                                             knee_rest, rot.identity_quaternions()]))
+    return Skeleton(
+        names=("hips", "thigh", "shin", "foot"),
+        parents=np.array([-1, 0, 1, 2]),
+        rest_translations=np.array(
+            [[0, 1, 0], [0.1, 0, 0], [0, -0.45, 0], [0, -0.42, 0]], dtype=float
+        ),
+        rest_rotations=np.stack(
+            [
+                rot.identity_quaternions(),
+                rot.identity_quaternions(),
+                knee_rest,
+                rot.identity_quaternions(),
+            ]
+        ),
+    )
 
 
 def _leg_motion(frames: int) -> tuple[np.ndarray, np.ndarray]:
     """True local rotations: the thigh swings forward and sideways, the knee bends, goes
     straight, over-straightens by 4 degrees, bends again and ends straight."""
     s = np.linspace(0.0, 1.0, frames)
-    knee = np.radians(-15.0 * (1 + np.cos(3 * np.pi * s))
-                      + 4.0 * np.exp(-((s - 1 / 3) / 0.03) ** 2))
+    knee = np.radians(
+        -15.0 * (1 + np.cos(3 * np.pi * s)) + 4.0 * np.exp(-(((s - 1 / 3) / 0.03) ** 2))
+    )
     thigh = rot.quat_multiply(
         rot.axis_angle_to_quat(np.array([1.0, 0, 0]), np.radians(40 * np.sin(2 * np.pi * s))),
-        rot.axis_angle_to_quat(np.array([0, 0, 1.0]), np.radians(15 * np.sin(np.pi * s))))
+        rot.axis_angle_to_quat(np.array([0, 0, 1.0]), np.radians(15 * np.sin(np.pi * s))),
+    )
     local = np.tile(rot.identity_quaternions(), (frames, 4, 1))
     local[:, 1] = thigh
     local[:, 2] = rot.axis_angle_to_quat(np.array([1.0, 0, 0]), knee)

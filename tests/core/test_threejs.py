@@ -14,8 +14,11 @@ from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 from ..clients import threejs_positions
 from ..conftest import corpus_file, corpus_files
 
-OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
-           "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
+OPTIONS = {
+    "nan_inf_values.bvh": {"nan": "interpolate"},
+    "msvc_nan_tokens.bvh": {"nan": "interpolate"},
+    "zero_frame_time.bvh": {"fps": 30},
+}
 
 
 def corpus_ids(files):
@@ -31,8 +34,7 @@ def extent(motion: motionconv.Motion) -> float:
     return max(height, 1e-6)
 
 
-def assert_three_plays(motion: motionconv.Motion, path, unit: float = 1.0,
-                       skip_names=()) -> None:
+def assert_three_plays(motion: motionconv.Motion, path, unit: float = 1.0, skip_names=()) -> None:
     """three.js positions of ``path`` (in file units: ``unit`` metres each) are ours."""
     names, got, _ = threejs_positions(path, fps=motion.fps)
     order = ops.depth_first_order(motion.skeleton)

@@ -17,8 +17,9 @@ from ...conftest import ROOT
 
 @pytest.fixture(scope="module")
 def lines(tmp_path_factory):
-    path = write_capture(tmp_path_factory.mktemp("cap") / "ok.jsonl", Performance(seed=0),
-                         timestamps(0.2, 60.0))
+    path = write_capture(
+        tmp_path_factory.mktemp("cap") / "ok.jsonl", Performance(seed=0), timestamps(0.2, 60.0)
+    )
     return path.read_text().splitlines()
 
 
@@ -39,20 +40,41 @@ def edited(tmp_path, lines, edit_header=None, edit_frame=None, frame=2):
 
 CASES = [
     ("version 2", dict(edit_header=lambda h: h.update(version=2)), r"line 1.*version 2 is newer"),
-    ("wrong format", dict(edit_header=lambda h: h.update(format="arkit-face")),
-     "format must be 'arkit-body-capture'"),
-    ("missing timestamp", dict(edit_frame=lambda f: f.pop("timestamp")),
-     r"line 3.*without 'timestamp'"),
-    ("string timestamp", dict(edit_frame=lambda f: f.update(timestamp="1000.5")),
-     r"line 3.*timestamp must be a number"),
-    ("15-number matrix", dict(edit_frame=lambda f: f["anchor_transform"].pop()),
-     r"line 3.*anchor_transform must be 16 numbers"),
-    ("90 joints", dict(edit_frame=lambda f: f["joint_model_transforms"].pop()),
-     r"line 3.*91 matrices of 16 numbers"),
-    ("no transforms", dict(edit_frame=lambda f: f.pop("joint_model_transforms")),
-     r"line 3.*needs 'joint_model_transforms' or 'joint_local_transforms'"),
-    ("backwards", dict(edit_frame=lambda f: f.update(timestamp=999.0)),
-     r"line 3.*timestamp 999.0 does not increase"),
+    (
+        "wrong format",
+        dict(edit_header=lambda h: h.update(format="arkit-face")),
+        "format must be 'arkit-body-capture'",
+    ),
+    (
+        "missing timestamp",
+        dict(edit_frame=lambda f: f.pop("timestamp")),
+        r"line 3.*without 'timestamp'",
+    ),
+    (
+        "string timestamp",
+        dict(edit_frame=lambda f: f.update(timestamp="1000.5")),
+        r"line 3.*timestamp must be a number",
+    ),
+    (
+        "15-number matrix",
+        dict(edit_frame=lambda f: f["anchor_transform"].pop()),
+        r"line 3.*anchor_transform must be 16 numbers",
+    ),
+    (
+        "90 joints",
+        dict(edit_frame=lambda f: f["joint_model_transforms"].pop()),
+        r"line 3.*91 matrices of 16 numbers",
+    ),
+    (
+        "no transforms",
+        dict(edit_frame=lambda f: f.pop("joint_model_transforms")),
+        r"line 3.*needs 'joint_model_transforms' or 'joint_local_transforms'",
+    ),
+    (
+        "backwards",
+        dict(edit_frame=lambda f: f.update(timestamp=999.0)),
+        r"line 3.*timestamp 999.0 does not increase",
+    ),
 ]
 
 
@@ -94,8 +116,9 @@ def test_gz_that_is_not_gzip_and_empty_files(tmp_path, lines):
 
 
 def test_all_frames_untracked_is_an_error(tmp_path):
-    path = write_capture(tmp_path / "lost.jsonl", Performance(), timestamps(0.2, 60.0),
-                         untracked=(0.0, 10.0))
+    path = write_capture(
+        tmp_path / "lost.jsonl", Performance(), timestamps(0.2, 60.0), untracked=(0.0, 10.0)
+    )
     with pytest.raises(ReadError, match="no frame is tracked"):
         motionconv.read(path)
 
@@ -148,13 +171,18 @@ def test_frame_count_estimate_from_the_first_line_never_loses_frames(tmp_path, f
 
 def test_numbers_beyond_float32_make_a_reported_gap(tmp_path, lines, recwarn):
     # Device matrices are float32: a number beyond its range (or nan) cannot be a pose.
-    path = edited(tmp_path, lines,
-                  edit_frame=lambda f: f["joint_model_transforms"][5].__setitem__(0, 1e39),
-                  frame=3)
+    path = edited(
+        tmp_path,
+        lines,
+        edit_frame=lambda f: f["joint_model_transforms"][5].__setitem__(0, 1e39),
+        frame=3,
+    )
     motion = motionconv.read(path, origin="world")
     messages = [str(w.message) for w in recwarn]
     assert not any("overflow" in m for m in messages)  # no raw numpy warning
-    assert any("line 4: 1 frame(s) hold numbers that are not finite or beyond float32" in m
-               for m in messages)
+    assert any(
+        "line 4: 1 frame(s) hold numbers that are not finite or beyond float32" in m
+        for m in messages
+    )
     assert not any("not tracked" in m for m in messages)
     assert motion.frame_count == len(lines) - 1  # the gap is interpolated, frames kept

@@ -33,8 +33,7 @@ def grid_times(start, motion):
 
 @pytest.mark.parametrize("kind", ["model", "local"])
 @pytest.mark.parametrize("name", ["cap.jsonl", "cap.json", "cap.jsonl.gz", "cap.json.gz"])
-def test_every_joint_matches_the_truth_within_a_tenth_of_a_millimetre(tmp_path, perf, kind,
-                                                                      name):
+def test_every_joint_matches_the_truth_within_a_tenth_of_a_millimetre(tmp_path, perf, kind, name):
     times = timestamps(2.0, 60.0)
     capture = write_capture(tmp_path / name, perf, times, kind=kind)
     motion = to_bvh_and_back(tmp_path, capture)
@@ -66,10 +65,13 @@ def test_jitter_drops_and_tracking_loss_are_no_worse_than_plain_slerp(tmp_path, 
     q, t = perf.local(kept)
     aq, ap = perf.anchor(kept)
     q[:, 0], t[:, 0] = aq, ap
-    base_q = np.stack([Slerp(kept, Rotation.from_quat(q[:, j]))(grid).as_quat()
-                       for j in range(q.shape[1])], axis=1)
-    base_t = np.stack([[np.interp(grid, kept, t[:, j, a]) for a in range(3)]
-                       for j in range(t.shape[1])], axis=0).transpose(2, 0, 1)
+    base_q = np.stack(
+        [Slerp(kept, Rotation.from_quat(q[:, j]))(grid).as_quat() for j in range(q.shape[1])],
+        axis=1,
+    )
+    base_t = np.stack(
+        [[np.interp(grid, kept, t[:, j, a]) for a in range(3)] for j in range(t.shape[1])], axis=0
+    ).transpose(2, 0, 1)
     base = ops.compose_world(perf.parents, base_q, base_t)[1]
     baseline = np.abs(base - truth).max(axis=(1, 2))
     assert np.all(ours <= baseline + 2e-5)
@@ -190,32 +192,40 @@ def test_origin_floor_first_frame_and_world(tmp_path, perf):
     assert np.abs(world_positions(world) - perf.world_positions(times)).max() < TENTH_MM
     # The three differ by one rigid motion: distances between joints are the same.
     d = np.linalg.norm(p[:, 5] - p[:, 50], axis=-1)
-    np.testing.assert_allclose(d, np.linalg.norm(world_positions(world)[:, 5] -
-                                                 world_positions(world)[:, 50], axis=-1),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        d,
+        np.linalg.norm(world_positions(world)[:, 5] - world_positions(world)[:, 50], axis=-1),
+        atol=1e-9,
+    )
 
 
 def test_rotation_order_and_units_options(tmp_path, perf):
     capture = write_capture(tmp_path / "u.jsonl", perf, timestamps(1.0, 60.0))
     out = tmp_path / "zxy_cm.bvh"
-    motionconv.convert(capture, out, read_options={"origin": "world", "joints": "all"},
-                       write_options={"rotation_order": "ZXY", "units": "cm"})
+    motionconv.convert(
+        capture,
+        out,
+        read_options={"origin": "world", "joints": "all"},
+        write_options={"rotation_order": "ZXY", "units": "cm"},
+    )
     text = out.read_text()
     assert text.count("Zrotation Xrotation Yrotation") == 91
     leg = text.split("JOINT left_leg_joint")[1].split("OFFSET")[1].split("\n")[0]
     expected = np.array(builtin_offsets()["left_leg_joint"]) * 100  # centimetres
     np.testing.assert_allclose([float(v) for v in leg.split()], expected, atol=1e-3)
     back = motionconv.read(out, units="cm")
-    assert np.abs(world_positions(back) - perf.world_positions(timestamps(1.0, 60.0))).max() \
-        < TENTH_MM
+    assert (
+        np.abs(world_positions(back) - perf.world_positions(timestamps(1.0, 60.0))).max() < TENTH_MM
+    )
 
 
 def builtin_offsets():
     import json
     from importlib import resources
 
-    data = json.loads(resources.files("motionconv_arkit").joinpath("data/skeleton.json")
-                      .read_text())
+    data = json.loads(
+        resources.files("motionconv_arkit").joinpath("data/skeleton.json").read_text()
+    )
     return dict(zip(data["names"], data["bvh_offsets_m"]))
 
 
@@ -273,8 +283,9 @@ def test_bone_lengths_are_validated_and_the_capture_wins(tmp_path):
 
 def test_null_frames_and_per_joint_flags(tmp_path, perf):
     times = timestamps(1.0, 60.0)
-    capture = write_capture(tmp_path / "null.jsonl", perf, times, null_frames=(10, 11),
-                            joint_flags=True)
+    capture = write_capture(
+        tmp_path / "null.jsonl", perf, times, null_frames=(10, 11), joint_flags=True
+    )
     with pytest.warns(MotionConvWarning, match="not tracked or not filled"):
         motion = motionconv.read(capture, joints="all", origin="world")
     assert motion.frame_count == len(times)
@@ -305,12 +316,34 @@ def test_library_convert_and_arkit2bvh_give_the_same_file(tmp_path, perf):
     from motionconv_arkit.cli import main as arkit2bvh
 
     capture = write_capture(tmp_path / "same.jsonl", perf, timestamps(1.0, 60.0, jitter=0.002))
-    assert arkit2bvh([str(capture), str(tmp_path / "a.bvh"), "--fps", "30", "--origin",
-                      "first-frame", "-q"]) == 0
-    assert main(["convert", str(capture), str(tmp_path / "b.bvh"), "-r", "joints=tracked",
-                 "-r", "fps=30", "-r", "origin=first-frame", "-q"]) == 0
-    motionconv.convert(capture, tmp_path / "c.bvh", read_options={
-        "joints": "tracked", "fps": 30, "origin": "first-frame"})
+    assert (
+        arkit2bvh(
+            [str(capture), str(tmp_path / "a.bvh"), "--fps", "30", "--origin", "first-frame", "-q"]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "convert",
+                str(capture),
+                str(tmp_path / "b.bvh"),
+                "-r",
+                "joints=tracked",
+                "-r",
+                "fps=30",
+                "-r",
+                "origin=first-frame",
+                "-q",
+            ]
+        )
+        == 0
+    )
+    motionconv.convert(
+        capture,
+        tmp_path / "c.bvh",
+        read_options={"joints": "tracked", "fps": 30, "origin": "first-frame"},
+    )
     a = (tmp_path / "a.bvh").read_text()
     assert a == (tmp_path / "b.bvh").read_text() == (tmp_path / "c.bvh").read_text()
     assert a.count("JOINT") == 27  # 28 tracked joints: root + 27
@@ -328,8 +361,7 @@ def test_a_json_capture_is_recognised_by_content(tmp_path, perf):
 def test_smoothing_has_one_set_of_defaults(tmp_path, perf):
     from motionconv_arkit.smoothing import smooth_motion
 
-    capture = write_capture(tmp_path / "c.jsonl", perf, timestamps(1.0, 60.0),
-                            rotation_noise=0.02)
+    capture = write_capture(tmp_path / "c.jsonl", perf, timestamps(1.0, 60.0), rotation_noise=0.02)
     by_option = motionconv.read(capture, smooth=True)
     by_function = smooth_motion(motionconv.read(capture))
     assert np.abs(world_positions(by_option) - world_positions(by_function)).max() < 1e-12

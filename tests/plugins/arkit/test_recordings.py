@@ -20,10 +20,23 @@ from motionconv_arkit.synthetic_takes import update_times, write_motcap, write_t
 
 from ...helpers import world_positions
 
-RECORDED = ["left_leg_joint", "left_foot_joint", "right_leg_joint", "right_foot_joint",
-            "spine_7_joint", "left_shoulder_1_joint", "left_arm_joint", "left_forearm_joint",
-            "left_hand_joint", "neck_1_joint", "head_joint", "right_shoulder_1_joint",
-            "right_arm_joint", "right_forearm_joint", "right_hand_joint"]
+RECORDED = [
+    "left_leg_joint",
+    "left_foot_joint",
+    "right_leg_joint",
+    "right_foot_joint",
+    "spine_7_joint",
+    "left_shoulder_1_joint",
+    "left_arm_joint",
+    "left_forearm_joint",
+    "left_hand_joint",
+    "neck_1_joint",
+    "head_joint",
+    "right_shoulder_1_joint",
+    "right_arm_joint",
+    "right_forearm_joint",
+    "right_hand_joint",
+]
 
 
 @pytest.fixture(scope="module")
@@ -66,10 +79,12 @@ def test_recorded_joints_land_on_the_recorded_world_positions(tmp_path, perf, ve
     take = write_motcap(path, perf, 6.0, version=version)
     motion = convert(tmp_path, path, "--origin", "world")
     assert motion.fps == 24
-    samples = np.arange(motion.frame_count) if take.frames is None else \
-        first_of_each_frame(take.frames, motion.frame_count)
-    assert motion.frame_count == (len(take.times) if take.frames is None
-                                  else take.frames[-1] + 1)
+    samples = (
+        np.arange(motion.frame_count)
+        if take.frames is None
+        else first_of_each_frame(take.frames, motion.frame_count)
+    )
+    assert motion.frame_count == (len(take.times) if take.frames is None else take.frames[-1] + 1)
     ours = positions_of(motion, RECORDED)
     err = np.linalg.norm(ours - recorded_world(path)[samples], axis=-1)
     assert err.max() < 5e-5, f"{err.max() * 1000:.4f} mm from the recorded positions"
@@ -115,13 +130,13 @@ def test_reader_options_apply_to_takes(tmp_path):
     assert sixty.fps == 60
     assert sixty.frame_count == int((last + (shared - 1) / shared) / 24 * 60 + 1e-3) + 1
     grid = take.times[0] + np.arange(sixty.frame_count) / 60
-    err = np.linalg.norm(positions_of(sixty, RECORDED) - perf.world_positions(grid)[:, names],
-                         axis=-1)
+    err = np.linalg.norm(
+        positions_of(sixty, RECORDED) - perf.world_positions(grid)[:, names], axis=-1
+    )
     assert np.median(err) < 0.01  # between samples, within the 1/60 s the times are known to
     smooth = motionconv.read(path, origin="world", smooth=True, joints="tracked")
     plain = motionconv.read(path, origin="world", joints="tracked")
-    shake = [np.abs(np.diff(positions_of(m, RECORDED), 2, axis=0)).mean() for m in (smooth,
-                                                                                  plain)]
+    shake = [np.abs(np.diff(positions_of(m, RECORDED), 2, axis=0)).mean() for m in (smooth, plain)]
     assert shake[0] < shake[1]
     with pytest.warns(MotionConvWarning, match="longer than max_gap=0.01 s held"):
         motionconv.read(path, origin="world", max_gap=0.01)
@@ -144,8 +159,15 @@ def test_the_euler_branch_changes_of_a_turning_body_never_show(tmp_path, perf):
 def test_glitches_of_real_takes_are_gaps_and_reported(tmp_path):
     perf = Performance(seed=0, hips_still=True, amplitude=0.5)
     path = tmp_path / "motcap.json"
-    take = write_motcap(path, perf, 6.0, version="1.3", snaps=((40, 3, 30.0),),
-                        zero_joints=((70, 4), (71, 10)), broken_angles=(100, 101, 120))
+    take = write_motcap(
+        path,
+        perf,
+        6.0,
+        version="1.3",
+        snaps=((40, 3, 30.0),),
+        zero_joints=((70, 4), (71, 10)),
+        broken_angles=(100, 101, 120),
+    )
     with pytest.warns(MotionConvWarning) as caught:
         motion = motionconv.read(path, origin="world", joints="tracked")
     text = " ".join(str(w.message) for w in caught)
@@ -153,9 +175,9 @@ def test_glitches_of_real_takes_are_gaps_and_reported(tmp_path):
     assert "6 sample(s) whose body heading jumps" in text
     ours = positions_of(motion, RECORDED)
     truth = take.world[:, [builtin().names.index(n) for n in RECORDED]]
-    err = np.linalg.norm(ours - truth[:motion.frame_count], axis=-1).max(axis=1)
-    assert err[~take.gaps[:motion.frame_count]].max() < 5e-5
-    assert err[take.gaps[:motion.frame_count]].max() < 0.1  # interpolated across the gap
+    err = np.linalg.norm(ours - truth[: motion.frame_count], axis=-1).max(axis=1)
+    assert err[~take.gaps[: motion.frame_count]].max() < 5e-5
+    assert err[take.gaps[: motion.frame_count]].max() < 0.1  # interpolated across the gap
 
 
 def test_no_limb_spins_about_itself(tmp_path):
@@ -167,16 +189,19 @@ def test_no_limb_spins_about_itself(tmp_path):
     take = write_motcap(path, hinged, 20.0, version="1.3")
     motion = convert(tmp_path, path, "--origin", "world")
     world_rot = ops.forward_kinematics(motion)[1]
-    times = take.times[:motion.frame_count]
+    times = take.times[: motion.frame_count]
     anchor_q, _ = hinged.anchor(times)
     # The BVH's rest orientations are identity: its world rotations are ARKit's times the
     # inverse of the rest pose's world rotations.
     rest_world = ops.rest_world(builtin().skeleton())[0]
-    true_rot = rot.quat_multiply(rot.quat_multiply(anchor_q[:, None], hinged.model(times)[0]),
-                                 rot.quat_conjugate(rest_world))
+    true_rot = rot.quat_multiply(
+        rot.quat_multiply(anchor_q[:, None], hinged.model(times)[0]), rot.quat_conjugate(rest_world)
+    )
     names = builtin().names
-    for upper, lower in (("left_upLeg_joint", "left_leg_joint"),
-                         ("right_arm_joint", "right_forearm_joint")):
+    for upper, lower in (
+        ("left_upLeg_joint", "left_leg_joint"),
+        ("right_arm_joint", "right_forearm_joint"),
+    ):
         j = names.index(lower)
         bend = np.abs(hinged.local(times)[0][:, j, 2])  # sin(half the knee's angle)
         clear = bend > np.sin(np.radians(20.0) / 2)
@@ -193,21 +218,36 @@ def test_no_limb_spins_about_itself(tmp_path):
             assert step.max() < true_step.max() + 15.0, name
 
 
-@pytest.mark.parametrize("content, match", [
-    ("[[[1,2,3]]]", "sample 0: a sample must hold 17 triplets, got 1"),
-    (json.dumps([[[0.1, 0.2, 0.3]] * 17, [[0.1, 0.2, 0.3]] * 16 + [[1, 2]]]),
-     "sample 1, triplet 16 .anchor rotation.: expected 3 numbers, got 2"),
-    (json.dumps([[[0.1, 0.2, 0.3]] * 5 + [[0.1, "x", 0.3]] + [[0.1, 0.2, 0.3]] * 11]),
-     r"sample 0, triplet 5 \(left_shoulder_1_joint\): expected numbers, got str"),
-    (json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[1]]]}),
-     "'frame' must hold one index per sample"),
-    (json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[2]], [[1]]]}),
-     "frame, sample 2: frame index 1 is less than the one before"),
-    (json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[1]], [[10 ** 15]]]}),
-     "frame, sample 2: frame index jumps from 1 to 1000000000000000"),
-    (json.dumps({"moto": [[[1, 2, 3]] * 17] * 2, "frame": [[[0]], [[1.5]]]}),
-     "frame, sample 1: a frame index must be one whole number"),
-])
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        ("[[[1,2,3]]]", "sample 0: a sample must hold 17 triplets, got 1"),
+        (
+            json.dumps([[[0.1, 0.2, 0.3]] * 17, [[0.1, 0.2, 0.3]] * 16 + [[1, 2]]]),
+            "sample 1, triplet 16 .anchor rotation.: expected 3 numbers, got 2",
+        ),
+        (
+            json.dumps([[[0.1, 0.2, 0.3]] * 5 + [[0.1, "x", 0.3]] + [[0.1, 0.2, 0.3]] * 11]),
+            r"sample 0, triplet 5 \(left_shoulder_1_joint\): expected numbers, got str",
+        ),
+        (
+            json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[1]]]}),
+            "'frame' must hold one index per sample",
+        ),
+        (
+            json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[2]], [[1]]]}),
+            "frame, sample 2: frame index 1 is less than the one before",
+        ),
+        (
+            json.dumps({"moto": [[[1, 2, 3]] * 17] * 3, "frame": [[[0]], [[1]], [[10**15]]]}),
+            "frame, sample 2: frame index jumps from 1 to 1000000000000000",
+        ),
+        (
+            json.dumps({"moto": [[[1, 2, 3]] * 17] * 2, "frame": [[[0]], [[1.5]]]}),
+            "frame, sample 1: a frame index must be one whole number",
+        ),
+    ],
+)
 def test_bad_takes_get_one_line_naming_the_sample_and_triplet(tmp_path, content, match, capsys):
     path = tmp_path / "motcap.json"
     path.write_text(content)
@@ -227,7 +267,7 @@ def test_a_truncated_take_names_the_sample_and_triplet_it_ends_in(tmp_path, perf
     for _ in range(3):
         cut = text.index("[[", cut + 2)  # start of sample 3
     cut = text.index("],[", cut) + 3  # into triplet 1 of sample 3
-    path.write_text(text[:cut + 4])
+    path.write_text(text[: cut + 4])
     with pytest.raises(motionconv.ReadError, match="in sample 3, triplet 1"):
         motionconv.read(path)
 
@@ -248,17 +288,24 @@ def test_tmocap_takes_convert_exactly(tmp_path):
     assert np.abs(world_positions(motion)[:, order] - truth).max() < 5e-4
 
 
-@pytest.mark.parametrize("damage, match", [
-    (lambda d: b"TMCQ" + d[4:], "not a tyraX take: magic"),
-    (lambda d: d[:4] + (2).to_bytes(4, "little") + d[8:], "version 2 is not supported"),
-    (lambda d: d[:16] + (99999).to_bytes(4, "little") + d[20:],
-     "joint table|rest pose|frames|parent"),
-    (lambda d: d[:20] + (1000).to_bytes(4, "little") + d[24:], "says 1000 frames"),
-    (lambda d: d[:-100], "ends after"),
-    (lambda d: d[:20], "28-byte header"),
-    (lambda d: d[:-LAST_FRAME] + np.float32(1e9).tobytes() + d[-LAST_FRAME + 4:],
-     "timestamps span 1e\\+09 s"),
-])
+@pytest.mark.parametrize(
+    "damage, match",
+    [
+        (lambda d: b"TMCQ" + d[4:], "not a tyraX take: magic"),
+        (lambda d: d[:4] + (2).to_bytes(4, "little") + d[8:], "version 2 is not supported"),
+        (
+            lambda d: d[:16] + (99999).to_bytes(4, "little") + d[20:],
+            "joint table|rest pose|frames|parent",
+        ),
+        (lambda d: d[:20] + (1000).to_bytes(4, "little") + d[24:], "says 1000 frames"),
+        (lambda d: d[:-100], "ends after"),
+        (lambda d: d[:20], "28-byte header"),
+        (
+            lambda d: d[:-LAST_FRAME] + np.float32(1e9).tobytes() + d[-LAST_FRAME + 4 :],
+            "timestamps span 1e\\+09 s",
+        ),
+    ],
+)
 def test_bad_tmocap_takes_are_refused_in_one_line(tmp_path, damage, match):
     perf = Performance(seed=1)
     path = write_tmocap(tmp_path / "take.tmocap", perf, update_times(0.5, start=perf.start))

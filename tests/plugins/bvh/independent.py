@@ -24,8 +24,13 @@ def evaluate(path: Path) -> tuple[list[str], np.ndarray]:
         line = lines[i]
         word = line.split()[0]
         if word in ("ROOT", "JOINT"):
-            joints.append({"name": line.split(None, 1)[1], "parent": stack[-1] if stack else -1,
-                           "channels": []})
+            joints.append(
+                {
+                    "name": line.split(None, 1)[1],
+                    "parent": stack[-1] if stack else -1,
+                    "channels": [],
+                }
+            )
             pending_end = False
         elif word.lower() == "end":
             pending_end = True

@@ -19,8 +19,12 @@ OPTIONS = {
     "zero_frame_time.bvh": {"fps": 30},
 }
 # Real exporters' files with absolute position channels and ordinary layout.
-REAL = [p for p in corpus_files() if "synthetic-quirks" not in str(p)
-        and p.name not in ("walk1.bvh", "tilde-00_trailing_text.bvh")]
+REAL = [
+    p
+    for p in corpus_files()
+    if "synthetic-quirks" not in str(p)
+    and p.name not in ("walk1.bvh", "tilde-00_trailing_text.bvh")
+]
 
 
 def ids(paths):
@@ -92,9 +96,13 @@ def expected_layouts(motion):
         if len(rotations) < len(known):  # position channels: all three, or none if still
             j = sk.index(name)
             still = np.abs(motion.translations[:, j] - sk.rest_translations[j]).max(
-                initial=0.0) < 1e-9 * ops.skeleton_height(sk)
-            known = rotations if still and sk.parents[j] >= 0 else \
-                ["Xposition", "Yposition", "Zposition"] + rotations
+                initial=0.0
+            ) < 1e-9 * ops.skeleton_height(sk)
+            known = (
+                rotations
+                if still and sk.parents[j] >= 0
+                else ["Xposition", "Yposition", "Zposition"] + rotations
+            )
         out[name] = known
     return out
 

@@ -27,23 +27,32 @@ def assert_matches_percent(values: np.ndarray, precision: int) -> None:
             continue
         # only a value within rounding error of a half unit may differ, by one last digit;
         # and a value that rounds to zero carries no minus sign
-        assert want.lstrip("-") == got and float(want) == 0 or \
-            abs(float(got) - float(want)) <= unit * 1.0000001 and \
-            abs(abs(v) / unit % 1 - 0.5) < 1e-3, (v, got, want)
+        assert (
+            want.lstrip("-") == got
+            and float(want) == 0
+            or abs(float(got) - float(want)) <= unit * 1.0000001
+            and abs(abs(v) / unit % 1 - 0.5) < 1e-3
+        ), (v, got, want)
 
 
 @settings(max_examples=300, deadline=None)
-@given(arrays(np.float64, st.tuples(st.integers(1, 6), st.integers(1, 7)),
-              elements=st.floats(-1e13, 1e13, allow_nan=False)),
-       st.integers(0, 9))
+@given(
+    arrays(
+        np.float64,
+        st.tuples(st.integers(1, 6), st.integers(1, 7)),
+        elements=st.floats(-1e13, 1e13, allow_nan=False),
+    ),
+    st.integers(0, 9),
+)
 def test_digits_are_those_of_percent_formatting(values, precision):
     assert_matches_percent(values, precision)
 
 
 @pytest.mark.parametrize("precision", [0, 1, 6, 8, 9])
 def test_edges(precision):
-    values = np.array([[0.0, -0.0, -1e-12, 0.5, -2.5, 9.999999999, -0.04, 1.0, 10.0,
-                        99999.5, -123456.789012345]])
+    values = np.array(
+        [[0.0, -0.0, -1e-12, 0.5, -2.5, 9.999999999, -0.04, 1.0, 10.0, 99999.5, -123456.789012345]]
+    )
     assert_matches_percent(values, precision)
 
 

@@ -27,9 +27,18 @@ def write_variant(tmp_path, corpus, transform, name="variant.bvh"):
     return path
 
 
-@pytest.mark.parametrize("name", ["crlf_bom", "cr_only", "trailing_blank_lines",
-                                  "frame_header_spacing", "frame_header_case",
-                                  "end_site_lowercase", "root_rotation_before_position"])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "crlf_bom",
+        "cr_only",
+        "trailing_blank_lines",
+        "frame_header_spacing",
+        "frame_header_case",
+        "end_site_lowercase",
+        "root_rotation_before_position",
+    ],
+)
 def test_quirk_files_give_the_base_file_positions(corpus, base, name):
     motion = motionconv.read(corpus / QUIRKS / f"{name}.bvh")
     assert motion.skeleton.names == base.skeleton.names
@@ -44,26 +53,30 @@ def test_wrapped_frame_values_read_as_one_stream(corpus, base):
     np.testing.assert_allclose(world_positions(motion)[0], world_positions(base)[0], atol=1e-12)
 
 
-@pytest.mark.parametrize("name, declared", [("frames_fewer_than_declared", 5),
-                                            ("frames_more_than_declared", 1)])
+@pytest.mark.parametrize(
+    "name, declared", [("frames_fewer_than_declared", 5), ("frames_more_than_declared", 1)]
+)
 def test_declared_frame_count_disagreeing_trusts_the_data(corpus, name, declared):
-    with pytest.warns(MotionConvWarning, match=f"declares {declared} frames but the data "
-                                               "holds 2"):
+    with pytest.warns(MotionConvWarning, match=f"declares {declared} frames but the data holds 2"):
         motion = motionconv.read(corpus / QUIRKS / f"{name}.bvh")
     assert motion.frame_count == 2
 
 
 def test_huge_declared_frame_count_does_not_allocate(tmp_path, corpus):
-    path = write_variant(tmp_path, corpus,
-                         lambda t: t.replace("Frames:    2", "Frames: 999999999999"))
+    path = write_variant(
+        tmp_path, corpus, lambda t: t.replace("Frames:    2", "Frames: 999999999999")
+    )
     with pytest.warns(MotionConvWarning, match="999999999999"):
         assert motionconv.read(path).frame_count == 2
 
 
 @pytest.mark.parametrize("name", ["nan_inf_values", "msvc_nan_tokens"])
 def test_nan_is_an_error_naming_frame_and_channel(corpus, name):
-    with pytest.raises(ReadError, match=r"line \d+: non-finite value .* frame 0, channel "
-                                        r"Chest\.Xrotation"):
+    with pytest.raises(
+        ReadError,
+        match=r"line \d+: non-finite value .* frame 0, channel "
+        r"Chest\.Xrotation",
+    ):
         motionconv.read(corpus / QUIRKS / f"{name}.bvh")
 
 
@@ -73,8 +86,12 @@ def test_nan_interpolate_fills_from_neighbouring_frames(tmp_path, corpus, base):
         rows = [r.split() for r in data.strip().split("\n")]
         three = [rows[0], [str((float(a) + float(b)) / 2) for a, b in zip(*rows)], rows[1]]
         three[1][7] = "1.#QNAN"
-        return head.replace("Frames:    2", "Frames: 3") + "Frame Time: 0.033333\n" + \
-            "\n".join(" ".join(r) for r in three) + "\n"
+        return (
+            head.replace("Frames:    2", "Frames: 3")
+            + "Frame Time: 0.033333\n"
+            + "\n".join(" ".join(r) for r in three)
+            + "\n"
+        )
 
     path = write_variant(tmp_path, corpus, put_nan)
     with pytest.raises(ReadError, match="frame 1"):
@@ -131,8 +148,10 @@ def test_trailing_text_after_data_stops_with_a_warning(corpus):
     with pytest.warns(MotionConvWarning, match=r"line \d+: text after the motion data"):
         motion = motionconv.read(path)
     assert motion.frame_count == 2  # the two data lines before the text
-    orders = {"".join(c[0] for c in layout if c.endswith("rotation"))
-              for layout in motion.meta["bvh_channels"].values()}
+    orders = {
+        "".join(c[0] for c in layout if c.endswith("rotation"))
+        for layout in motion.meta["bvh_channels"].values()
+    }
     assert {"XZY", "YZX", "ZYX", "XYZ"} <= orders
 
 
@@ -159,9 +178,11 @@ def test_braces_sharing_lines_and_odd_spacing(tmp_path, corpus, base):
 def test_unknown_channels_are_skipped_without_misaligning(tmp_path, corpus, base):
     def add_scale(text):
         head, data = text.split("MOTION", 1)
-        head = head.replace("CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
-                            "CHANNELS 4 Zrotation Xscale Xrotation Yrotation\n\t\tJOINT Neck",
-                            1)
+        head = head.replace(
+            "CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
+            "CHANNELS 4 Zrotation Xscale Xrotation Yrotation\n\t\tJOINT Neck",
+            1,
+        )
         lines = data.split("\n")
         for i in range(len(lines)):
             vals = lines[i].split()
@@ -182,8 +203,12 @@ def test_exponent_and_negative_zero_numbers(tmp_path, corpus, base):
         head, data = text.split("Frame Time: 0.033333\n")
         rows = []
         for row in data.strip().split("\n"):
-            vals = [f"{float(v):e}".replace("e+0", "e+00").replace("e-0", "e-00")
-                    if float(v) else "-0.000000" for v in row.split()]
+            vals = [
+                f"{float(v):e}".replace("e+0", "e+00").replace("e-0", "e-00")
+                if float(v)
+                else "-0.000000"
+                for v in row.split()
+            ]
             rows.append(" ".join(vals))
         return head + "Frame Time: .0333333\n" + "\n".join(rows) + "\n"
 
@@ -199,9 +224,11 @@ def test_position_channels_absolute_or_additive(corpus):
     assert additive.meta["position_channels"] == "additive"
     root_offset = additive.skeleton.rest_translations[0]
     forced = motionconv.read(corpus / "makehuman" / "walk1.bvh", position_channels="absolute")
-    np.testing.assert_allclose(world_positions(additive)[:, 0] - world_positions(forced)[:, 0],
-                               np.broadcast_to(root_offset, (additive.frame_count, 3)),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        world_positions(additive)[:, 0] - world_positions(forced)[:, 0],
+        np.broadcast_to(root_offset, (additive.frame_count, 3)),
+        atol=1e-12,
+    )
     absolute = motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh")
     assert absolute.meta["position_channels"] == "absolute"
 
@@ -211,23 +238,28 @@ def test_position_channels_on_a_non_root_joint(corpus):
     neck = motion.skeleton.index("neck")
     assert motion.meta["bvh_channels"]["neck"][:3] == ["Xposition", "Yposition", "Zposition"]
     # Frame 0 repeats the OFFSET (absolute): the neck sits at its rest offset.
-    np.testing.assert_allclose(motion.translations[0, neck],
-                               motion.skeleton.rest_translations[neck], atol=1e-12)
+    np.testing.assert_allclose(
+        motion.translations[0, neck], motion.skeleton.rest_translations[neck], atol=1e-12
+    )
 
 
-@pytest.mark.parametrize("units, factor", [("m", 1.0), ("cm", 0.01), ("mm", 0.001),
-                                           ("in", 0.0254)])
+@pytest.mark.parametrize("units, factor", [("m", 1.0), ("cm", 0.01), ("mm", 0.001), ("in", 0.0254)])
 def test_units_option_scales_into_metres(corpus, units, factor):
     path = corpus / "bvh-toolbox" / "walk01.bvh"
     motion = motionconv.read(path, units=units)
     metres = motionconv.read(path, units="m")
-    np.testing.assert_allclose(world_positions(motion), factor * world_positions(metres),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        world_positions(motion), factor * world_positions(metres), atol=1e-12
+    )
 
 
 def test_units_auto_gives_a_person_sized_skeleton(corpus):
-    for rel, unit in [("bvh-toolbox/walk01.bvh", "cm"), ("assimp-testmodels/Boxing_Toes.bvh", "cm"),
-                      ("pfnn-fairmotion/pfnn_hierarchy.bvh", "m"), (BASE, "in")]:
+    for rel, unit in [
+        ("bvh-toolbox/walk01.bvh", "cm"),
+        ("assimp-testmodels/Boxing_Toes.bvh", "cm"),
+        ("pfnn-fairmotion/pfnn_hierarchy.bvh", "m"),
+        (BASE, "in"),
+    ]:
         motion = motionconv.read(corpus / rel)
         assert motion.meta["units"] == unit, rel
         assert 1.0 < ops.skeleton_height(motion.skeleton) < 2.5
@@ -253,19 +285,30 @@ def test_duplicate_joint_names_are_made_unique_and_restored_on_write(tmp_path, c
     assert out.read_text().count("JOINT LeftHand\n") == 2
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("OFFSET\t 0.00\t 5.21\t 0.00", "OFFSET 0.00 5.21"), "OFFSET expects 3"),
-    (lambda t: t.replace("CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
-                         "CHANNELS 3 Zrotation Xrotation\n\t\tJOINT Neck", 1),
-     "CHANNELS declares 3 channels but lists 2"),
-    (lambda t: t.split("MOTION")[0], "no MOTION section"),
-    (lambda t: t.replace("}\nMOTION", "MOTION", 1), "missing '}'"),
-    (lambda t: t.replace("Frame Time: 0.033333", "Frame Time: -1"), "Frame Time must be"),
-    (lambda t: t.replace(" 13.09", " 13.x9", 1), "expected a number, got '13.x9'"),
-    (lambda t: t.rstrip()[:-30], "the data ends inside frame 1"),
-    (lambda t: "", "empty file"),
-    (lambda t: "\x89PNG\r\n\x1a\n" + t, "not a BVH file"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (
+            lambda t: t.replace("OFFSET\t 0.00\t 5.21\t 0.00", "OFFSET 0.00 5.21"),
+            "OFFSET expects 3",
+        ),
+        (
+            lambda t: t.replace(
+                "CHANNELS 3 Zrotation Xrotation Yrotation\n\t\tJOINT Neck",
+                "CHANNELS 3 Zrotation Xrotation\n\t\tJOINT Neck",
+                1,
+            ),
+            "CHANNELS declares 3 channels but lists 2",
+        ),
+        (lambda t: t.split("MOTION")[0], "no MOTION section"),
+        (lambda t: t.replace("}\nMOTION", "MOTION", 1), "missing '}'"),
+        (lambda t: t.replace("Frame Time: 0.033333", "Frame Time: -1"), "Frame Time must be"),
+        (lambda t: t.replace(" 13.09", " 13.x9", 1), "expected a number, got '13.x9'"),
+        (lambda t: t.rstrip()[:-30], "the data ends inside frame 1"),
+        (lambda t: "", "empty file"),
+        (lambda t: "\x89PNG\r\n\x1a\n" + t, "not a BVH file"),
+    ],
+)
 def test_malformed_input_is_a_read_error_with_a_line(tmp_path, corpus, edit, message):
     path = write_variant(tmp_path, corpus, edit)
     with pytest.raises(ReadError, match=message) as info:

@@ -33,8 +33,11 @@ def head_above_hips(motion: motionconv.Motion) -> float:
     return float(pos[head, 1] - pos[0, 1])
 
 
-OPTIONS = {"nan_inf_values.bvh": {"nan": "interpolate"},
-           "msvc_nan_tokens.bvh": {"nan": "interpolate"}, "zero_frame_time.bvh": {"fps": 30}}
+OPTIONS = {
+    "nan_inf_values.bvh": {"nan": "interpolate"},
+    "msvc_nan_tokens.bvh": {"nan": "interpolate"},
+    "zero_frame_time.bvh": {"fps": 30},
+}
 
 
 @pytest.mark.parametrize("ext", [".glb", ".usdc"])
@@ -51,11 +54,14 @@ def test_human_skeletons_stand_up_a_persons_height_in_metre_formats(path, ext, t
     assert head_above_hips(back) > 0.3  # standing, +Y up
 
 
-@pytest.mark.parametrize("rel, unit, metres", [
-    ("cmu-cgspeed/01_01.bvh", "cmu", 0.0254 / 0.45),
-    ("deep-motion-editing/example.bvh", "cmu", 0.0254 / 0.45),
-    ("makehuman/walk1.bvh", "dm", 0.1),
-])
+@pytest.mark.parametrize(
+    "rel, unit, metres",
+    [
+        ("cmu-cgspeed/01_01.bvh", "cmu", 0.0254 / 0.45),
+        ("deep-motion-editing/example.bvh", "cmu", 0.0254 / 0.45),
+        ("makehuman/walk1.bvh", "dm", 0.1),
+    ],
+)
 def test_unusual_units_are_guessed_with_a_warning_and_can_be_overridden(rel, unit, metres):
     path = CORPUS / rel
     with pytest.warns(MotionConvWarning, match=f"units=auto: read as {unit}"):
@@ -64,8 +70,9 @@ def test_unusual_units_are_guessed_with_a_warning_and_can_be_overridden(rel, uni
     inches = motionconv.read(path, units="in", up="Y")
     same = motionconv.read(path, scale=0.0254, up="Y")
     assert np.allclose(ops.forward_kinematics(inches)[0], ops.forward_kinematics(same)[0])
-    ratio = ops.skeleton_height(motionconv.read(path, up="Y").skeleton) / \
-        ops.skeleton_height(inches.skeleton)
+    ratio = ops.skeleton_height(motionconv.read(path, up="Y").skeleton) / ops.skeleton_height(
+        inches.skeleton
+    )
     assert abs(ratio - metres / 0.0254) < 1e-9
 
 
@@ -84,12 +91,12 @@ def test_a_z_up_file_is_turned_upright_with_a_warning_and_written_back_z_up(tmp_
     assert head_above_hips(lying) < 0.05  # read as it is: lying down
     motionconv.write(motion, tmp_path / "kept.bvh")
     kept = motionconv.read(tmp_path / "kept.bvh", up="Y")  # the file itself is Z-up
-    assert np.abs(ops.forward_kinematics(kept)[0] - ops.forward_kinematics(lying)[0]).max() \
-        < 1e-6
+    assert np.abs(ops.forward_kinematics(kept)[0] - ops.forward_kinematics(lying)[0]).max() < 1e-6
     motionconv.write(motion, tmp_path / "y.bvh", up="Y")
     upright = motionconv.read(tmp_path / "y.bvh", up="Y")
-    assert np.abs(ops.forward_kinematics(upright)[0] - ops.forward_kinematics(motion)[0]).max() \
-        < 1e-6
+    assert (
+        np.abs(ops.forward_kinematics(upright)[0] - ops.forward_kinematics(motion)[0]).max() < 1e-6
+    )
 
 
 def test_additive_position_channels_are_a_warned_guess(tmp_path):
@@ -119,13 +126,15 @@ def test_info_reports_the_standing_height_in_metres_and_the_unit(capsys):
 def test_a_write_warns_once_about_what_the_format_cannot_hold(tmp_path):
     from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-    capture = write_capture(tmp_path / "c.jsonl", Performance(seed=0), timestamps(3.0, 60.0),
-                            untracked=(1.0, 2.0))
+    capture = write_capture(
+        tmp_path / "c.jsonl", Performance(seed=0), timestamps(3.0, 60.0), untracked=(1.0, 2.0)
+    )
     with pytest.warns(MotionConvWarning):
         motion = motionconv.read(capture, max_gap=0.1)
     assert not motion.valid.all()
-    scaled = motion.replace(scales=np.full((motion.frame_count, motion.skeleton.joint_count, 3),
-                                           1.5))
+    scaled = motion.replace(
+        scales=np.full((motion.frame_count, motion.skeleton.joint_count, 3), 1.5)
+    )
     with pytest.warns(MotionConvWarning) as caught:
         motionconv.write(scaled, tmp_path / "out.bvh")
     lost = [str(w.message) for w in caught if "cannot hold" in str(w.message)]

@@ -19,15 +19,22 @@ from ...helpers import assert_same_positions, roundtrip, world_positions
 def posed_motion(frames=50, rest_rotations=True, fps=30.0) -> Motion:
     """A 5-joint motion whose rest orientations are not identity (like ARKit's)."""
     t = np.linspace(0, 1, frames)
-    rest_r = Rotation.random(5, random_state=4).as_quat() if rest_rotations \
+    rest_r = (
+        Rotation.random(5, random_state=4).as_quat()
+        if rest_rotations
         else identity_quaternions((5,))
-    sk = Skeleton(names=("hips", "spine", "head", "arm", "hand"),
-                  parents=np.array([-1, 0, 1, 1, 3]),
-                  rest_translations=np.array([[0, 1, 0], [0, 0.3, 0], [0, 0.4, 0],
-                                              [0.2, 0.3, 0], [0.3, 0, 0]], dtype=float),
-                  rest_rotations=rest_r)
-    angles = np.stack([np.sin(2 * np.pi * t * (k + 1)) * (k + 1) for k in range(15)],
-                      axis=1).reshape(frames, 5, 3)
+    )
+    sk = Skeleton(
+        names=("hips", "spine", "head", "arm", "hand"),
+        parents=np.array([-1, 0, 1, 1, 3]),
+        rest_translations=np.array(
+            [[0, 1, 0], [0, 0.3, 0], [0, 0.4, 0], [0.2, 0.3, 0], [0.3, 0, 0]], dtype=float
+        ),
+        rest_rotations=rest_r,
+    )
+    angles = np.stack(
+        [np.sin(2 * np.pi * t * (k + 1)) * (k + 1) for k in range(15)], axis=1
+    ).reshape(frames, 5, 3)
     q = Rotation.from_euler("xyz", angles.reshape(-1, 3)).as_quat().reshape(frames, 5, 4)
     trans = np.broadcast_to(sk.rest_translations, (frames, 5, 3)).copy()
     trans[:, 0, 0] = np.linspace(0, 2, frames)
@@ -115,8 +122,9 @@ def test_precision_option(tmp_path):
     assert all(re.fullmatch(r"-?\d+\.\d{3}", v) for v in data.split())
 
 
-@pytest.mark.parametrize("fps", [24.0, 25.0, 30.0, 60.0, 120.0, 30000 / 1001, 24000 / 1001,
-                                 47.3, 59.94, 1000.0])
+@pytest.mark.parametrize(
+    "fps", [24.0, 25.0, 30.0, 60.0, 120.0, 30000 / 1001, 24000 / 1001, 47.3, 59.94, 1000.0]
+)
 def test_frame_rate_survives_exactly(tmp_path, fps):
     back = roundtrip(posed_motion(frames=3, fps=fps), tmp_path / "f.bvh")
     assert back.fps == fps
@@ -129,14 +137,21 @@ def test_euler_channels_never_jump_a_full_turn(tmp_path, monkeypatch, block):
         monkeypatch.setattr("motionconv_bvh.writer._MIN_FRAMES_PER_BLOCK", 1)
     frames = 400
     t = np.linspace(0, 1, frames)
-    sk = Skeleton(names=("root", "tip"), parents=np.array([-1, 0]),
-                  rest_translations=np.array([[0, 1, 0], [0, 0.5, 0]], dtype=float),
-                  rest_rotations=identity_quaternions((2,)))
+    sk = Skeleton(
+        names=("root", "tip"),
+        parents=np.array([-1, 0]),
+        rest_translations=np.array([[0, 1, 0], [0, 0.5, 0]], dtype=float),
+        rest_rotations=identity_quaternions((2,)),
+    )
     # Spins three turns about Y while tipping through gimbal lock (past 90 degrees about X).
     angles = np.stack([6 * np.pi * t, np.pi * 0.55 * np.sin(2 * np.pi * t), 0 * t], axis=1)
     q = Rotation.from_euler("YXZ", angles).as_quat()
-    motion = Motion(skeleton=sk, fps=60, rotations=np.stack([q, q], axis=1),
-                    translations=np.broadcast_to(sk.rest_translations, (frames, 2, 3)))
+    motion = Motion(
+        skeleton=sk,
+        fps=60,
+        rotations=np.stack([q, q], axis=1),
+        translations=np.broadcast_to(sk.rest_translations, (frames, 2, 3)),
+    )
     path = tmp_path / "spin.bvh"
     back = roundtrip(motion, path, rotation_order="YXZ", precision=9)
     data = np.loadtxt(path.read_text().split("Frame Time:")[1].split("\n", 1)[1].splitlines())

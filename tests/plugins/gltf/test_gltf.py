@@ -20,30 +20,46 @@ from ...helpers import assert_read_error, assert_same_positions, with_growing_sc
 
 pygltflib = pytest.importorskip("pygltflib")
 
+
 def validate(paths: list[Path]) -> list[dict]:
     """Khronos glTF-Validator reports, one per file (one Node.js run for all)."""
     node = require("gltf-validator")
-    out = subprocess.run([node, str(NODE_DIR / "validate.mjs"), *map(str, paths)],
-                         capture_output=True, text=True, check=True, timeout=300)
+    out = subprocess.run(
+        [node, str(NODE_DIR / "validate.mjs"), *map(str, paths)],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
     return json.loads(out.stdout)
 
 
 def problems(report: dict) -> list[str]:
     issues = report["issues"]
-    return [f"{m['code']} {m.get('pointer', '')}: {m['message']}" for m in issues["messages"]
-            if m["severity"] <= 1]  # 0 error, 1 warning
+    return [
+        f"{m['code']} {m.get('pointer', '')}: {m['message']}"
+        for m in issues["messages"]
+        if m["severity"] <= 1
+    ]  # 0 error, 1 warning
 
 
 @pytest.fixture(scope="module")
 def arkit_motion(tmp_path_factory):
-    path = write_capture(tmp_path_factory.mktemp("gltf") / "cap.jsonl", Performance(seed=0),
-                         timestamps(1.0, 60.0, jitter=0.002))
+    path = write_capture(
+        tmp_path_factory.mktemp("gltf") / "cap.jsonl",
+        Performance(seed=0),
+        timestamps(1.0, 60.0, jitter=0.002),
+    )
     return motionconv.read(path, origin="world", joints="all")
 
 
 def test_arkit_outputs_pass_the_validator_and_read_back(tmp_path, arkit_motion):
-    outs = [tmp_path / "a.glb", tmp_path / "a.gltf", tmp_path / "embedded.gltf",
-            tmp_path / "nomesh.glb"]
+    outs = [
+        tmp_path / "a.glb",
+        tmp_path / "a.gltf",
+        tmp_path / "embedded.gltf",
+        tmp_path / "nomesh.glb",
+    ]
     motionconv.write(arkit_motion, outs[0])
     motionconv.write(arkit_motion, outs[1])
     motionconv.write(arkit_motion, outs[2], embed=True)
@@ -70,8 +86,9 @@ def test_corpus_bvh_outputs_pass_the_validator_and_keep_positions(tmp_path):
         sources.append(motion)
     for out, motion, report in zip(outs, sources, validate(outs)):
         assert problems(report) == [], out.name
-        assert report["info"]["hasSkins"] and report["info"]["animationCount"] == \
-            (1 if motion.frame_count else 0)
+        assert report["info"]["hasSkins"] and report["info"]["animationCount"] == (
+            1 if motion.frame_count else 0
+        )
         back = motionconv.read(out)
         assert back.fps == motion.fps
         assert_same_positions(motion, back, rel=1e-6)
@@ -85,8 +102,12 @@ def load(path: Path):
         acc = gltf.accessors[i]
         view = gltf.bufferViews[acc.bufferView]
         width = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc.type]
-        data = np.frombuffer(blob, dtype=np.float32, count=acc.count * width,
-                             offset=view.byteOffset + (acc.byteOffset or 0))
+        data = np.frombuffer(
+            blob,
+            dtype=np.float32,
+            count=acc.count * width,
+            offset=view.byteOffset + (acc.byteOffset or 0),
+        )
         return data.reshape(acc.count, width)
 
     return gltf, accessor
@@ -173,17 +194,24 @@ def test_cubicspline_samplers_are_read_at_their_keys(tmp_path, arkit_motion):
         acc = gltf.accessors[sampler.output]
         view = gltf.bufferViews[acc.bufferView]
         width = 4 if acc.type == "VEC4" else 3
-        values = np.frombuffer(bytes(blob), np.float32, acc.count * width,
-                               view.byteOffset).reshape(-1, width)
+        values = np.frombuffer(bytes(blob), np.float32, acc.count * width, view.byteOffset).reshape(
+            -1, width
+        )
         spline = np.stack([np.zeros_like(values), values, np.zeros_like(values)], 1)
         raw = spline.astype(np.float32).tobytes()
         offset = len(blob)
         blob += raw
-        gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=offset,
-                                                     byteLength=len(raw)))
-        gltf.accessors.append(pygltflib.Accessor(bufferView=len(gltf.bufferViews) - 1,
-                                                 componentType=5126, count=acc.count * 3,
-                                                 type=acc.type))
+        gltf.bufferViews.append(
+            pygltflib.BufferView(buffer=0, byteOffset=offset, byteLength=len(raw))
+        )
+        gltf.accessors.append(
+            pygltflib.Accessor(
+                bufferView=len(gltf.bufferViews) - 1,
+                componentType=5126,
+                count=acc.count * 3,
+                type=acc.type,
+            )
+        )
         sampler.output = len(gltf.accessors) - 1
         sampler.interpolation = "CUBICSPLINE"
     gltf.buffers[0].byteLength = len(blob)
@@ -204,8 +232,11 @@ def test_glb_container_layout(tmp_path, arkit_motion):
 
 def test_bad_gltf_is_a_read_error(tmp_path):
     assert_read_error(tmp_path / "bad.glb", b"glTF\x02\x00\x00\x00garbage")
-    assert_read_error(tmp_path / "empty.gltf", '{"asset": {"version": "2.0"}}',
-                      match="no skin and no animated node")
+    assert_read_error(
+        tmp_path / "empty.gltf",
+        '{"asset": {"version": "2.0"}}',
+        match="no skin and no animated node",
+    )
 
 
 def test_motion2gltf_console_script(tmp_path, corpus):
@@ -214,8 +245,9 @@ def test_motion2gltf_console_script(tmp_path, corpus):
     out = tmp_path / "walk.gltf"
     assert main([str(corpus / "bvh-toolbox" / "walk01.bvh"), str(out), "-q", "--embed"]) == 0
     assert problems(validate([out])[0]) == []
-    assert_same_positions(motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh"),
-                          motionconv.read(out), rel=1e-6)
+    assert_same_positions(
+        motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh"), motionconv.read(out), rel=1e-6
+    )
 
 
 def test_animated_scales_and_moving_joints_get_their_own_tracks(tmp_path, arkit_motion):
@@ -234,16 +266,19 @@ def test_animated_scales_and_moving_joints_get_their_own_tracks(tmp_path, arkit_
     assert len([p for _, p in paths if p == "scale"]) == joints
 
 
-@pytest.mark.parametrize("uri, match", [
-    ("/etc/passwd", "absolute path or URL"),
-    ("/dev/zero", "absolute path or URL"),
-    ("../outside.bin", "leaves the glTF's folder"),
-    ("sub/../../outside.bin", "leaves the glTF's folder"),
-    ("file:///etc/passwd", "absolute path or URL"),
-    ("C:%5Cx.bin", "absolute path or URL"),
-    ("data:application/octet-stream;base64", "data: URI that does not decode"),
-    ("data:application/octet-stream;base64,@@@", "data: URI that does not decode"),
-])
+@pytest.mark.parametrize(
+    "uri, match",
+    [
+        ("/etc/passwd", "absolute path or URL"),
+        ("/dev/zero", "absolute path or URL"),
+        ("../outside.bin", "leaves the glTF's folder"),
+        ("sub/../../outside.bin", "leaves the glTF's folder"),
+        ("file:///etc/passwd", "absolute path or URL"),
+        ("C:%5Cx.bin", "absolute path or URL"),
+        ("data:application/octet-stream;base64", "data: URI that does not decode"),
+        ("data:application/octet-stream;base64,@@@", "data: URI that does not decode"),
+    ],
+)
 def test_buffer_uris_outside_the_folder_are_refused(tmp_path, arkit_motion, uri, match):
     folder = tmp_path / "take"
     folder.mkdir()

@@ -23,15 +23,21 @@ from ...helpers import (
 pxr = pytest.importorskip("pxr")
 from pxr import Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
 
-BVH_FILES = ["cmu-cgspeed/01_01.bvh", "mixamo/test_freebvh.bvh", "makehuman/walk1.bvh",
-             "secondlife-opencollar/tilde-00_trailing_text.bvh",
-             "synthetic-quirks/odd_joint_names.bvh", "synthetic-quirks/multiple_roots.bvh"]
+BVH_FILES = [
+    "cmu-cgspeed/01_01.bvh",
+    "mixamo/test_freebvh.bvh",
+    "makehuman/walk1.bvh",
+    "secondlife-opencollar/tilde-00_trailing_text.bvh",
+    "synthetic-quirks/odd_joint_names.bvh",
+    "synthetic-quirks/multiple_roots.bvh",
+]
 
 
 @pytest.fixture(scope="module")
 def arkit_motion(tmp_path_factory):
-    path = write_capture(tmp_path_factory.mktemp("usd") / "cap.jsonl", Performance(seed=0),
-                         timestamps(1.0, 60.0))
+    path = write_capture(
+        tmp_path_factory.mktemp("usd") / "cap.jsonl", Performance(seed=0), timestamps(1.0, 60.0)
+    )
     return motionconv.read(path, origin="world", joints="all")
 
 
@@ -181,9 +187,10 @@ def test_usdz_is_an_arkit_package_with_a_mesh_that_follows_the_skeleton(tmp_path
     with open(out, "rb") as fh:
         data = fh.read()
     for info in infos:  # Apple's rule: every file's data 64-byte aligned
-        name_len = int.from_bytes(data[info.header_offset + 26:info.header_offset + 28], "little")
-        extra_len = int.from_bytes(data[info.header_offset + 28:info.header_offset + 30],
-                                   "little")
+        name_len = int.from_bytes(data[info.header_offset + 26 : info.header_offset + 28], "little")
+        extra_len = int.from_bytes(
+            data[info.header_offset + 28 : info.header_offset + 30], "little"
+        )
         assert (info.header_offset + 30 + name_len + extra_len) % 64 == 0
     assert validation_errors(out) == []
     stage = Usd.Stage.Open(str(out))
@@ -193,8 +200,7 @@ def test_usdz_is_an_arkit_package_with_a_mesh_that_follows_the_skeleton(tmp_path
     cache.Populate(root, Usd.TraverseInstanceProxies())
     skinning = cache.GetSkinningQuery(mesh)
     assert skinning and skinning.HasJointInfluences()
-    skel_query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetDefaultPrim()
-                                                     .GetChild("Skeleton")))
+    skel_query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetDefaultPrim().GetChild("Skeleton")))
     rest = np.array(UsdGeom.Mesh(mesh).GetPointsAttr().Get())
     indices = np.array(skinning.GetJointIndicesPrimvar().Get())
     frame = arkit_motion.frame_count // 2
@@ -206,11 +212,10 @@ def test_usdz_is_an_arkit_package_with_a_mesh_that_follows_the_skeleton(tmp_path
     _, rest_pos = ops.rest_world(arkit_motion.skeleton)
     pos, wrot = ops.forward_kinematics(arkit_motion)
     rest_rot, _ = ops.rest_world(arkit_motion.skeleton)
-    rel = motionconv.rotations.quat_multiply(wrot[frame, indices],
-                                             motionconv.rotations.quat_conjugate(
-                                                 rest_rot[indices]))
-    expected = pos[frame, indices] + motionconv.rotations.quat_apply(rel,
-                                                                     rest - rest_pos[indices])
+    rel = motionconv.rotations.quat_multiply(
+        wrot[frame, indices], motionconv.rotations.quat_conjugate(rest_rot[indices])
+    )
+    expected = pos[frame, indices] + motionconv.rotations.quat_apply(rel, rest - rest_pos[indices])
     assert np.abs(skinned - expected).max() < 1e-5
     assert np.ptp(skinned, axis=0).max() > 0.5  # a visible, person-sized figure
 
@@ -219,18 +224,22 @@ def test_mesh_option(tmp_path, arkit_motion):
     motionconv.write(arkit_motion, tmp_path / "no.usdz", mesh="off")
     motionconv.write(arkit_motion, tmp_path / "yes.usda", mesh="on")
     motionconv.write(arkit_motion, tmp_path / "default.usda")
-    stages = {name: Usd.Stage.Open(str(tmp_path / name))
-              for name in ("no.usdz", "yes.usda", "default.usda")}
-    meshes = {name: any(p.IsA(UsdGeom.Mesh) for p in stage.Traverse())
-              for name, stage in stages.items()}
+    stages = {
+        name: Usd.Stage.Open(str(tmp_path / name))
+        for name in ("no.usdz", "yes.usda", "default.usda")
+    }
+    meshes = {
+        name: any(p.IsA(UsdGeom.Mesh) for p in stage.Traverse()) for name, stage in stages.items()
+    }
     assert meshes == {"no.usdz": False, "yes.usda": True, "default.usda": False}
     assert validation_errors(tmp_path / "yes.usda") == []
 
 
 def test_reader_errors(tmp_path):
     assert_read_error(tmp_path / "empty.usda", "#usda 1.0\n", match="no UsdSkel Skeleton")
-    assert_read_error(tmp_path / "broken.usda", "#usda 1.0\ndef Xform {{{\n",
-                      match="usd-core cannot open it")
+    assert_read_error(
+        tmp_path / "broken.usda", "#usda 1.0\ndef Xform {{{\n", match="usd-core cannot open it"
+    )
 
 
 def test_motion2usd_console_script(tmp_path, corpus):
@@ -260,8 +269,9 @@ def full_disk(tmp_path):
     """A 64 kB tmpfs: writes of a real take fill it."""
     folder = tmp_path / "tiny"
     folder.mkdir()
-    mount = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)],
-                           capture_output=True)
+    mount = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)], capture_output=True
+    )
     if mount.returncode:
         pytest.skip("cannot mount a tmpfs here (needs root)")
     yield folder
@@ -269,8 +279,9 @@ def full_disk(tmp_path):
 
 
 @pytest.mark.parametrize("ext", [".usdc", ".usda", ".usdz"])
-def test_a_full_disk_is_one_line_naming_the_output_and_leaves_nothing(full_disk, corpus, ext,
-                                                                      capsys):
+def test_a_full_disk_is_one_line_naming_the_output_and_leaves_nothing(
+    full_disk, corpus, ext, capsys
+):
     from motionconv.cli import main
 
     out = full_disk / f"take{ext}"
