@@ -181,7 +181,14 @@ def describe(motion: Any, fmt: str) -> dict[str, Any]:
     from . import ops
 
     sk = motion.skeleton
-    meta = {k: v for k, v in motion.meta.items() if k not in ("bvh_channels", "source_path")}
+    # Per-joint entries (dicts keyed by joint names, such as a format's channel layouts)
+    # are data for writers, not a summary.
+    names = set(sk.names)
+    meta = {
+        k: v
+        for k, v in motion.meta.items()
+        if k != "source_path" and not (isinstance(v, dict) and v and set(v) <= names)
+    }
     return {
         "format": fmt,
         "height_m": round(ops.standing_height(sk), 4),

@@ -373,11 +373,8 @@ def capture_to_motion(
     skeleton = Skeleton(
         names=names, parents=parents, rest_translations=rest_t, rest_rotations=rest_r
     )
-    meta: dict[str, Any] = {
-        "source_format": "arkit",
-        "units": "m",
+    own: dict[str, Any] = {
         "origin": origin,
-        "time_offset": float(grid[0]),
         "capture_frames": int(len(cap.timestamps)),
         "capture_rate_hz": float(1 / np.median(np.diff(times))) if len(times) > 1 else None,
         "transforms": cap.kind,
@@ -386,7 +383,15 @@ def capture_to_motion(
     }
     for key in ("device", "started_at"):
         if key in cap.header:
-            meta[key] = cap.header[key]
+            own[key] = cap.header[key]
+    # The format's own facts are namespaced ("arkit:origin"); units and the time of frame 0
+    # are the model's.
+    meta: dict[str, Any] = {
+        "source_format": "arkit",
+        "units": "m",
+        "time_offset": float(grid[0]),
+        **{f"arkit:{k}": v for k, v in own.items()},
+    }
     motion = Motion(
         skeleton=skeleton, fps=rate, rotations=q, translations=tr, valid=valid, meta=meta
     )

@@ -53,5 +53,5 @@ def smooth_motion(
     roots = motion.skeleton.roots
     tr[:, roots] = one_euro(tr[:, roots], motion.fps, min_cutoff, beta)
     meta = dict(motion.meta)
-    meta["smoothing"] = f"one-euro min_cutoff={min_cutoff:g} Hz beta={beta:g}"
+    meta["arkit:smoothing"] = f"one-euro min_cutoff={min_cutoff:g} Hz beta={beta:g}"
     return motion.replace(rotations=q, translations=tr, meta=meta)

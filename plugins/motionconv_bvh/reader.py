@@ -62,7 +62,7 @@ def guess_up(skeleton: Skeleton) -> str:
 def _upright(path: Path, motion: Motion, up: str) -> Motion:
     """The motion Y-up, as the model wants; a Z-up file is turned (and says so)."""
     axis = guess_up(motion.skeleton) if up == "auto" else up.upper()
-    motion.meta["up_axis"] = axis
+    motion.meta["bvh:up_axis"] = axis
     if axis == "Y":
         return motion
     if up == "auto":
@@ -72,7 +72,7 @@ def _upright(path: Path, motion: Motion, up: str) -> Motion:
             path,
         )
     turned = ops.convert_up_axis(motion, "Z", "Y")
-    turned.meta["up_axis"] = axis
+    turned.meta["bvh:up_axis"] = axis
     return turned
 
 
@@ -263,14 +263,16 @@ def _read_open(
     meta = {
         "source_format": "bvh",
         "units": unit,
-        "units_detected": why,
-        "metres_per_unit": scale,
-        "position_channels": mode if layout.positions else f"{mode} (no position channels)",
-        "frame_time": frame_time_text,
-        "bvh_channels": dict(zip(names, layout.layouts)),
+        # The format's own facts are namespaced; per-joint ones are keyed by joint name, so
+        # every operation on joints carries them (ops.subset, ops.reorder).
+        "bvh:units_detected": why,
+        "bvh:metres_per_unit": scale,
+        "bvh:position_channels": mode if layout.positions else f"{mode} (no position channels)",
+        "bvh:frame_time": frame_time_text,
+        "bvh:channels": dict(zip(names, layout.layouts)),
     }
     if renamed:
-        meta["original_names"] = renamed
+        meta["bvh:original_names"] = renamed
     del values
     # Every rotation above is a closed-form conversion of finite angles (or normalised).
     return Motion.with_unit_rotations(

@@ -65,9 +65,8 @@ def _rotation_channels(order: str) -> list[str]:
 
 
 def _source_layouts(motion: Motion) -> dict[str, list[str]] | None:
-    if motion.meta.get("source_format") != "bvh":
-        return None
-    layouts = motion.meta.get("bvh_channels")
+    """A BVH source's channel lists (its own namespaced metadata), if the motion has them."""
+    layouts = motion.meta.get("bvh:channels")
     return layouts if isinstance(layouts, dict) else None
 
 
@@ -320,7 +319,7 @@ def write_bvh(
                 f"{', '.join(rot.EULER_ORDERS)}, got {rotation_order!r}",
             )
     if up == "auto":
-        up = motion.meta.get("up_axis", "Y") if motion.meta.get("source_format") == "bvh" else "Y"
+        up = motion.meta.get("bvh:up_axis", "Y")  # a BVH source's own, else Y
     if not ops.has_identity_rest(motion.skeleton):
         motion = ops.rebase_rest(motion)
     if up.upper() != "Y":  # a Z-up source stays Z-up (identity rest orientations stay so)
@@ -328,15 +327,13 @@ def write_bvh(
     # BVH lists joints depth-first, and the MOTION columns follow that listing.
     motion = ops.reorder(motion, ops.depth_first_order(motion.skeleton))
     if units == "auto":
-        source_units = (
-            motion.meta.get("units") if motion.meta.get("source_format") == "bvh" else None
-        )
+        source_units = motion.meta.get("units") if _source_layouts(motion) is not None else None
         units = source_units if source_units in ops.UNIT_METRES else "m"
     scale = 1.0 / ops.UNIT_METRES[units]
     if precision is None:  # metres need two more decimals than centimetres for the same 0.01 um
         precision = 8 if units == "m" else 6
     plans = plan_channels(motion, rotation_order, positions, keep_partial_rotations)
-    renamed = motion.meta.get("original_names") or {}
+    renamed = motion.meta.get("bvh:original_names") or {}
     names = [renamed.get(n, n) for n in motion.skeleton.names]
     if safe_names:
         names = web_safe_names(names)

@@ -16,8 +16,8 @@ from motionconv import rotations as rot
 from motionconv.errors import ReadError, warn
 from motionconv.model import Motion, Skeleton
 
+from .keys import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
 from .names import from_identifier
-from .writer import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
 
 
 def _decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -145,9 +145,9 @@ def read_usd(path: Path, *, skeleton: str | None = None) -> Motion:
         meta={
             "source_format": "usd",
             "units": "m",
-            "meters_per_unit": meters,
-            "up_axis": up,
-            "skeleton_path": str(skel.GetPath()),
+            "usd:meters_per_unit": meters,
+            "usd:up_axis": up,
+            "usd:skeleton_path": str(skel.GetPath()),
             "time_offset": float(seconds[0]),
         },
     )

@@ -22,12 +22,8 @@ from motionconv import rotations as rot
 from motionconv.errors import WriteError, warn
 from motionconv.model import Motion
 
+from .keys import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
 from .names import unique_identifiers
-
-NAMES_KEY = "motionconv:jointNames"
-FPS_KEY = "motionconv:fps"
-TIP_PARENTS_KEY = "motionconv:tipParents"
-TIP_OFFSETS_KEY = "motionconv:tipOffsets"  # metres, in the joint's frame (BVH End Sites)
 
 
 def _usd_matrices(q: np.ndarray, t: np.ndarray) -> np.ndarray:

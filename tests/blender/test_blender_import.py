@@ -54,7 +54,7 @@ def blender_axes(p: np.ndarray) -> np.ndarray:
 def compare(source: motionconv.Motion, bvh: Path, tmp_path: Path, units: str) -> float:
     # A Z-up source is written Z-up: imported with Blender's up-axis setting for such
     # files, its bones land where a Y-up file's would after the default conversion.
-    names, heads, fps = blender_bone_heads(bvh, tmp_path, source.meta.get("up_axis", "Y"))
+    names, heads, fps = blender_bone_heads(bvh, tmp_path, source.meta.get("bvh:up_axis", "Y"))
     ours = blender_axes(ops.forward_kinematics(source)[0] / ops.UNIT_METRES[units])
     # Blender turns spaces in bone names into underscores.
     ours_names = [n.replace(" ", "_") for n in source.skeleton.names]

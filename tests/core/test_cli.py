@@ -145,7 +145,7 @@ def test_info_text_and_json(corpus, capsys):
     assert main(["info", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["joints"] == 75 and data["frames"] == 14 and data["fps"] == 24
-    assert data["meta"]["position_channels"] == "additive"
+    assert data["meta"]["bvh:position_channels"] == "additive"
     assert data["tree"][1] == {"name": "Spine1", "parent": "Root"}
     assert abs(data["duration_s"] - 13 / 24) < 1e-12
 

@@ -254,7 +254,7 @@ def test_subset_of_a_motion_read_from_bvh_keeps_its_channel_layouts(corpus, tmp_
     motion = motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh")
     legs = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot"]
     part = ops.subset(motion, legs)
-    assert list(part.meta["bvh_channels"]) == legs
+    assert list(part.meta["bvh:channels"]) == legs
     motionconv.write(part, tmp_path / "legs.bvh")
     back = motionconv.read(tmp_path / "legs.bvh", units="cm")  # as written: the source unit
     assert back.skeleton.names == tuple(legs)

@@ -40,7 +40,7 @@ def assert_three_plays(motion: motionconv.Motion, path, unit: float = 1.0, skip_
     order = ops.depth_first_order(motion.skeleton)
     assert len(names) == len(order)
     ours = ops.forward_kinematics(motion)[0][:, order] / unit
-    if str(path).endswith(".bvh") and motion.meta.get("up_axis") == "Z":
+    if str(path).endswith(".bvh") and motion.meta.get("bvh:up_axis") == "Z":
         ours = np.stack([ours[..., 0], -ours[..., 2], ours[..., 1]], axis=-1)  # kept Z-up
     frames = min(len(got), motion.frame_count)
     assert frames == motion.frame_count

@@ -236,7 +236,7 @@ def test_smoothing_reduces_jitter(tmp_path):
     truth = perf.world_positions(times)
     raw = motionconv.read(capture, joints="all", origin="world")
     smooth = motionconv.read(capture, joints="all", origin="world", smooth=True)
-    assert "one-euro" in smooth.meta["smoothing"]
+    assert "one-euro" in smooth.meta["arkit:smoothing"]
 
     def jitter(p):  # RMS of the second difference: frame-to-frame shake
         return float(np.sqrt(np.mean(np.diff(p, 2, axis=0) ** 2)))
@@ -254,7 +254,7 @@ def test_estimated_scale_factor_scales_the_bones(tmp_path, perf):
     times = timestamps(1.0, 60.0)
     capture = write_capture(tmp_path / "s.jsonl", perf, times, scale_factor=1.1)
     motion = motionconv.read(capture, joints="all", origin="world")
-    assert motion.meta["estimated_scale_factor"] == pytest.approx(1.1)
+    assert motion.meta["arkit:estimated_scale_factor"] == pytest.approx(1.1)
     assert np.abs(world_positions(motion) - perf.world_positions(times, 1.1)).max() < TENTH_MM
     ignored = motionconv.read(capture, joints="all", origin="world", scale_factor="ignore")
     assert np.abs(world_positions(ignored) - perf.world_positions(times)).max() < TENTH_MM

@@ -113,8 +113,8 @@ def test_info_names_the_recorder_version_samples_rate_and_duration(tmp_path, per
     assert motionconv_main(["info", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["format"] == "arkit"
-    assert data["meta"]["recording"] == "Blender Motion Capture 1.4 (motcap)"
-    assert data["meta"]["samples"] == len(take.times)
+    assert data["meta"]["arkit:recording"] == "Blender Motion Capture 1.4 (motcap)"
+    assert data["meta"]["arkit:samples"] == len(take.times)
     assert data["fps"] == 24
     assert abs(data["duration_s"] - take.frames[-1] / 24) < 1e-9
 

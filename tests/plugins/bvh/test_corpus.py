@@ -67,7 +67,7 @@ def test_round_trip_keeps_positions_names_frames_fps_and_layout(path, tmp_path):
     assert_same_positions(motion, back, rel=1e-6)
     assert back.fps == motion.fps
     assert back.meta["units"] == motion.meta["units"]
-    assert back.meta["bvh_channels"] == expected_layouts(motion)
+    assert back.meta["bvh:channels"] == expected_layouts(motion)
     assert back.skeleton.tip_parents.size >= motion.skeleton.tip_parents.size
 
 
@@ -86,7 +86,7 @@ def expected_layouts(motion):
     completed to three axes (Blender cannot import them)."""
     out = {}
     sk = motion.skeleton
-    for name, layout in motion.meta["bvh_channels"].items():
+    for name, layout in motion.meta["bvh:channels"].items():
         known = [c for c in layout if "scale" not in c.lower()]
         axes = "".join(c[0] for c in known if c.endswith("rotation"))
         if 0 < len(axes) < 3:
@@ -112,7 +112,7 @@ def test_layouts_are_kept_exactly_on_request(tmp_path):
     motion = read(path)
     out = tmp_path / "kept.bvh"
     motionconv.write(motion, out, keep_partial_rotations=True)
-    assert motionconv.read(out).meta["bvh_channels"] == motion.meta["bvh_channels"]
+    assert motionconv.read(out).meta["bvh:channels"] == motion.meta["bvh:channels"]
 
 
 def test_corpus_frame_rates_snap_to_the_rate_the_exporter_meant():

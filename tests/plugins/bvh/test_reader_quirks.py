@@ -117,7 +117,7 @@ def test_zero_frames_is_a_skeleton_without_motion(corpus):
 def test_blender_dummy_root_with_zero_channels(corpus, base):
     motion = motionconv.read(corpus / QUIRKS / "blender_dummy_root_channels0.bvh")
     assert motion.skeleton.names[0] == "__0"
-    assert motion.meta["bvh_channels"]["__0"] == []
+    assert motion.meta["bvh:channels"]["__0"] == []
     np.testing.assert_allclose(world_positions(motion)[:, 1:], world_positions(base), atol=1e-12)
 
 
@@ -131,7 +131,7 @@ def test_several_roots_make_one_skeleton(corpus, base):
 
 def test_one_dof_joint_rotates_about_its_one_axis(corpus):
     motion = motionconv.read(corpus / QUIRKS / "one_dof_joint.bvh")
-    layouts = motion.meta["bvh_channels"]
+    layouts = motion.meta["bvh:channels"]
     joint = next(name for name, layout in layouts.items() if layout == ["Xrotation"])
     q = motion.rotations[:, motion.skeleton.index(joint)]
     np.testing.assert_allclose(q[:, 1:3], 0, atol=1e-15)
@@ -150,7 +150,7 @@ def test_trailing_text_after_data_stops_with_a_warning(corpus):
     assert motion.frame_count == 2  # the two data lines before the text
     orders = {
         "".join(c[0] for c in layout if c.endswith("rotation"))
-        for layout in motion.meta["bvh_channels"].values()
+        for layout in motion.meta["bvh:channels"].values()
     }
     assert {"XZY", "YZX", "ZYX", "XYZ"} <= orders
 
@@ -221,7 +221,7 @@ def test_exponent_and_negative_zero_numbers(tmp_path, corpus, base):
 
 def test_position_channels_absolute_or_additive(corpus):
     additive = motionconv.read(corpus / "makehuman" / "walk1.bvh")
-    assert additive.meta["position_channels"] == "additive"
+    assert additive.meta["bvh:position_channels"] == "additive"
     root_offset = additive.skeleton.rest_translations[0]
     forced = motionconv.read(corpus / "makehuman" / "walk1.bvh", position_channels="absolute")
     np.testing.assert_allclose(
@@ -230,13 +230,13 @@ def test_position_channels_absolute_or_additive(corpus):
         atol=1e-12,
     )
     absolute = motionconv.read(corpus / "bvh-toolbox" / "walk01.bvh")
-    assert absolute.meta["position_channels"] == "absolute"
+    assert absolute.meta["bvh:position_channels"] == "absolute"
 
 
 def test_position_channels_on_a_non_root_joint(corpus):
     motion = motionconv.read(corpus_file("secondlife-opencollar/StiffNeck.bvh"))
     neck = motion.skeleton.index("neck")
-    assert motion.meta["bvh_channels"]["neck"][:3] == ["Xposition", "Yposition", "Zposition"]
+    assert motion.meta["bvh:channels"]["neck"][:3] == ["Xposition", "Yposition", "Zposition"]
     # Frame 0 repeats the OFFSET (absolute): the neck sits at its rest offset.
     np.testing.assert_allclose(
         motion.translations[0, neck], motion.skeleton.rest_translations[neck], atol=1e-12

@@ -86,7 +86,7 @@ def test_a_z_up_file_is_turned_upright_with_a_warning_and_written_back_z_up(tmp_
     path = CORPUS / "makehuman" / "walk1.bvh"
     with pytest.warns(MotionConvWarning, match="spine runs along \\+Z"):
         motion = motionconv.read(path)
-    assert motion.meta["up_axis"] == "Z" and head_above_hips(motion) > 0.3
+    assert motion.meta["bvh:up_axis"] == "Z" and head_above_hips(motion) > 0.3
     lying = motionconv.read(path, up="Y")
     assert head_above_hips(lying) < 0.05  # read as it is: lying down
     motionconv.write(motion, tmp_path / "kept.bvh")
@@ -117,7 +117,7 @@ def test_info_reports_the_standing_height_in_metres_and_the_unit(capsys):
     assert main(["info", str(path), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["units"] == "cmu" and 1.2 <= data["height_m"] <= 2.1
-    assert "CMU" in data["meta"]["units_detected"]
+    assert "CMU" in data["meta"]["bvh:units_detected"]
     assert main(["info", str(path)]) == 0
     text = capsys.readouterr().out
     assert "height_m:" in text and "units:     cmu" in text

@@ -76,7 +76,7 @@ def test_source_per_joint_orders_are_kept(tmp_path, corpus):
     src = corpus_file("secondlife-opencollar/tilde-00_trailing_text.bvh")
     motion = motionconv.read(src)
     back = roundtrip(motion, tmp_path / "mixed.bvh")
-    assert back.meta["bvh_channels"] == motion.meta["bvh_channels"]
+    assert back.meta["bvh:channels"] == motion.meta["bvh:channels"]
 
 
 def test_positions_root_warns_when_a_joint_translation_is_lost(tmp_path):
@@ -86,8 +86,8 @@ def test_positions_root_warns_when_a_joint_translation_is_lost(tmp_path):
     motion = motion.replace(translations=trans)
     back = roundtrip(motion, tmp_path / "moving.bvh", positions="moving", precision=9)
     assert_same_positions(motion, back)
-    assert back.meta["bvh_channels"]["hand"][:3] == ["Xposition", "Yposition", "Zposition"]
-    assert back.meta["bvh_channels"]["spine"] == ["Xrotation", "Yrotation", "Zrotation"]
+    assert back.meta["bvh:channels"]["hand"][:3] == ["Xposition", "Yposition", "Zposition"]
+    assert back.meta["bvh:channels"]["spine"] == ["Xrotation", "Yrotation", "Zrotation"]
     with pytest.warns(MotionConvWarning, match="positions=root"):
         motionconv.write(motion, tmp_path / "root.bvh", positions="root")
 
@@ -169,24 +169,24 @@ def test_scales_are_reported_not_silently_dropped(tmp_path):
 
 def test_partial_layout_that_cannot_hold_the_motion_is_extended(tmp_path, corpus):
     motion = motionconv.read(corpus / "synthetic-quirks" / "one_dof_joint.bvh")
-    joint = next(n for n, lay in motion.meta["bvh_channels"].items() if lay == ["Xrotation"])
+    joint = next(n for n, lay in motion.meta["bvh:channels"].items() if lay == ["Xrotation"])
     j = motion.skeleton.index(joint)
     rots = motion.rotations.copy()
     rots[:, j] = Rotation.from_euler("y", [[20], [30]], degrees=True).as_quat()
     motion = motion.replace(rotations=rots)
     with pytest.warns(MotionConvWarning, match="rotates about more axes"):
         back = roundtrip(motion, tmp_path / "wide.bvh", keep_partial_rotations=True)
-    assert len(back.meta["bvh_channels"][joint]) == 3
+    assert len(back.meta["bvh:channels"][joint]) == 3
     np.testing.assert_allclose(world_positions(back), world_positions(motion), atol=1e-6)
 
 
 def test_partial_rotation_lists_become_three_axes_for_blender_unless_kept(tmp_path, corpus):
     motion = motionconv.read(corpus / "synthetic-quirks" / "one_dof_joint.bvh")
-    joint = next(n for n, lay in motion.meta["bvh_channels"].items() if lay == ["Xrotation"])
+    joint = next(n for n, lay in motion.meta["bvh:channels"].items() if lay == ["Xrotation"])
     with pytest.warns(MotionConvWarning, match="Blender's importer cannot read fewer"):
         full = roundtrip(motion, tmp_path / "full.bvh")
-    assert full.meta["bvh_channels"][joint] == ["Xrotation", "Yrotation", "Zrotation"]
+    assert full.meta["bvh:channels"][joint] == ["Xrotation", "Yrotation", "Zrotation"]
     kept = roundtrip(motion, tmp_path / "kept.bvh", keep_partial_rotations=True)
-    assert kept.meta["bvh_channels"][joint] == ["Xrotation"]
+    assert kept.meta["bvh:channels"][joint] == ["Xrotation"]
     for back in (full, kept):
         np.testing.assert_allclose(world_positions(back), world_positions(motion), atol=1e-9)

@@ -173,7 +173,7 @@ def test_units_option_and_z_up_stages(tmp_path, arkit_motion):
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
     stage.Save()
     back = motionconv.read(tmp_path / "z.usda")
-    assert back.meta["up_axis"] == "Z"
+    assert back.meta["usd:up_axis"] == "Z"
     assert np.abs(world_positions(back) - world_positions(arkit_motion)).max() < 1e-6
 
 
