@@ -377,6 +377,7 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument(
         "--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks"
     )
+    sub.motionconv_common = common  # a parent parser for plugin commands: --debug and -q
     common.add_argument(
         "-q",
         "--quiet",
@@ -475,8 +476,27 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--tree", action="store_true", help="with several files: their trees too")
     info.set_defaults(func=_cmd_info)
 
+    fmts = sub.add_parser("formats", help="list formats and their options", parents=[common])
+    fmts.add_argument("--json", action="store_true", help="machine-readable JSON")
+    fmts.set_defaults(func=_cmd_formats)
+
+    plg = sub.add_parser(
+        "plugins", help="list plugins, including those that failed to load", parents=[common]
+    )
+    plg.set_defaults(func=_cmd_plugins)
+    # Every further command (preview, and any plugin's) comes through the published hook,
+    # whatever the position of --debug and -q.
+    _add_plugin_commands(sub)
+    return parser
+
+
+def add_preview_command(sub: Any) -> None:
+    """The ``preview`` subcommand; the core adds it through the plugin hook it publishes
+    (``motionconv_add_commands``), as any plugin adds its commands."""
     prev = sub.add_parser(
-        "preview", help="a PNG contact sheet or a GIF / MP4 animation", parents=[common]
+        "preview",
+        help="a PNG contact sheet or a GIF / MP4 animation",
+        parents=[sub.motionconv_common],
     )
     prev.add_argument("input", metavar="IN")
     prev.add_argument(
@@ -510,16 +530,6 @@ def build_parser() -> argparse.ArgumentParser:
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
     prev.set_defaults(func=_cmd_preview)
 
-    fmts = sub.add_parser("formats", help="list formats and their options", parents=[common])
-    fmts.add_argument("--json", action="store_true", help="machine-readable JSON")
-    fmts.set_defaults(func=_cmd_formats)
-
-    plg = sub.add_parser(
-        "plugins", help="list plugins, including those that failed to load", parents=[common]
-    )
-    plg.set_defaults(func=_cmd_plugins)
-    return parser
-
 
 def subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
     """The parser of one subcommand (for its own usage in errors)."""
@@ -539,20 +549,6 @@ def _add_plugin_commands(sub: Any) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    # Plugin subcommands need the plugins loaded; plain --help stays fast without them.
-    if argv and argv[0] not in (
-        "-h",
-        "--help",
-        "--version",
-        "convert",
-        "info",
-        "formats",
-        "plugins",
-        "preview",
-        "--debug",
-    ):
-        sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-        _add_plugin_commands(sub_action)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help(sys.stderr)

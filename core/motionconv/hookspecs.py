@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .registry import FormatSpec
 
 import pluggy
 
@@ -13,13 +17,15 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 
 
 @hookspec
-def motionconv_register_formats(register: Callable[[Any], None]) -> None:
+def motionconv_register_formats(register: Callable[[FormatSpec], None]) -> None:
     """Call ``register(FormatSpec(...))`` once for every format the plugin provides."""
 
 
 @hookspec
-def motionconv_add_commands(subparsers: Any) -> None:
+def motionconv_add_commands(subparsers: argparse._SubParsersAction) -> None:
     """Add subcommands to the ``motionconv`` CLI (an argparse subparsers object).
 
-    A command sets ``func=callable(args) -> int`` as its parser default.
+    A command sets ``func=callable(args) -> int`` as its parser default; giving it
+    ``parents=[subparsers.motionconv_common]`` adds the ``--debug`` and ``-q`` every command
+    takes.
     """

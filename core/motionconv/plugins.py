@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from dataclasses import dataclass, field
 from importlib import metadata
@@ -13,7 +14,18 @@ from . import hookspecs
 from .registry import FormatSpec, Registry
 
 ENTRY_POINT_GROUP = "motionconv.plugins"
-BUILTIN_PLUGINS = ("motionconv_bvh", "motionconv_arkit", "motionconv_usd", "motionconv_gltf")
+PLUGINS_VARIABLE = "MOTIONCONV_PLUGINS"  # "bvh,usd": only these; "none": no plugin at all
+
+
+class _CoreCommands:
+    """The core's own commands beyond convert and info, added through the same hook as a
+    plugin's."""
+
+    @hookspecs.hookimpl
+    def motionconv_add_commands(self, subparsers) -> None:
+        from .cli import add_preview_command
+
+        add_preview_command(subparsers)
 
 
 @dataclass
@@ -33,6 +45,7 @@ class PluginHost:
     def __init__(self) -> None:
         self.manager = pluggy.PluginManager(hookspecs.PROJECT)
         self.manager.add_hookspecs(hookspecs)
+        self.manager.register(_CoreCommands(), name="motionconv.commands")
         self.registry = Registry()
         self.plugins: list[PluginInfo] = []
 
@@ -63,17 +76,35 @@ class PluginHost:
             self.manager.unregister(module)
 
     def load(self) -> PluginHost:
+        """Every plugin from the entry-point group (motionconv's own formats are entry points
+        of its distribution too), restricted by MOTIONCONV_PLUGINS when it is set."""
+        allowed = _allowed()
         seen = set()
-        for module_name in BUILTIN_PLUGINS:
-            seen.add(module_name)
-            self.add(module_name.removeprefix("motionconv_"), module_name, "built-in")
-        for ep in _entry_points():
+        points = sorted(
+            _entry_points(), key=lambda ep: (_distribution(ep) != "motionconv", ep.name)
+        )
+        for ep in points:
             module_name = ep.value.split(":")[0]
-            if module_name in seen:
+            if module_name in seen or (allowed is not None and ep.name not in allowed):
                 continue
             seen.add(module_name)
-            self.add(ep.name, module_name, "entry point")
+            source = "built-in" if _distribution(ep) == "motionconv" else "entry point"
+            self.add(ep.name, module_name, source)
         return self
+
+
+def _allowed() -> set[str] | None:
+    """The plugin names MOTIONCONV_PLUGINS allows (None: all of them)."""
+    value = os.environ.get(PLUGINS_VARIABLE)
+    if value is None:
+        return None
+    names = {n.strip() for n in value.split(",") if n.strip()}
+    return set() if names <= {"none"} else names
+
+
+def _distribution(ep: metadata.EntryPoint) -> str | None:
+    dist = getattr(ep, "dist", None)
+    return dist.metadata["Name"].lower() if dist is not None else None
 
 
 def _entry_points() -> list[metadata.EntryPoint]:

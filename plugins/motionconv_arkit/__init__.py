@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from motionconv import FormatSpec, Option, hookimpl
+from motionconv.plugin_api import FormatSpec, Option, hookimpl
 
 from .smoothing import SMOOTH_BETA, SMOOTH_MIN_CUTOFF_HZ
 

@@ -19,8 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from motionconv import progress
-from motionconv.errors import ReadError, warn
+from motionconv.plugin_api import ReadError, progress, warn
 
 FORMAT_NAME = "arkit-body-capture"
 SUPPORTED_VERSION = 1

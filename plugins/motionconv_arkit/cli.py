@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from motionconv.cli import convert_script
+from motionconv.plugin_api import convert_script
 
 main = convert_script(
     "arkit2bvh",

@@ -13,11 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from motionconv import ops
-from motionconv import rotations as rot
-from motionconv.blocks import map_blocks, rows_per_block
-from motionconv.errors import ReadError, warn
-from motionconv.model import Motion, Skeleton
+from motionconv.plugin_api import Motion, ReadError, Skeleton, map_blocks, ops, rows_per_block, warn
+from motionconv.plugin_api import rotations as rot
 
 from .capture import Capture
 from .skeleton import FOOT_WORDS, builtin, joint_set

@@ -20,9 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from motionconv import rotations as rot
-from motionconv.errors import ReadError, warn
-from motionconv.solve import solve_rotations
+from motionconv.plugin_api import ReadError, solve_rotations, warn
+from motionconv.plugin_api import rotations as rot
 
 from .capture import Capture, _loads
 from .skeleton import builtin

@@ -4,9 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from motionconv.errors import ReadError
-from motionconv.model import Motion
-from motionconv.registry import read_head
+from motionconv.plugin_api import Motion, ReadError, read_head
 
 from .capture import read_capture
 from .convert import capture_to_motion

@@ -13,7 +13,7 @@ from importlib import resources
 
 import numpy as np
 
-from motionconv.model import Skeleton
+from motionconv.plugin_api import Skeleton
 
 _FINGER_WORDS = ("Index", "Mid", "Pinky", "Ring", "Thumb")
 _FACE_WORDS = ("jaw", "chin", "eye", "nose")

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from motionconv import rotations as rot
-from motionconv.model import Motion
+from motionconv.plugin_api import Motion
+from motionconv.plugin_api import rotations as rot
 
 
 def _alpha(cutoff: np.ndarray, rate: float) -> np.ndarray:

@@ -22,7 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import rotations as rot
+from motionconv.plugin_api import ops
+from motionconv.plugin_api import rotations as rot
 
 from .skeleton import builtin
 
@@ -113,9 +114,7 @@ class Performance:
         q, trans = self.local(t)
         q[:, 0] = rot.identity_quaternions()
         trans[:, 0] = 0.0
-        from motionconv.ops import compose_world
-
-        return compose_world(self.parents, q, trans)
+        return ops.compose_world(self.parents, q, trans)
 
     def world_positions(self, t: np.ndarray, scale: float = 1.0) -> np.ndarray:
         """True world positions (F, J, 3): anchor x model (bones scaled by ``scale``)."""
@@ -136,14 +135,12 @@ class Walk(Performance):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        from motionconv.ops import rest_world
-
-        self._rest_world = rest_world(self.skeleton_rest())[0]
+        self._rest_world = ops.rest_world(self.skeleton_rest())[0]
         self.moving = builtin().tracked.copy()
         self.moving[0] = False
 
     def skeleton_rest(self):
-        from motionconv.model import Skeleton
+        from motionconv.plugin_api import Skeleton
 
         return Skeleton(
             names=self.names,
@@ -290,9 +287,7 @@ def write_capture(
     if kind == "model":
         local_q[:, 0] = rot.identity_quaternions()
         local_t[:, 0] = 0.0
-        from motionconv.ops import compose_world
-
-        mq, mp = compose_world(perf.parents, local_q, local_t)
+        mq, mp = ops.compose_world(perf.parents, local_q, local_t)
         mats = rot.column_major(mq, mp)
         key = "joint_model_transforms"
     else:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import rotations as rot
+from motionconv.plugin_api import rotations as rot
 
 from .motcap import ANGLE_SCALE_14, JOINTS, POSITION_SCALE_14, RATE
 from .synthetic import Performance

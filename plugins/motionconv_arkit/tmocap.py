@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv.errors import ReadError
+from motionconv.plugin_api import ReadError
 
 from .capture import Capture
 

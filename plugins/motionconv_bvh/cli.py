@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from motionconv.cli import convert_script
+from motionconv.plugin_api import convert_script
 
 main = convert_script("motion2bvh", "Convert any readable motion file to BVH.", to_format="bvh")

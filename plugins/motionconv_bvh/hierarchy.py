@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from motionconv.errors import ReadError, warn
+from motionconv.plugin_api import ReadError, warn
 
 POSITION = {"XPOSITION": 0, "YPOSITION": 1, "ZPOSITION": 2}
 ROTATION = {"XROTATION": "X", "YROTATION": "Y", "ZROTATION": "Z"}

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv.errors import ReadError, warn
+from motionconv.plugin_api import ReadError, warn
 
 _FRAMES = re.compile(r"^\s*frames?\s*:?\s*(\S*)\s*$", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"^\s*frame\s*time\s*:?\s*(\S*)\s*$", re.IGNORECASE)

@@ -7,12 +7,17 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import ops
-from motionconv import rotations as rot
-from motionconv.blocks import rows_per_block
-from motionconv.errors import ReadError, warn
-from motionconv.model import Motion, Skeleton, all_finite
-from motionconv.ops import UNIT_METRES
+from motionconv.plugin_api import (
+    UNIT_METRES,
+    Motion,
+    ReadError,
+    Skeleton,
+    all_finite,
+    ops,
+    rows_per_block,
+    warn,
+)
+from motionconv.plugin_api import rotations as rot
 
 from .hierarchy import POSITION, ROTATION, Hierarchy, parse_hierarchy
 from .motion_data import parse_frame_time, read_motion_header, read_values, snap_frame_rate

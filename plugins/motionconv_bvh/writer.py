@@ -15,10 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import ops, progress
-from motionconv import rotations as rot
-from motionconv.errors import WriteError, warn
-from motionconv.model import Motion
+from motionconv.plugin_api import Motion, WriteError, ops, progress, warn
+from motionconv.plugin_api import rotations as rot
 
 from .number_text import format_rows
 

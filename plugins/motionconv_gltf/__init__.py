@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from motionconv import FormatSpec, Option, hookimpl
+from motionconv.plugin_api import FormatSpec, Option, hookimpl
 
 WRITE_OPTIONS = (
     Option(

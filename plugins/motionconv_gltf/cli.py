@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from motionconv.cli import convert_script
+from motionconv.plugin_api import convert_script
 
 main = convert_script(
     "motion2gltf", "Convert any readable motion file to glTF 2.0.", to_format="gltf"

@@ -15,9 +15,8 @@ from urllib.parse import unquote
 
 import numpy as np
 
-from motionconv import rotations as rot
-from motionconv.errors import ReadError, warn
-from motionconv.model import Motion, Skeleton
+from motionconv.plugin_api import Motion, ReadError, Skeleton, warn
+from motionconv.plugin_api import rotations as rot
 
 _COMPONENTS = {
     5120: np.int8,

@@ -22,10 +22,8 @@ from typing import Any
 import numpy as np
 import orjson
 
-from motionconv import ops
-from motionconv import rotations as rot
-from motionconv.errors import WriteError, warn
-from motionconv.model import Motion
+from motionconv.plugin_api import Motion, WriteError, ops, warn
+from motionconv.plugin_api import rotations as rot
 
 FLOAT, USHORT, UINT = 5126, 5123, 5125
 ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
@@ -151,7 +149,7 @@ def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes
 
 
 def _add_skinned_mesh(doc: dict[str, Any], buf: _Buffer, motion: Motion) -> None:
-    from motionconv.bones import bone_mesh
+    from motionconv.plugin_api import bone_mesh
 
     sk = motion.skeleton
     rest_r, rest_p = ops.rest_world(sk)

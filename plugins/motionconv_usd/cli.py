@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from motionconv.cli import convert_script
+from motionconv.plugin_api import convert_script
 
 main = convert_script(
     "motion2usd", "Convert any readable motion file to USD (UsdSkel).", to_format="usd"

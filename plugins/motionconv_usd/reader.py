@@ -11,10 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import ops
-from motionconv import rotations as rot
-from motionconv.errors import ReadError, warn
-from motionconv.model import Motion, Skeleton
+from motionconv.plugin_api import Motion, ReadError, Skeleton, ops, warn
+from motionconv.plugin_api import rotations as rot
 
 from .keys import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
 from .names import from_identifier

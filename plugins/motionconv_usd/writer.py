@@ -17,10 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv import ops
-from motionconv import rotations as rot
-from motionconv.errors import WriteError, warn
-from motionconv.model import Motion
+from motionconv.plugin_api import Motion, WriteError, ops, warn
+from motionconv.plugin_api import rotations as rot
 
 from .keys import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
 from .names import unique_identifiers
@@ -153,7 +151,7 @@ def _add_mesh(
 ) -> None:
     from pxr import Gf, UsdGeom, UsdSkel, Vt
 
-    from motionconv.bones import bone_mesh
+    from motionconv.plugin_api import bone_mesh
 
     vertices, faces, owners = bone_mesh(sk, rest_world)
     vertices = vertices * scale

@@ -172,3 +172,50 @@ def test_this_checkouts_install_hint_names_its_folder():
     root = Path(__file__).resolve().parents[2]
     # Installed from this checkout (the README's commands): the hint names its folder.
     assert hint.endswith(f"'{root}[usd]'") or hint == "pip install 'motionconv[usd]'"
+
+
+def test_built_in_plugins_are_found_through_their_entry_points(capsys):
+    host = plugins.host()
+    built_in = {p.name: p for p in host.plugins if p.source == "built-in"}
+    assert set(built_in) == {"bvh", "arkit", "usd", "gltf"}
+    text = (ROOT / "pyproject.toml").read_text()
+    for name, info in built_in.items():
+        assert f'{name} = "{info.module}"' in text  # the same entry points as any plugin's
+
+
+@pytest.mark.parametrize(
+    "value, expected",
+    [("bvh", {"bvh"}), ("bvh, gltf", {"bvh", "gltf"}), ("none", set()), ("", set())],
+)
+def test_an_environment_variable_restricts_or_disables_plugins(monkeypatch, value, expected):
+    monkeypatch.setenv("MOTIONCONV_PLUGINS", value)
+    plugins.reset()
+    assert {f.name for f in motionconv.formats()} == expected
+
+
+def test_plugin_commands_work_with_debug_before_them(tmp_path, monkeypatch, capsys):
+    code = (
+        "from motionconv import hookimpl\n"
+        "@hookimpl\n"
+        "def motionconv_add_commands(subparsers):\n"
+        "    p = subparsers.add_parser('hello', parents=[subparsers.motionconv_common])\n"
+        "    p.set_defaults(func=lambda args: print('hello', args.debug) or 0)\n"
+    )
+    install_plugin(tmp_path, "motionconv_hello", code, monkeypatch)
+    assert main(["--debug", "hello"]) == 0
+    assert main(["hello", "--debug"]) == 0
+    assert main(["hello"]) == 0
+    assert capsys.readouterr().out.split("\n")[:3] == ["hello True", "hello True", "hello False"]
+
+
+def test_plugins_import_only_the_plugin_api_and_the_public_api():
+    allowed = {"motionconv", "motionconv.plugin_api"}
+    for path in sorted((ROOT / "plugins").rglob("*.py")):
+        for line in path.read_text().splitlines():
+            found = re.match(r"\s*(?:from|import) (motionconv[\w.]*)", line)
+            if found and not found.group(1).startswith("motionconv_"):
+                assert found.group(1) in allowed, f"{path.relative_to(ROOT)}: {line.strip()}"
+
+
+def test_the_package_ships_its_type_information():
+    assert (ROOT / "core" / "motionconv" / "py.typed").is_file()
