@@ -389,14 +389,13 @@ def sample_at(motion: Motion, times: np.ndarray) -> tuple[np.ndarray, np.ndarray
             np.repeat(motion.rotations, len(times), axis=0),
             np.repeat(motion.translations, len(times), axis=0),
         )
-    hi = np.clip(np.searchsorted(source, times, side="right"), 1, len(source) - 1)
-    lo = hi - 1
-    span = source[hi] - source[lo]
-    t = np.clip((times - source[lo]) / span, 0.0, 1.0)
+    from .sampling import weights
+
+    at = weights(source, times)
     rots = rot.make_quaternions_continuous(motion.rotations)
-    new_rot = rot.slerp(rots[lo], rots[hi], t[:, None])
+    new_rot = rot.slerp(rots[at.lo], rots[at.hi], at.w[:, None])
     trans = motion.translations
-    new_trans = trans[lo] + (trans[hi] - trans[lo]) * t[:, None, None]
+    new_trans = trans[at.lo] + (trans[at.hi] - trans[at.lo]) * at.w[:, None, None]
     return new_rot, new_trans
 
 

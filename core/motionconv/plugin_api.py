@@ -7,7 +7,7 @@ its reader and writer work on the neutral model with the helpers below.
 
 from __future__ import annotations
 
-from . import ops, progress
+from . import ops, progress, sampling
 from . import rotations as rotations
 from .blocks import map_blocks, rows_per_block
 from .bones import bone_mesh
@@ -39,6 +39,7 @@ __all__ = [
     "read_head",
     "rotations",
     "rows_per_block",
+    "sampling",
     "solve_rotations",
     "warn",
 ]

@@ -13,14 +13,22 @@ from typing import Any
 
 import numpy as np
 
-from motionconv.plugin_api import Motion, ReadError, Skeleton, map_blocks, ops, rows_per_block, warn
+from motionconv.plugin_api import (
+    Motion,
+    ReadError,
+    Skeleton,
+    map_blocks,
+    ops,
+    rows_per_block,
+    sampling,
+    warn,
+)
 from motionconv.plugin_api import rotations as rot
 
 from .capture import Capture
 from .skeleton import FOOT_WORDS, builtin, joint_set
 from .smoothing import smooth_motion
 
-NOMINAL_RATES = (24.0, 25.0, 30.0, 50.0, 60.0, 120.0)
 NOISE_TOLERANCE_M = 1e-4  # per-frame bone translation jitter treated as float noise
 BONE_TOLERANCE_M = 1e-3
 GRID_TOLERANCE = 1e-3  # frames: timestamps are rounded (microseconds) by recorders
@@ -148,11 +156,11 @@ def _block_local(
 
 
 def nominal_rate(path, timestamps: np.ndarray) -> float:
-    """Median frame interval snapped to the nearest common rate (24 ... 120 Hz)."""
+    """Median frame interval snapped to the nearest common rate (24 ... 240 Hz)."""
     if len(timestamps) < 2:
         return 60.0
     rate = 1.0 / float(np.median(np.diff(timestamps)))
-    snapped = min(NOMINAL_RATES, key=lambda r: abs(np.log(r / rate)))
+    snapped = sampling.nearest_common_rate(rate)
     if abs(np.log(snapped / rate)) > 0.1:
         warn(f"median frame rate {rate:.2f} Hz is not near a common rate; using {snapped:g}", path)
     return snapped
@@ -208,12 +216,9 @@ def _resample(
     grid = t0 + np.arange(count) / fps
     if len(times) == 1:
         return grid, np.repeat(q, count, 0), np.repeat(tr, count, 0), np.ones(count, bool)
-    hi = np.clip(np.searchsorted(times, grid, side="right"), 1, len(times) - 1)
-    lo = hi - 1
-    span = times[hi] - times[lo]
     near = GRID_TOLERANCE / fps  # a grid point this close to a tracked sample is that sample
-    long_gap = (span > max_gap + 1e-9) & (grid > times[lo] + near) & (grid < times[hi] - near)
-    w = np.where(long_gap, 0.0, np.clip((grid - times[lo]) / span, 0.0, 1.0))
+    at = sampling.weights(times, grid, max_gap=max_gap, near=near)
+    lo, hi, w, long_gap = at.lo, at.hi, at.w, at.held
     q = rot.make_quaternions_continuous(q)
 
     def interpolate(a: np.ndarray, b: np.ndarray, t: np.ndarray):  # gathered in blocks

@@ -15,7 +15,7 @@ from urllib.parse import unquote
 
 import numpy as np
 
-from motionconv.plugin_api import Motion, ReadError, Skeleton, warn
+from motionconv.plugin_api import Motion, ReadError, Skeleton, sampling, warn
 from motionconv.plugin_api import rotations as rot
 
 _COMPONENTS = {
@@ -28,7 +28,6 @@ _COMPONENTS = {
 }
 _SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 _NORMALIZE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
-COMMON_RATES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 100.0, 120.0, 240.0)
 
 
 def _load(path: Path):
@@ -147,26 +146,13 @@ def _infer_fps(times: np.ndarray) -> float:
     if len(times) < 2:
         return 30.0
     rate = 1.0 / float(np.median(np.diff(times)))
-    for common in COMMON_RATES:
-        if abs(rate - common) < 1e-3 * common:
-            return common
-    return rate
+    return sampling.common_rate_within(rate, 1e-3) or rate
 
 
 def _sample(
     times: np.ndarray, values: np.ndarray, grid: np.ndarray, mode: str, is_rotation: bool
 ) -> np.ndarray:
-    if len(times) == 1:
-        return np.repeat(values, len(grid), axis=0)
-    hi = np.clip(np.searchsorted(times, grid, side="right"), 1, len(times) - 1)
-    lo = hi - 1
-    w = np.clip((grid - times[lo]) / np.maximum(times[hi] - times[lo], 1e-12), 0.0, 1.0)
-    if mode == "STEP":
-        return values[np.where(grid >= times[hi], hi, lo)]
-    if is_rotation:
-        v = rot.make_quaternions_continuous(rot.normalize(values))
-        return rot.slerp(v[lo], v[hi], w)
-    return values[lo] + (values[hi] - values[lo]) * w[:, None]
+    return sampling.sample(times, values, grid, rotation=is_rotation, step=mode == "STEP")
 
 
 def _joint_set(gltf, path: Path, skin_index: int | None) -> list[int]:
