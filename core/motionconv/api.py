@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import inspect
 import os
 from pathlib import Path
 from typing import Any
 
 from .errors import MotionConvError, ReadError, WriteError, warn
-from .fileio import atomic_path, check_output
+from .fileio import atomic_output, check_output
 from .losses import losses
 from .model import Motion
 from .plugins import registry
@@ -64,11 +63,9 @@ def write(
         writer = spec.load_writer()
     except ImportError as exc:
         raise spec.missing_library(path, exc) from exc
-    if "target" in inspect.signature(writer).parameters:
-        opts["target"] = path  # writers with sidecar files (glTF's .bin) need the final name
     try:
-        with atomic_path(path) as tmp:
-            writer(motion, tmp, **opts)
+        with atomic_output(path) as out:  # the one writer contract: writer(motion, out, ...)
+            writer(motion, out, **opts)
     except MotionConvError:
         raise
     except ImportError as exc:

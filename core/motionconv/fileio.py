@@ -58,3 +58,44 @@ def atomic_path(path: Path) -> Iterator[Path]:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+class Output:
+    """What a writer writes to: ``path``, a temporary file beside ``target`` (the output the
+    user asked for, which messages and references inside the file name), and any further
+    files of a multi-file output through ``sidecar``. The framework renames them all into
+    place when the writer returns, and removes them all when it fails."""
+
+    def __init__(self, target: Path, path: Path) -> None:
+        self.target = target
+        self.path = path
+        self._sidecars: dict[Path, Path] = {}
+
+    def sidecar(self, name: str) -> Path:
+        """A temporary path for the file ``name`` beside the target (``walk.bin``)."""
+        final = self.target.parent / name
+        if final not in self._sidecars:
+            fd, tmp = tempfile.mkstemp(
+                prefix=f".{final.stem}.", suffix=f".tmp{final.suffix}", dir=final.parent
+            )
+            os.close(fd)
+            self._sidecars[final] = Path(tmp)
+        return self._sidecars[final]
+
+
+@contextlib.contextmanager
+def atomic_output(target: Path) -> Iterator[Output]:
+    """An ``Output`` for ``target``; every file it holds is renamed into place on success
+    and removed on failure, so no partial output is left."""
+    with atomic_path(target) as tmp:
+        out = Output(target, tmp)
+        try:
+            yield out
+            for final, tmp_side in out._sidecars.items():
+                os.chmod(tmp_side, 0o666 & ~_umask())
+                os.replace(tmp_side, final)
+        except BaseException:
+            for tmp_side in out._sidecars.values():
+                with contextlib.suppress(OSError):
+                    tmp_side.unlink()
+            raise

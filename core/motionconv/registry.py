@@ -19,13 +19,19 @@ _FALSE = {"0", "false", "no", "off"}
 
 @dataclass(frozen=True)
 class Option:
-    """One reader or writer option: its name, type, default, choices and help text."""
+    """One reader or writer option, defined once: its name, type, default, choices, range
+    (``min`` and ``max`` inclusive, ``above`` an exclusive lower bound) and help text.
+    Readers and writers receive validated values with the defaults filled in, and hold no
+    defaults or checks of their own."""
 
     name: str
     type: type = str
     default: Any = None
     help: str = ""
     choices: tuple[Any, ...] | None = None
+    min: float | None = None
+    max: float | None = None
+    above: float | None = None
 
     def coerce(self, value: Any, fmt: str) -> Any:
         """Convert a CLI string (or check a Python value) to this option's type."""
@@ -55,7 +61,26 @@ class Option:
                 f"{fmt} option {self.name!r} must be one of "
                 f"{', '.join(map(str, self.choices))}; got {value!r}"
             )
+        self._check_range(value, fmt)
         return value
+
+    def _check_range(self, value: Any, fmt: str) -> None:
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            return
+        wrong = value != value or value in (float("inf"), float("-inf"))  # nan, inf
+        wrong |= self.min is not None and value < self.min
+        wrong |= self.max is not None and value > self.max
+        wrong |= self.above is not None and value <= self.above
+        if wrong:
+            limits = [
+                f">= {self.min:g}" if self.min is not None else "",
+                f"> {self.above:g}" if self.above is not None else "",
+                f"<= {self.max:g}" if self.max is not None else "",
+            ]
+            raise OptionError(
+                f"{fmt} option {self.name!r} must be a finite number "
+                f"{' and '.join(x for x in limits if x)}; got {value!r}"
+            )
 
 
 def _resolve(target: str | Callable | None) -> Callable | None:

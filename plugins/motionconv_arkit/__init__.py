@@ -12,8 +12,9 @@ READ_OPTIONS = (
         float,
         None,
         "resample onto exactly t0 + k/fps; default: the capture's "
-        "nominal rate (median interval snapped to 24, 25, 30, 50, 60 or 120; 24 for "
+        "nominal rate (median interval snapped to a common rate, 24 to 240 Hz; 24 for "
         "motcap takes)",
+        above=0,
     ),
     Option(
         "max_gap",
@@ -21,6 +22,7 @@ READ_OPTIONS = (
         0.25,
         "seconds of missing or untracked frames to interpolate; "
         "longer gaps hold the last pose and are reported",
+        min=0,
     ),
     Option(
         "origin",
@@ -45,8 +47,15 @@ READ_OPTIONS = (
         float,
         SMOOTH_MIN_CUTOFF_HZ,
         "One Euro cutoff at rest, Hz (lower: smoother)",
+        above=0,
     ),
-    Option("smooth_beta", float, SMOOTH_BETA, "One Euro speed coefficient (higher: less lag)"),
+    Option(
+        "smooth_beta",
+        float,
+        SMOOTH_BETA,
+        "One Euro speed coefficient (higher: less lag)",
+        min=0,
+    ),
     Option(
         "scale_factor",
         str,

@@ -4,33 +4,29 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from motionconv.plugin_api import Motion, ReadError, read_head
+from motionconv.plugin_api import Motion, read_head
 
 from .capture import read_capture
 from .convert import capture_to_motion
 from .motcap import read_motcap
 from .motcap import sniff as is_motcap
-from .smoothing import SMOOTH_BETA, SMOOTH_MIN_CUTOFF_HZ
 from .tmocap import MAGIC, read_tmocap
 
 
 def read_arkit(
     path: Path,
     *,
-    fps: float | None = None,
-    max_gap: float = 0.25,
-    origin: str = "floor",
-    joints: str = "tracked",
-    smooth: bool = False,
-    smooth_min_cutoff: float = SMOOTH_MIN_CUTOFF_HZ,
-    smooth_beta: float = SMOOTH_BETA,
-    scale_factor: str = "apply",
+    fps: float | None,
+    max_gap: float,
+    origin: str,
+    joints: str,
+    smooth: bool,
+    smooth_min_cutoff: float,
+    smooth_beta: float,
+    scale_factor: str,
 ) -> Motion:
-    """Read ``path``; see the plugin's option help for each option."""
-    if max_gap < 0:
-        raise ReadError(path, f"max_gap must not be negative, got {max_gap}")
-    if smooth_min_cutoff <= 0:
-        raise ReadError(path, f"smooth_min_cutoff must be positive, got {smooth_min_cutoff}")
+    """Read ``path``. The options arrive validated, with their defaults, from the plugin's
+    option table (see its help)."""
     capture = _read_any(Path(path))
     return capture_to_motion(
         capture,

@@ -16,7 +16,13 @@ READ_OPTIONS = (
         "makes the rest skeleton about a person's height",
         UNITS,
     ),
-    Option("scale", float, None, "metres per file unit, for any other unit (overrides units)"),
+    Option(
+        "scale",
+        float,
+        None,
+        "metres per file unit, for any other unit (overrides units)",
+        above=0,
+    ),
     Option(
         "up",
         str,
@@ -46,6 +52,7 @@ READ_OPTIONS = (
         float,
         None,
         "frame rate to use instead of the file's Frame Time (needed when it is 0)",
+        above=0,
     ),
 )
 
@@ -78,6 +85,8 @@ WRITE_OPTIONS = (
         int,
         None,
         "decimals written for every number; default 8 in metres, 6 in other units",
+        min=0,
+        max=17,
     ),
     Option(
         "keep_partial_rotations",

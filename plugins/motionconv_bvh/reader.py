@@ -152,19 +152,16 @@ def _interpolate_nan(path: Path, values: np.ndarray, labels: list[str]) -> np.nd
 def read_bvh(
     path: Path,
     *,
-    units: str = "auto",
-    scale: float | None = None,
-    up: str = "auto",
-    position_channels: str = "auto",
-    nan: str = "error",
-    fps: float | None = None,
+    units: str,
+    scale: float | None,
+    up: str,
+    position_channels: str,
+    nan: str,
+    fps: float | None,
 ) -> Motion:
-    """Read ``path``; see the plugin's option help for what each option does."""
+    """Read ``path``. The options arrive validated, with their defaults, from the plugin's
+    option table (see its help)."""
     path = Path(path)
-    if scale is not None and (not np.isfinite(scale) or scale <= 0):
-        raise ReadError(
-            path, f"option scale must be a positive number of metres per file unit, got {scale}"
-        )
     encoding = _probe_encoding(path)
     try:
         with open(path, encoding=encoding, newline=None) as fh:
@@ -316,9 +313,7 @@ def _column_layout(path: Path, hierarchy: Hierarchy) -> _Layout:
 
 
 def _frame_rate(path: Path, fps: float | None, frame_time_text: str, line: int) -> float:
-    if fps is not None:
-        if not np.isfinite(fps) or fps <= 0:
-            raise ReadError(path, f"option fps must be positive, got {fps}")
+    if fps is not None:  # the option table checks it is positive
         return float(fps)
     return snap_frame_rate(parse_frame_time(path, frame_time_text, line), frame_time_text)
 

@@ -11,7 +11,6 @@ rate reads back exactly.
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import numpy as np
 
@@ -295,27 +294,19 @@ def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
 
 def write_bvh(
     motion: Motion,
-    path: Path,
+    out,
     *,
-    units: str = "auto",
-    rotation_order: str | None = None,
-    positions: str = "auto",
-    precision: int | None = None,
-    keep_partial_rotations: bool = False,
-    safe_names: bool = False,
-    up: str = "auto",
+    units: str,
+    rotation_order: str | None,
+    positions: str,
+    precision: int | None,
+    keep_partial_rotations: bool,
+    safe_names: bool,
+    up: str,
 ) -> None:
-    """Write ``motion`` to ``path`` as BVH; see the plugin's option help."""
-    if precision is not None and (precision < 0 or precision > 17):
-        raise WriteError(path, f"precision must be 0 to 17 decimals, got {precision}")
-    if rotation_order is not None:
-        rotation_order = rotation_order.upper()
-        if rotation_order not in rot.EULER_ORDERS:
-            raise WriteError(
-                path,
-                f"rotation_order must be one of "
-                f"{', '.join(rot.EULER_ORDERS)}, got {rotation_order!r}",
-            )
+    """Write ``motion`` to ``out`` (motionconv's Output) as BVH. The options arrive
+    validated, with their defaults, from the plugin's option table."""
+    path = out.target
     if up == "auto":
         up = motion.meta.get("bvh:up_axis", "Y")  # a BVH source's own, else Y
     if not ops.has_identity_rest(motion.skeleton):
@@ -340,7 +331,7 @@ def write_bvh(
             raise WriteError(path, f"joint name {n!r} cannot be written to BVH")
     header = _hierarchy_text(motion, plans, scale, precision, names)
     columns = _Columns(motion, plans, scale)
-    with open(path, "wb") as fh:
+    with open(out.path, "wb") as fh:
         fh.write(header.encode("utf-8"))
         fh.write(
             f"MOTION\nFrames: {motion.frame_count}\n"

@@ -17,8 +17,8 @@ WRITE_OPTIONS = (
     ),
 )
 READ_OPTIONS = (
-    Option("skin", int, None, "index of the skin whose joints to read (default: the first)"),
-    Option("animation", int, 0, "index of the animation to read"),
+    Option("skin", int, None, "index of the skin whose joints to read (default: the first)", min=0),
+    Option("animation", int, 0, "index of the animation to read", min=0),
 )
 
 

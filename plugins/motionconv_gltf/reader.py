@@ -232,8 +232,8 @@ def _on_grid(
     return fps, frames_q, frames_t, frame_s if np.abs(frame_s - 1).max() > 1e-9 else None
 
 
-def read_gltf(path: Path, *, skin: int | None = None, animation: int = 0) -> Motion:
-    """Read ``path`` (.glb or .gltf)."""
+def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
+    """Read ``path`` (.glb or .gltf); options arrive validated from the option table."""
     path = Path(path)
     gltf = _load(path)
     buffers = _buffers(gltf, path)

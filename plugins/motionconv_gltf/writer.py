@@ -14,7 +14,6 @@ write. Every buffer is assembled with numpy; pygltflib is only the reader's.
 from __future__ import annotations
 
 import base64
-import os
 import struct
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ from typing import Any
 import numpy as np
 import orjson
 
-from motionconv.plugin_api import Motion, WriteError, ops, warn
+from motionconv.plugin_api import Motion, ops, warn
 from motionconv.plugin_api import rotations as rot
 
 FLOAT, USHORT, UINT = 5126, 5123, 5125
@@ -215,20 +214,11 @@ def glb_bytes(doc: dict[str, Any], blob: bytes) -> bytes:
     return struct.pack("<III", _GLB_MAGIC, _GLB_VERSION, 12 + len(body)) + body
 
 
-def write_gltf(
-    motion: Motion,
-    path: Path,
-    *,
-    target: Path | None = None,
-    embed: bool = False,
-    mesh: bool = True,
-) -> None:
-    """Write ``motion`` to ``path`` (.glb, or .gltf with a .bin beside it unless embed)."""
-    path = Path(path)
-    target = Path(target) if target is not None else path
+def write_gltf(motion: Motion, out, *, embed: bool, mesh: bool) -> None:
+    """Write ``motion`` to ``out`` (motionconv's Output): .glb, or .gltf with a .bin beside
+    it unless ``embed`` (the registry has checked the extension)."""
+    path, target = out.path, out.target
     suffix = target.suffix.lower()
-    if suffix not in (".glb", ".gltf"):
-        raise WriteError(target, "glTF output must end in .glb or .gltf")
     if motion.frame_count == 0:
         warn("the motion has no frames; writing the skeleton without an animation", target)
     doc, blob = build_document(motion, mesh=mesh)
@@ -242,13 +232,7 @@ def write_gltf(
             ).decode("ascii")
         Path(path).write_bytes(orjson.dumps(doc, option=orjson.OPT_INDENT_2))
         return
-    bin_path = target.with_suffix(".bin")
-    doc["buffers"][0]["uri"] = bin_path.name
-    tmp_bin = bin_path.with_name(f".{bin_path.name}.{os.getpid()}.tmp")
-    try:
-        tmp_bin.write_bytes(blob)
-        Path(path).write_bytes(orjson.dumps(doc, option=orjson.OPT_INDENT_2))
-        os.replace(tmp_bin, bin_path)
-    finally:
-        if tmp_bin.exists():
-            tmp_bin.unlink()
+    bin_name = target.with_suffix(".bin").name
+    doc["buffers"][0]["uri"] = bin_name
+    out.sidecar(bin_name).write_bytes(blob)  # renamed beside the .gltf with it
+    Path(path).write_bytes(orjson.dumps(doc, option=orjson.OPT_INDENT_2))

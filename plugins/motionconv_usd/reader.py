@@ -47,8 +47,8 @@ def _find_skeleton(stage, path: Path, wanted: str | None):
     return skeletons[0]
 
 
-def read_usd(path: Path, *, skeleton: str | None = None) -> Motion:
-    """Read ``path`` (.usda/.usdc/.usdz)."""
+def read_usd(path: Path, *, skeleton: str | None) -> Motion:
+    """Read ``path`` (.usda/.usdc/.usdz); options arrive validated from the option table."""
     from pxr import Tf, Usd, UsdGeom, UsdSkel
 
     path = Path(path)

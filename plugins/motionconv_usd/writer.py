@@ -172,12 +172,11 @@ def _add_mesh(
     binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
 
 
-def write_usd(motion: Motion, path: Path, *, units: str = "m", mesh: str = "auto") -> None:
-    """Write ``motion`` to ``path`` (.usda, .usdc or .usdz by extension)."""
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".usda", ".usdc", ".usdz", ".usd"):
-        raise WriteError(path, "USD output must end in .usda, .usdc, .usd or .usdz")
+def write_usd(motion: Motion, out, *, units: str, mesh: str) -> None:
+    """Write ``motion`` to ``out`` (motionconv's Output: .usda, .usdc or .usdz by the
+    target's extension, which the registry has checked)."""
+    path = out.path
+    suffix = out.target.suffix.lower()
     with_mesh = (suffix == ".usdz") if mesh == "auto" else mesh == "on"
     if motion.skeleton.tip_parents.size == 0 and motion.skeleton.joint_count == 1 and with_mesh:
         warn("a one-joint skeleton gets a small box as its mesh", path)

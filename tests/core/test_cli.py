@@ -108,9 +108,10 @@ def test_missing_input_and_unknown_option(tmp_path, simple, capsys):
 def test_failed_write_leaves_no_partial_file(tmp_path, simple, monkeypatch, capsys):
     import motionconv_bvh.writer as writer
 
-    def broken(motion, path, **options):
-        path.write_text("HIERARCHY\npartial")
-        raise motionconv.WriteError(path, "disk full (simulated)")
+    def broken(motion, out, **options):
+        out.path.write_text("HIERARCHY\npartial")
+        out.sidecar("o.extra").write_text("partial too")
+        raise motionconv.WriteError(out.path, "disk full (simulated)")
 
     monkeypatch.setattr(writer, "write_bvh", broken)
     out = tmp_path / "o.bvh"
@@ -224,9 +225,15 @@ def test_errors_name_the_output_not_the_temporary_file(tmp_path, corpus, capsys)
     assert main(["preview", str(src), "-o", str(out), "--size", "10x10"]) == 1
     err = capsys.readouterr().err
     assert f"{out}: preview size must be at least" in err and ".tmp" not in err
+    motion = motionconv.read(src)
+    bad = motion.replace(
+        skeleton=motion.skeleton.replace(names=("bad\nname", *motion.skeleton.names[1:]))
+    )
     with pytest.raises(motionconv.WriteError) as caught:
-        motionconv.write(motionconv.read(src), tmp_path / "w.bvh", precision=99)
+        motionconv.write(bad, tmp_path / "w.bvh")
     assert caught.value.path == str(tmp_path / "w.bvh") and ".tmp" not in str(caught.value)
+    with pytest.raises(motionconv.OptionError, match="precision.*<= 17; got 99"):
+        motionconv.write(motion, tmp_path / "w.bvh", precision=99)  # checked by its Option
     assert list(tmp_path.iterdir()) == []
 
 

@@ -219,3 +219,39 @@ def test_plugins_import_only_the_plugin_api_and_the_public_api():
 
 def test_the_package_ships_its_type_information():
     assert (ROOT / "core" / "motionconv" / "py.typed").is_file()
+
+
+@pytest.mark.parametrize(
+    "options, match",
+    [
+        ({"max_gap": -1}, "max_gap.*>= 0"),
+        ({"fps": 0}, "fps.*> 0"),
+        ({"smooth_min_cutoff": 0}, "smooth_min_cutoff.*> 0"),
+        ({"fps": "nan"}, "finite"),
+        ({"joints": "TRACKED"}, None),
+    ],
+)
+def test_option_ranges_are_checked_once_by_the_option_table(tmp_path, options, match):
+    from motionconv_arkit.synthetic import Performance, timestamps, write_capture
+
+    capture = write_capture(tmp_path / "c.jsonl", Performance(seed=0), timestamps(0.2, 60.0))
+    if match is None:
+        assert motionconv.read(capture, **options).meta["joint_set"] == "tracked"
+        return
+    with pytest.raises(motionconv.OptionError, match=match):
+        motionconv.read(capture, **options)
+
+
+def test_readers_and_writers_hold_no_defaults_of_their_own():
+    import inspect
+
+    for spec in motionconv.formats():
+        for fn, options in ((spec.reader, spec.read_options), (spec.writer, spec.write_options)):
+            if fn is None or not isinstance(fn, str):
+                continue
+            func = spec.load_reader() if fn is spec.reader else spec.load_writer()
+            params = inspect.signature(func).parameters
+            for option in options:
+                assert params[option.name].default is inspect.Parameter.empty, (
+                    f"{spec.name}: {func.__name__}({option.name}=...) repeats a default"
+                )
