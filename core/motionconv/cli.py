@@ -358,7 +358,7 @@ def _cmd_plugins(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=PROG,
-        description="Convert skeletal motion between formats (ARKit body captures, BVH, ...).",
+        description="Convert skeletal motion between formats (`motionconv formats` lists them).",
     )
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     parser.add_argument(
@@ -405,8 +405,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--to",
         dest="to_format",
         metavar="F",
-        help="output format name or "
-        "extension (bvh, usd, usda, usdz, gltf, glb; default: OUT's extension)",
+        help="output format name or extension (see `motionconv formats`; default: OUT's extension)",
     )
     conv.add_argument(
         "-r",
@@ -434,7 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     conv.add_argument(
         "--ext",
         metavar="EXT",
-        help="batch: output extension (default: the format's first, e.g. .bvh, .usda, .glb)",
+        help="batch: output extension (default: the one --to names, else the format's first)",
     )
     conv.add_argument(
         "-j",
