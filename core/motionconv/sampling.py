@@ -11,6 +11,8 @@ from . import rotations as rot
 
 # The frame rates recorders, engines and files use; a measured rate snaps to one of these.
 COMMON_RATES = (24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 90.0, 100.0, 120.0, 240.0)
+# The NTSC variants (a rate times 1000/1001) that files write: 23.976, 29.97, 59.94 ...
+NTSC_RATES = tuple(r * 1000 / 1001 for r in (24.0, 30.0, 48.0, 60.0, 120.0))
 
 
 def nearest_common_rate(rate: float) -> float:

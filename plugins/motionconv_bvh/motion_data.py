@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv.plugin_api import ReadError, warn
+from motionconv.plugin_api import ReadError, sampling, warn
 
 _FRAMES = re.compile(r"^\s*frames?\s*:?\s*(\S*)\s*$", re.IGNORECASE)
 _FRAME_TIME = re.compile(r"^\s*frame\s*time\s*:?\s*(\S*)\s*$", re.IGNORECASE)
@@ -105,7 +105,7 @@ def snap_frame_rate(frame_time: float, text: str) -> float:
         tolerance = 0.5 * 10.0 ** int(exponent) if isinstance(exponent, int) else 0.0
     except InvalidOperation:
         tolerance = 0.0
-    candidates = [float(round(raw))] + [n * 1000 / 1001 for n in (24, 30, 48, 60, 120)]
+    candidates = [float(round(raw)), *sampling.NTSC_RATES]
     for rate in candidates:
         if rate > 0 and abs(1.0 / rate - frame_time) <= tolerance * (1 + 1e-9):
             return rate
