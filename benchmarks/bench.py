@@ -145,11 +145,11 @@ def child(step: str, files: dict[str, str]) -> None:
             files["long"], out / "long.bvh", force=True, read_options={"joints": "tracked"}
         )
     elif step == "bvh_write":
-        motionconv.write(motion, out / "w.bvh")
+        motionconv.write(motion, out / "w.bvh", force=True)
     elif step == "usd_write":
-        motionconv.write(motion, out / "w.usdc")
+        motionconv.write(motion, out / "w.usdc", force=True)
     elif step == "glb_write":
-        motionconv.write(motion, out / "w.glb")
+        motionconv.write(motion, out / "w.glb", force=True)
     print(
         json.dumps(
             {
@@ -238,7 +238,7 @@ def main() -> int:
     numbers = np.loadtxt(files["numbers"])
     t_save, t_write = best_side_by_side(
         lambda: np.savetxt(out / "n.txt", numbers, fmt="%.6f"),
-        lambda: motionconv.write(motion, out / "w.bvh"),
+        lambda: motionconv.write(motion, out / "w.bvh", force=True),
         repeat=args.repeat,
     )
     row("BVH write vs np.savetxt(fmt='%.6f')", t_write, t_save, "<= 1.0x", t_write <= t_save)
@@ -262,9 +262,9 @@ def main() -> int:
     )
     capture = motionconv.read(files["capture"])
     t_cbvh, t_usd, t_glb = best_side_by_side(
-        lambda: motionconv.write(capture, out / "c.bvh"),
-        lambda: motionconv.write(capture, out / "c.usdc"),
-        lambda: motionconv.write(capture, out / "c.glb"),
+        lambda: motionconv.write(capture, out / "c.bvh", force=True),
+        lambda: motionconv.write(capture, out / "c.usdc", force=True),
+        lambda: motionconv.write(capture, out / "c.glb", force=True),
         repeat=args.repeat,
     )
     row(
