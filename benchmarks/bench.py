@@ -124,7 +124,7 @@ def child(step: str, files: dict[str, str]) -> None:
     motion = None
     if step in ("bvh_write", "usd_write", "glb_write"):
         src = files["bvh"] if step == "bvh_write" else files["capture"]
-        motion = motionconv.read(src)
+        motion = motionconv.read(src) if step == "bvh_write" else motionconv.read(src, joints="all")
         if step != "bvh_write":
             import pxr.Usd  # noqa: F401
             import pygltflib  # noqa: F401
@@ -254,13 +254,15 @@ def main() -> int:
         json_lines, lambda: motionconv.read(files["capture"]), repeat=args.repeat
     )
     row(
-        f"ARKit read 60 s ({cap_mb:.0f} MB) vs json.loads of its lines",
+        f"ARKit read 60 s ({cap_mb:.0f} MB, 28 joints) vs json.loads of its lines",
         t_arkit,
         t_json,
         "<= 1.5x",
         t_arkit <= 1.5 * t_json,
     )
-    capture = motionconv.read(files["capture"])
+    # The write rows use the capture's 91 joints, as their targets were set for (a read's
+    # default is the 28 tracked joints since every command shares one joint set).
+    capture = motionconv.read(files["capture"], joints="all")
     t_cbvh, t_usd, t_glb = best_side_by_side(
         lambda: motionconv.write(capture, out / "c.bvh", force=True),
         lambda: motionconv.write(capture, out / "c.usdc", force=True),
