@@ -27,6 +27,7 @@ from motionconv.plugin_api import rotations as rot
 
 from .motcap import ANGLE_SCALE_14, JOINTS, POSITION_SCALE_14, RATE
 from .synthetic import Performance
+from .tmocap import HEADER, frame_dtype
 
 
 @dataclass
@@ -159,18 +160,7 @@ def write_tmocap(
     anchor_q, anchor_p = perf.anchor(times)
     rest = rot.column_major(perf.rest_rotations, perf.rest_translations)
     duration = float(times[-1] - times[0])
-    header = np.zeros(
-        1,
-        dtype=[
-            ("magic", "S4"),
-            ("version", "<u4"),
-            ("flags", "<u4"),
-            ("fps", "<f4"),
-            ("joints", "<u4"),
-            ("frames", "<u4"),
-            ("duration", "<f4"),
-        ],
-    )
+    header = np.zeros(1, dtype=HEADER)
     header[0] = (
         magic,
         version,
@@ -186,9 +176,7 @@ def write_tmocap(
         + int(p).to_bytes(2, "little", signed=True)
         for n, p in zip(names, parents)
     )
-    frame = np.zeros(
-        len(times), dtype=[("t", "<f4"), ("anchor", "<f4", 16), ("joints", "<f4", (len(names), 16))]
-    )
+    frame = np.zeros(len(times), dtype=frame_dtype(len(names)))
     frame["t"] = times - times[0]
     frame["anchor"] = rot.column_major(anchor_q, anchor_p)
     frame["joints"] = rot.column_major(local_q, local_t)

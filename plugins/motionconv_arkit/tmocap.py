@@ -20,7 +20,7 @@ from .capture import Capture
 
 MAGIC = b"TMCP"
 VERSION = 1
-_HEADER = np.dtype(
+HEADER = np.dtype(
     [
         ("magic", "S4"),
         ("version", "<u4"),
@@ -34,17 +34,22 @@ _HEADER = np.dtype(
 _MATRIX_BYTES = 64
 
 
+def frame_dtype(joints: int) -> np.dtype:
+    """One frame: its time, the anchor's world transform, every joint's local transform."""
+    return np.dtype([("t", "<f4"), ("anchor", "<f4", 16), ("joints", "<f4", (joints, 16))])
+
+
 def read_tmocap(path: Path) -> Capture:
     """Parse a .tmocap take; every count is checked against the bytes that exist."""
     data = path.read_bytes()
-    if len(data) < _HEADER.itemsize:
+    if len(data) < HEADER.itemsize:
         raise ReadError(
             path,
-            f"a tyraX take starts with a {_HEADER.itemsize}-byte header; the "
+            f"a tyraX take starts with a {HEADER.itemsize}-byte header; the "
             f"file has {len(data)} bytes",
             field="header",
         )
-    head = np.frombuffer(data, dtype=_HEADER, count=1)[0]
+    head = np.frombuffer(data, dtype=HEADER, count=1)[0]
     if bytes(head["magic"]) != MAGIC:
         raise ReadError(
             path,
@@ -60,7 +65,7 @@ def read_tmocap(path: Path) -> Capture:
     joints, frames = int(head["joints"]), int(head["frames"])
     if joints == 0:
         raise ReadError(path, "the take's joint count is 0", field="joints")
-    offset = _HEADER.itemsize
+    offset = HEADER.itemsize
     names, parents, offset = _joint_table(path, data, offset, joints)
     rest_bytes = joints * _MATRIX_BYTES
     frame_bytes = 4 + _MATRIX_BYTES * (1 + joints)
@@ -85,7 +90,7 @@ def read_tmocap(path: Path) -> Capture:
     rest = np.frombuffer(data, dtype="<f4", count=joints * 16, offset=offset).reshape(joints, 16)
     body = np.frombuffer(
         data,
-        dtype=[("t", "<f4"), ("anchor", "<f4", 16), ("joints", "<f4", (joints, 16))],
+        dtype=frame_dtype(joints),
         count=frames,
         offset=offset + rest_bytes,
     )
