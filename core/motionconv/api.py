@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .errors import MotionConvError, ReadError, WriteError, warn
+from .errors import ModelError, MotionConvError, ReadError, WriteError, warn
 from .fileio import atomic_output, check_output
 from .losses import losses
 from .model import Motion
@@ -30,6 +30,8 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
     opts = spec.check_options(options, "read")
     try:
         motion = spec.load_reader()(path, **opts)
+    except ModelError as exc:  # a reader's arrays the model refuses: name the file
+        raise ReadError(path, f"does not make a valid motion: {exc}") from exc
     except MotionConvError:
         raise
     except ImportError as exc:  # an optional library this format needs
@@ -66,6 +68,8 @@ def write(
     try:
         with atomic_output(path) as out:  # the one writer contract: writer(motion, out, ...)
             writer(motion, out, **opts)
+    except ModelError as exc:  # the model refused what the writer derived: name the output
+        raise WriteError(path, f"cannot be written: {exc}") from exc
     except MotionConvError:
         raise
     except ImportError as exc:

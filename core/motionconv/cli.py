@@ -209,7 +209,12 @@ def describe(motion: Any, fmt: str) -> dict[str, Any]:
 def _tree_lines(motion: Any) -> list[str]:
     sk = motion.skeleton
     depth = sk.depth()
-    return ["  " + "  " * int(d) + name for name, d in zip(sk.names, depth)]
+    # Indentation stops growing at 32 levels (a deeper joint shows its depth), so a skeleton
+    # nested thousands deep prints in linear, not quadratic, space.
+    return [
+        "  " + "  " * min(int(d), 32) + (f"[depth {int(d)}] " if d > 32 else "") + name
+        for name, d in zip(sk.names, depth)
+    ]
 
 
 def _cmd_info(args: argparse.Namespace) -> int:

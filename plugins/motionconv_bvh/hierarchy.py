@@ -9,6 +9,7 @@ unbalanced braces. Iterative (an explicit stack), so nesting depth is unlimited.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -189,6 +190,8 @@ class _Parser:
         values, after = _numbers(_braces_apart(tail))
         if len(values) != 3:
             raise self.error(f"OFFSET expects 3 numbers, got {len(values)}", line_no)
+        if not all(math.isfinite(v) for v in values):
+            raise self.error(f"OFFSET must hold finite numbers, got {tail.strip()!r}", line_no)
         if node.offset is not None:
             raise self.error(f"second OFFSET for {node.name!r}", line_no)
         node.offset = (values[0], values[1], values[2])

@@ -86,10 +86,10 @@ def parse_frame_time(path: Path, text: str, line: int) -> float:
         value = float(text)
     except ValueError:
         raise ReadError(path, f"Frame Time must be a number, got {text!r}", line=line) from None
-    if not np.isfinite(value) or value <= 0:
+    if not np.isfinite(value) or value < 1e-9:  # under a nanosecond: 1/x would overflow
         raise ReadError(
             path,
-            f"Frame Time must be positive seconds, got {text!r} "
+            f"Frame Time must be positive seconds (at least 1e-9), got {text!r} "
             f"(give the rate with the reader option fps=N)",
             line=line,
         )

@@ -20,6 +20,7 @@ from motionconv.plugin_api import rotations as rot
 from .number_text import format_rows
 
 _FULL_POSITION = ["Xposition", "Yposition", "Zposition"]
+_MAX_INDENT = 32  # tabs: deeper joints are written at this indentation (readers do not care)
 _PARTIAL_TOLERANCE = 1e-7  # radians: a 1- or 2-axis joint must not lose rotation
 
 
@@ -182,7 +183,7 @@ def _hierarchy_text(
     stack: list[tuple[int, int, bool]] = [(r, 0, False) for r in reversed(sk.roots)]
     while stack:
         j, depth, closing = stack.pop()
-        pad = "\t" * depth
+        pad = "\t" * min(depth, _MAX_INDENT)  # a very deep file stays linear in size
         if closing:
             lines.append(f"{pad}}}")
             continue
