@@ -18,6 +18,8 @@ import numpy as np
 from motionconv.plugin_api import Motion, ReadError, Skeleton, sampling, warn
 from motionconv.plugin_api import rotations as rot
 
+from .checks import PATH_TYPES, check_document
+
 _COMPONENTS = {
     5120: np.int8,
     5121: np.uint8,
@@ -185,7 +187,74 @@ def _parents_of(gltf) -> dict[int, int]:
     return parent
 
 
-def _tracks(gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Path) -> list:
+def _key_times(gltf, buffers: list[bytes], index: int, path: Path, field: str) -> np.ndarray:
+    """A sampler's key times: one finite, non-decreasing number per key."""
+    acc = gltf.accessors[index]
+    if acc.type != "SCALAR":
+        raise ReadError(
+            path,
+            f"key times must be SCALAR, accessor {index} is {acc.type}",
+            field=f"{field}.input",
+        )
+    times = _accessor(gltf, buffers, index, path)[:, 0]
+    if not np.isfinite(times).all() or np.any(np.diff(times) < 0):
+        raise ReadError(
+            path, "key times must be finite and must not go back", field=f"accessors[{index}]"
+        )
+    return times
+
+
+def _key_values(
+    gltf, buffers: list[bytes], sampler, target: str, keys: int, path: Path, field: str
+) -> np.ndarray:
+    """A sampler's values: of the target's type, one per key (three for CUBICSPLINE)."""
+    index = sampler.output
+    acc = gltf.accessors[index]
+    if acc.type != PATH_TYPES[target]:
+        raise ReadError(
+            path,
+            f"a {target} channel needs {PATH_TYPES[target]} values, accessor {index} is {acc.type}",
+            field=f"accessors[{index}].type",
+        )
+    per_key = 3 if sampler.interpolation == "CUBICSPLINE" else 1
+    if acc.count != per_key * keys:
+        raise ReadError(
+            path,
+            f"{acc.count} values for {keys} key times (need {per_key * keys})",
+            field=f"accessors[{index}].count",
+        )
+    if acc.bufferView is None and target == "rotation":
+        raise ReadError(
+            path,
+            "rotation values without data (all zeros: no rotation)",
+            field=f"accessors[{index}].bufferView",
+        )
+    values = _accessor(gltf, buffers, index, path)
+    if not np.isfinite(values).all():
+        raise ReadError(path, "values must be finite", field=f"accessors[{index}]")
+    return values
+
+
+def _unique_names(path: Path, names: list[str], order: list[int]) -> list[str]:
+    """Joint names made unique (``name~node``, then a free number), with a warning."""
+    if len(set(names)) == len(names):
+        return names
+    warn("duplicate joint names made unique with their node index", path)
+    taken: set[str] = set()
+    out = []
+    for name, node in zip(names, order):
+        candidate, n = name, 0
+        while candidate in taken:
+            n += 1
+            candidate = f"{name}~{node}" if n == 1 else f"{name}~{node}~{n}"
+        taken.add(candidate)
+        out.append(candidate)
+    return out
+
+
+def _tracks(
+    gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Path, anim_index: int
+) -> list:
     """(joint, path, key times, values, interpolation) of every channel on a joint."""
     tracks = []
     for c in anim.channels:
@@ -196,8 +265,9 @@ def _tracks(gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Pa
         ):
             continue
         sampler = anim.samplers[c.sampler]
-        times = _accessor(gltf, buffers, sampler.input, path)[:, 0]
-        values = _accessor(gltf, buffers, sampler.output, path)
+        field = f"animations[{anim_index}].samplers[{c.sampler}]"
+        times = _key_times(gltf, buffers, sampler.input, path, field)
+        values = _key_values(gltf, buffers, sampler, c.target.path, len(times), path, field)
         mode = sampler.interpolation or "LINEAR"
         if mode == "CUBICSPLINE":
             values = values.reshape(len(times), 3, -1)[:, 1]
@@ -208,13 +278,21 @@ def _tracks(gltf, buffers: list[bytes], anim, index_of: dict[int, int], path: Pa
 
 
 def _on_grid(
-    tracks: list, rest_q: np.ndarray, rest_t: np.ndarray, fps: float | None
+    tracks: list, rest_q: np.ndarray, rest_t: np.ndarray, fps: float | None, path: Path
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray | None]:
     """The tracks sampled on one frame grid: fps, rotations, translations, scales."""
     all_times = [t for _, _, t, _, _ in tracks]
     times = np.unique(np.concatenate(all_times)) if all_times else np.zeros(1)
     fps = float(fps or _infer_fps(times))
-    count = int(np.floor((times[-1] - times[0]) * fps + 1e-3)) + 1
+    span = float(times[-1] - times[0]) * fps
+    if span > 1000 * len(times) + 60 * fps:  # far more frames than keys: damaged times
+        raise ReadError(
+            path,
+            f"the key times span {span / fps:.3g} s for {len(times)} key(s): "
+            f"far more frames than the keys hold",
+            field="animations",
+        )
+    count = int(np.floor(span + 1e-3)) + 1
     grid = times[0] + np.arange(count) / fps
     frames_q = np.repeat(rest_q[None], count, axis=0)
     frames_t = np.repeat(rest_t[None], count, axis=0)
@@ -237,6 +315,7 @@ def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
     path = Path(path)
     gltf = _load(path)
     buffers = _buffers(gltf, path)
+    check_document(gltf, path, [len(b) for b in buffers])
     joint_nodes = _joint_set(gltf, path, skin)
     parent_of = _parents_of(gltf)
     in_set = set(joint_nodes)
@@ -260,14 +339,9 @@ def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
     trs = [_node_trs(gltf.nodes[n]) for n in order]
     rest_t = np.array([t for t, _, _ in trs])
     rest_q = np.array([q for _, q, _ in trs])
-    names = []
-    for i, n in enumerate(order):
-        names.append(gltf.nodes[n].name or f"joint_{i}")
-    if len(set(names)) != len(names):
-        warn("duplicate joint names made unique with their node index", path)
-        names = [
-            f"{name}~{order[i]}" if names.count(name) > 1 else name for i, name in enumerate(names)
-        ]
+    names = _unique_names(
+        path, [str(gltf.nodes[n].name or f"joint_{i}") for i, n in enumerate(order)], order
+    )
 
     extras = gltf.extras if isinstance(gltf.extras, dict) else {}
     ours: dict[str, Any] = extras.get("motionconv") or {}
@@ -280,8 +354,8 @@ def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
     else:
         if animation >= len(gltf.animations):
             raise ReadError(path, f"no animation {animation}", field="animations")
-        tracks = _tracks(gltf, buffers, gltf.animations[animation], index_of, path)
-        fps, frames_q, frames_t, scales = _on_grid(tracks, rest_q, rest_t, ours.get("fps"))
+        tracks = _tracks(gltf, buffers, gltf.animations[animation], index_of, path, animation)
+        fps, frames_q, frames_t, scales = _on_grid(tracks, rest_q, rest_t, ours.get("fps"), path)
     # Non-joint ancestors of the roots place them in the scene.
     for j in np.flatnonzero(parents < 0):
         n = parent_of.get(order[j])

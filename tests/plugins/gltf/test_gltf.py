@@ -235,7 +235,7 @@ def test_bad_gltf_is_a_read_error(tmp_path):
     assert_read_error(
         tmp_path / "empty.gltf",
         '{"asset": {"version": "2.0"}}',
-        match="no skin and no animated node",
+        match="no skin and no animated node|has no nodes",
     )
 
 
