@@ -7,6 +7,10 @@ USD itself maps it); stage units and up axis are converted to metres and +Y.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -27,49 +31,156 @@ def _decompose(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rot.matrix_to_quat(linear / safe[..., None, :]), col[..., :3, 3], scale
 
 
+def _usable(skel, cache) -> tuple[object, str | None]:
+    """The skeleton's query, or why it cannot be read (no joints, transforms that do not
+    match the joints)."""
+    query = cache.GetSkelQuery(skel)
+    joints = len(skel.GetJointsAttr().Get() or [])
+    if not query or not joints:
+        return None, "has no joints, or joints and transforms disagree"
+    for name, attr in (
+        ("restTransforms", skel.GetRestTransformsAttr()),
+        ("bindTransforms", skel.GetBindTransformsAttr()),
+    ):
+        value = attr.Get()
+        if value is not None and not hasattr(value, "__len__"):
+            return None, f"{name} is not a matrix array"
+        if value is not None and len(value) not in (0, joints):
+            return None, f"{name} holds {len(value)} transforms for {joints} joints"
+    rest, bind = skel.GetRestTransformsAttr().Get(), skel.GetBindTransformsAttr().Get()
+    if not (rest is not None and len(rest)) and not (bind is not None and len(bind)):
+        return None, "has neither restTransforms nor bindTransforms"
+    return query, None
+
+
 def _find_skeleton(stage, path: Path, wanted: str | None):
+    """The Skeleton to read and its query: the one named, else the first usable one (with
+    a warning when others are skipped or there are several)."""
     from pxr import Sdf, UsdSkel
 
+    cache = UsdSkel.Cache()
     if wanted:
         prim = stage.GetPrimAtPath(Sdf.Path(wanted))
         if not prim or not prim.IsA(UsdSkel.Skeleton):
             raise ReadError(path, f"no Skeleton at {wanted!r}", field="skeleton")
-        return UsdSkel.Skeleton(prim)
+        skel = UsdSkel.Skeleton(prim)
+        query, why = _usable(skel, cache)
+        if query is None:
+            raise ReadError(path, f"the Skeleton {why}", field=str(skel.GetPath()))
+        return skel, query
     skeletons = [UsdSkel.Skeleton(p) for p in stage.Traverse() if p.IsA(UsdSkel.Skeleton)]
     if not skeletons:
         raise ReadError(path, "no UsdSkel Skeleton in this stage")
-    if len(skeletons) > 1:
+    checked = [(s, *_usable(s, cache)) for s in skeletons]
+    usable = [(s, q) for s, q, _ in checked if q is not None]
+    if not usable:
+        skel, _, why = checked[0]
+        raise ReadError(path, f"the Skeleton {why}", field=f"{skel.GetPath()}.restTransforms")
+    skipped = [f"{s.GetPath()} ({why})" for s, q, why in checked if q is None]
+    if skipped or len(usable) > 1:
         warn(
-            f"{len(skeletons)} skeletons; reading {skeletons[0].GetPath()} (choose with "
-            f"-r skeleton=PATH)",
+            f"reading the Skeleton {usable[0][0].GetPath()}"
+            + (f"; skipped {', '.join(skipped)}" if skipped else "")
+            + (f"; {len(usable)} usable (choose with -r skeleton=PATH)" if len(usable) > 1 else ""),
             path,
         )
-    return skeletons[0]
+    return usable[0]
 
 
 def read_usd(path: Path, *, skeleton: str | None) -> Motion:
-    """Read ``path`` (.usda/.usdc/.usdz); options arrive validated from the option table."""
-    from pxr import Tf, Usd, UsdGeom, UsdSkel
+    """Read ``path`` (.usda/.usdc/.usdz); options arrive validated from the option table.
+
+    usd-core's own diagnostics (printed straight to the process's stderr) are captured and
+    become one warning, or the reason in the one-line error; its exceptions, and data of
+    the wrong types that only show when used, become a ReadError naming the file."""
+    from pxr import Tf
 
     path = Path(path)
+    with _usd_diagnostics() as said, np.errstate(all="ignore"):
+        try:
+            motion = _read_usd(path, skeleton)
+        except Tf.ErrorException as exc:
+            raise ReadError(path, f"usd-core: {_first_error(str(exc))}") from None
+        except (TypeError, ValueError, IndexError, OverflowError) as exc:
+            hint = f" (usd-core said: {said[0]})" if said else ""
+            raise ReadError(
+                path, f"damaged USD data: {type(exc).__name__}: {str(exc)[:120]}{hint}"
+            ) from None
+    if said:
+        warn(f"usd-core reported {len(said)} problem(s), first: {said[0]}", path)
+    return motion
+
+
+def _first_error(text: str) -> str:
+    """The message of usd-core's first error, without its C++ location."""
+    for line in text.splitlines():
+        line = line.strip()
+        if line:
+            return line.split(" : ", 1)[-1].strip(" '")[:200]
+    return "error"
+
+
+@contextlib.contextmanager
+def _usd_diagnostics():
+    """Capture what usd-core writes to file descriptor 2 (its warnings), as lines."""
+    lines: list[str] = []
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            for raw in sink.read(1 << 16).decode("utf-8", "replace").splitlines():
+                text = raw.strip()
+                if text:
+                    lines.append(text.split(" -- ")[-1][:200])
+
+
+def _custom(prim, key: str, kind: str, path: Path):
+    """Our customData ``key`` on ``prim``, checked: "number", "strings", "ints", "numbers"."""
+    value = prim.GetCustomDataByKey(key)
+    if value is None:
+        return None
+    field = f"{prim.GetPath()} customData {key}"
+    if kind == "number":
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not (np.isfinite(value) and value > 0)
+        ):
+            raise ReadError(
+                path, f"must be a positive number, got {str(value)[:20]!r}", field=field
+            )
+        return float(value)
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+        raise ReadError(path, f"must be a list, got {type(value).__name__}", field=field)
+    items = list(value)
+    types = {"strings": str, "ints": int, "numbers": (int, float)}[kind]
+    if not all(isinstance(v, types) and not isinstance(v, bool) for v in items):
+        raise ReadError(path, f"must be a list of {kind}", field=field)
+    return items
+
+
+def _read_usd(path: Path, skeleton: str | None) -> Motion:
+    from pxr import Tf, Usd, UsdGeom
+
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as exc:
-        raise ReadError(path, f"usd-core cannot open it: {str(exc).strip()[:200]}") from None
+        raise ReadError(path, f"usd-core cannot open it: {_first_error(str(exc))}") from None
     if stage is None:
         raise ReadError(path, "usd-core cannot open it")
-    skel = _find_skeleton(stage, path, skeleton)
-    cache = UsdSkel.Cache()
-    query = cache.GetSkelQuery(skel)
-    if not query:
-        raise ReadError(
-            path, f"the Skeleton {skel.GetPath()} is not valid (joints and transforms disagree?)"
-        )
+    skel, query = _find_skeleton(stage, path, skeleton)
     joints = list(query.GetJointOrder())
     if not joints:
         raise ReadError(path, f"the Skeleton {skel.GetPath()} has no joints")
     parents = np.asarray(query.GetTopology().GetParentIndices(), dtype=np.int64)
-    stored = skel.GetPrim().GetCustomDataByKey(NAMES_KEY)
+    stored = _custom(skel.GetPrim(), NAMES_KEY, "strings", path)
     names = (
         tuple(stored)
         if stored is not None and len(stored) == len(joints)
@@ -106,15 +217,15 @@ def read_usd(path: Path, *, skeleton: str | None) -> Motion:
         q[:, roots] = rot.quat_multiply(xq, q[:, roots])
 
     tcps = stage.GetTimeCodesPerSecond() or 24.0
-    stored_fps = skel.GetPrim().GetCustomDataByKey(FPS_KEY)
+    stored_fps = _custom(skel.GetPrim(), FPS_KEY, "number", path)
     step = float(np.median(np.diff(codes))) if len(codes) > 1 else 1.0
     fps = float(stored_fps) if stored_fps else tcps / step
     seconds = codes / tcps
     uniform = len(codes) < 2 or np.allclose(np.diff(codes), step, rtol=0, atol=1e-6 * step)
     meters = UsdGeom.GetStageMetersPerUnit(stage) or 0.01
     up = str(UsdGeom.GetStageUpAxis(stage))
-    tip_parents = skel.GetPrim().GetCustomDataByKey(TIP_PARENTS_KEY)
-    tip_offsets = skel.GetPrim().GetCustomDataByKey(TIP_OFFSETS_KEY)
+    tip_parents = _custom(skel.GetPrim(), TIP_PARENTS_KEY, "ints", path)
+    tip_offsets = _custom(skel.GetPrim(), TIP_OFFSETS_KEY, "numbers", path)
     tips = {}
     if (
         tip_parents is not None
