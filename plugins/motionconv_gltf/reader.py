@@ -218,10 +218,12 @@ def _key_values(
         )
     per_key = 3 if sampler.interpolation == "CUBICSPLINE" else 1
     if acc.count != per_key * keys:
+        cubic = per_key == 3  # CUBICSPLINE: in-tangent, value, out-tangent per key
         raise ReadError(
             path,
-            f"{acc.count} values for {keys} key times (need {per_key * keys})",
-            field=f"accessors[{index}].count",
+            f"output accessor {index} holds {acc.count} values for {keys} key times (need "
+            f"{per_key * keys}{': three per key' if cubic else ''})",
+            field=field if cubic else f"accessors[{index}].count",
         )
     if acc.bufferView is None and target == "rotation":
         raise ReadError(
@@ -271,7 +273,7 @@ def _tracks(
         mode = sampler.interpolation or "LINEAR"
         if mode == "CUBICSPLINE":
             values = values.reshape(len(times), 3, -1)[:, 1]
-        tracks.append((index_of[c.target.node], c.target.path, times, values, mode))
+        tracks.append((index_of[c.target.node], c.target.path, times, values, mode, sampler.input))
     if any(t[4] == "CUBICSPLINE" for t in tracks):
         warn("CUBICSPLINE samplers read at their keyframe values (tangents dropped)", path)
     return tracks
@@ -281,7 +283,7 @@ def _on_grid(
     tracks: list, rest_q: np.ndarray, rest_t: np.ndarray, fps: float | None, path: Path
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray | None]:
     """The tracks sampled on one frame grid: fps, rotations, translations, scales."""
-    all_times = [t for _, _, t, _, _ in tracks]
+    all_times = [t for _, _, t, _, _, _ in tracks]
     times = np.unique(np.concatenate(all_times)) if all_times else np.zeros(1)
     fps = float(fps or _infer_fps(times))
     span = float(times[-1] - times[0]) * fps
@@ -290,14 +292,16 @@ def _on_grid(
             path,
             f"the key times span {span / fps:.3g} s for {len(times)} key(s): "
             f"far more frames than the keys hold",
-            field="animations",
+            field=f"accessors[{max(tracks, key=lambda tr: tr[2][-1] - tr[2][0])[5]}]"
+            if tracks
+            else "animations",
         )
     count = int(np.floor(span + 1e-3)) + 1
     grid = times[0] + np.arange(count) / fps
     frames_q = np.repeat(rest_q[None], count, axis=0)
     frames_t = np.repeat(rest_t[None], count, axis=0)
     frame_s = np.ones((count, len(rest_q), 3))
-    for j, kind, t, v, mode in tracks:
+    for j, kind, t, v, mode, _ in tracks:
         # Keys on the frame grid (float32 times, so within 1% of a frame) are the frames.
         on_grid = len(t) == count and np.allclose(t, grid, rtol=0, atol=0.01 / fps)
         sampled = v if on_grid else _sample(t, v, grid, mode, kind == "rotation")

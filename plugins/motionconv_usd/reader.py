@@ -47,6 +47,7 @@ def _usable(skel, cache) -> tuple[object, str | None]:
             return None, f"{name} is not a matrix array"
         if value is not None and len(value) not in (0, joints):
             return None, f"{name} holds {len(value)} transforms for {joints} joints"
+    # (the field named for a mismatch is the joints list; see _find_skeleton)
     rest, bind = skel.GetRestTransformsAttr().Get(), skel.GetBindTransformsAttr().Get()
     if not (rest is not None and len(rest)) and not (bind is not None and len(bind)):
         return None, "has neither restTransforms nor bindTransforms"
@@ -75,7 +76,8 @@ def _find_skeleton(stage, path: Path, wanted: str | None):
     usable = [(s, q) for s, q, _ in checked if q is not None]
     if not usable:
         skel, _, why = checked[0]
-        raise ReadError(path, f"the Skeleton {why}", field=f"{skel.GetPath()}.restTransforms")
+        attr = "joints" if "transforms for" in why else "restTransforms"
+        raise ReadError(path, f"the Skeleton {why}", field=f"{skel.GetPath()}.{attr}")
     skipped = [f"{s.GetPath()} ({why})" for s, q, why in checked if q is None]
     if skipped or len(usable) > 1:
         warn(
@@ -166,6 +168,40 @@ def _custom(prim, key: str, kind: str, path: Path):
     return items
 
 
+def _bad_xform(prim) -> str:
+    """``/Prim.xformOpOrder`` of the first prim up from ``prim`` whose op order names an op
+    it does not have."""
+    while prim and not prim.IsPseudoRoot():
+        attr = prim.GetAttribute("xformOpOrder")
+        for token in (attr.Get() or []) if attr else []:
+            name = str(token)
+            if name != "!resetXformStack!" and not (
+                name.startswith("xformOp:") and prim.GetAttribute(name)
+            ):
+                return f"{prim.GetPath()}.xformOpOrder"
+        prim = prim.GetParent()
+    return "xformOpOrder"
+
+
+def _anim_path(anim_query) -> str:
+    prim = anim_query.GetPrim() if anim_query else None
+    return str(prim.GetPath()) if prim else "the animation"
+
+
+def _check_animation_joints(path: Path, anim_query) -> None:
+    """An animation whose joints list a joint twice cannot be mapped onto the skeleton."""
+    if not anim_query:
+        return
+    joints = [str(j) for j in (anim_query.GetJointOrder() or [])]
+    if len(set(joints)) != len(joints):
+        twice = next(j for j in joints if joints.count(j) > 1)
+        raise ReadError(
+            path,
+            f"the animation lists joint {twice!r} more than once",
+            field=f"{_anim_path(anim_query)}.joints",
+        )
+
+
 def _read_usd(path: Path, skeleton: str | None) -> Motion:
     from pxr import Tf, Usd, UsdGeom
 
@@ -186,6 +222,10 @@ def _read_usd(path: Path, skeleton: str | None) -> Motion:
         if stored is not None and len(stored) == len(joints)
         else tuple(from_identifier(str(j).rsplit("/", 1)[-1]) for j in joints)
     )
+    if len(set(names)) != len(names):
+        twice = next(n for n in names if names.count(n) > 1)
+        where = f"{skel.GetPath()} customData {NAMES_KEY}" if stored else f"{skel.GetPath()}.joints"
+        raise ReadError(path, f"joint name {twice!r} occurs more than once", field=where)
 
     rest = skel.GetRestTransformsAttr().Get()
     if rest is not None and len(rest) == len(joints):
@@ -194,8 +234,15 @@ def _read_usd(path: Path, skeleton: str | None) -> Motion:
         bind = np.array(query.GetJointWorldBindTransforms())
         world_q, world_t, _ = _decompose(bind)
         rest_q, rest_t = ops.local_from_world(parents, world_q, world_t)
+    if not (np.isfinite(rest_q).all() and np.isfinite(rest_t).all()):
+        raise ReadError(
+            path,
+            "a rest transform holds a number that is not finite",
+            field=f"{skel.GetPath()}.restTransforms",
+        )
 
     anim_query = query.GetAnimQuery()
+    _check_animation_joints(path, anim_query)
     times = list(anim_query.GetJointTransformTimeSamples()) if anim_query else []
     codes = np.array(times if times else [0.0], dtype=np.float64)
     if times:
@@ -204,12 +251,33 @@ def _read_usd(path: Path, skeleton: str | None) -> Motion:
         )
     else:
         local = np.array(query.ComputeJointLocalTransforms(Usd.TimeCode.Default()))[None]
+    if local.ndim != 4 or local.shape[1] != len(joints):
+        raise ReadError(
+            path,
+            f"the animation gives {local.shape[1] if local.ndim == 4 else 0} "
+            f"joint transforms for {len(joints)} joints",
+            field=f"{skel.GetPath()}.restTransforms",
+        )
     q, t, s = _decompose(local)
+    bad = ~(np.isfinite(q).all(axis=(1, 2)) & np.isfinite(t).all(axis=(1, 2)))
+    if bad.any():
+        frame = int(np.argmax(bad))
+        raise ReadError(
+            path,
+            f"a joint transform at time {codes[frame]:g} holds a number "
+            f"that is not finite (or overflows)",
+            field=f"{_anim_path(anim_query)}.rotations (time {codes[frame]:g})",
+        )
 
     # The skeleton prim's own transform places the roots.
-    xf = np.array(
-        UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
-    )
+    try:
+        xf = np.array(
+            UsdGeom.Xformable(skel.GetPrim()).ComputeLocalToWorldTransform(Usd.TimeCode.Default())
+        )
+    except Tf.ErrorException as exc:
+        raise ReadError(
+            path, f"usd-core: {_first_error(str(exc))}", field=_bad_xform(skel.GetPrim())
+        ) from None
     if not np.allclose(xf, np.eye(4)):
         xq, xt, _ = _decompose(xf)
         roots = parents < 0
