@@ -111,10 +111,12 @@ def mutate(data: bytes, byte_edits, token_edits) -> bytes:
     return b" ".join(tokens)
 
 
-def read_mutated(data: bytes, name: str, fmt: str) -> None:
+def read_mutated(data: bytes, name: str, fmt: str, extra: dict[str, bytes] | None = None) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / name
         path.write_bytes(data)
+        for other, content in (extra or {}).items():  # files beside it (a .gltf's .bin)
+            (Path(tmp) / other).write_bytes(content)
         start = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -217,3 +219,84 @@ def test_random_motions_survive_every_writer_and_reader(ext, options, motion):
     assert back.fps == motion.fps
     # float32 in USD / glTF, 8 decimals in BVH: 1e-5 of the skeleton's size, or 2 um.
     assert_same_positions(motion, back, rel=1e-5, atol=2e-6, any_order=ext == ".bvh")
+
+
+def _gltf_seed() -> tuple[dict, bytes]:
+    import json
+
+    motion = motionconv.read(CORPUS / "biovision-example-bvhio" / "example.bvh")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "seed.gltf"
+        motionconv.write(motion, out)
+        return json.loads(out.read_text()), (Path(tmp) / "seed.bin").read_bytes()
+
+
+NASTY_VALUES = [
+    None,
+    -1,
+    0,
+    1,
+    3,
+    25,
+    2**31,
+    2**63,
+    -(2**63),
+    1.5,
+    float("nan"),
+    float("inf"),
+    "x",
+    "",
+    [],
+    [0],
+    [1e308] * 16,
+    {},
+    True,
+    "data:",
+    "/etc/passwd",
+    "../seed.bin",
+]
+
+
+GLTF_SEED = _gltf_seed() if __import__("importlib").util.find_spec("pygltflib") else ({}, b"")
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.data())
+def test_structurally_mutated_gltf_raises_only_motionconv_errors(data):
+    """Edits of the kinds that matter in glTF (indices, types, counts, node children and
+    cycles, URIs, key times, our extras): only MotionConvError, quickly."""
+    pytest.importorskip("pygltflib")
+    import copy
+    import json
+
+    doc, blob = GLTF_SEED
+    doc = copy.deepcopy(doc)
+    for _ in range(data.draw(st.integers(1, 4))):
+        section = data.draw(
+            st.sampled_from(
+                ["accessors", "bufferViews", "buffers", "nodes", "animations", "skins", "extras"]
+            )
+        )
+        items = doc.get(section)
+        if section == "extras":
+            doc["extras"] = {
+                "motionconv": data.draw(
+                    st.sampled_from(NASTY_VALUES + [{"fps": v} for v in NASTY_VALUES])
+                )
+            }
+            continue
+        if not items:
+            continue
+        item = items[data.draw(st.integers(0, len(items) - 1))]
+        if section == "animations":
+            part = data.draw(st.sampled_from(["channels", "samplers"]))
+            if not item.get(part):
+                continue
+            item = item[part][data.draw(st.integers(0, len(item[part]) - 1))]
+        keys = sorted(item) + ["children", "count", "type", "bufferView", "matrix"]
+        key = data.draw(st.sampled_from(keys))
+        if key == "children" and section == "nodes":
+            item["children"] = data.draw(st.sampled_from([[0], [1], [items.index(item)], None]))
+        else:
+            item[key] = data.draw(st.sampled_from(NASTY_VALUES))
+    read_mutated(json.dumps(doc).encode(), "m.gltf", "gltf", {"seed.bin": blob})
