@@ -98,9 +98,16 @@ def read_usd(path: Path, *, skeleton: str | None) -> Motion:
     from pxr import Tf
 
     path = Path(path)
-    with _usd_diagnostics() as said, np.errstate(all="ignore"):
+    budget = max(2 << 30, 64 * path.stat().st_size)
+    with _usd_diagnostics() as said, np.errstate(all="ignore"), _memory_cap(budget):
         try:
             motion = _read_usd(path, skeleton)
+        except MemoryError:
+            raise ReadError(
+                path,
+                f"reading it would take more than {budget >> 20} MB: a "
+                f"damaged file claiming huge arrays?",
+            ) from None
         except Tf.ErrorException as exc:
             raise ReadError(path, f"usd-core: {_first_error(str(exc))}") from None
         except (TypeError, ValueError, IndexError, OverflowError) as exc:
@@ -111,6 +118,34 @@ def read_usd(path: Path, *, skeleton: str | None) -> Motion:
     if said:
         warn(f"usd-core reported {len(said)} problem(s), first: {said[0]}", path)
     return motion
+
+
+@contextlib.contextmanager
+def _memory_cap(extra: int):
+    """Cap this process's address space at its present size plus ``extra`` bytes while
+    usd-core reads: a damaged crate file can make it allocate per sizes it claims (15 GB for
+    an 8 kB file), and with the cap that is a bad_alloc it reports, not a machine out of
+    memory. Only on systems with RLIMIT_AS and /proc; never loosens an existing limit."""
+    try:
+        import resource
+
+        with open("/proc/self/status") as fh:
+            size = next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmSize:"))
+        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, StopIteration, ValueError):
+        yield
+        return
+    cap = size + extra
+    if soft != resource.RLIM_INFINITY and soft < cap:
+        yield
+        return
+    if hard != resource.RLIM_INFINITY:
+        cap = min(cap, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+    try:
+        yield
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
 def _first_error(text: str) -> str:

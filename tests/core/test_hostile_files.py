@@ -59,3 +59,29 @@ def test_each_hostile_file_is_one_line_naming_it_and_the_field(name, wanted, tmp
     if named:
         assert any(f in err[0] for f in named), f"{err[0]!r} names none of {named}"
     assert not list(tmp_path.iterdir())
+
+
+FINDINGS = Path(__file__).resolve().parents[1] / "data" / "fuzz"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in FINDINGS.iterdir()))
+def test_fuzz_findings_stay_fixed_in_little_memory(name):
+    """Inputs the atheris targets found. usdc-claims-15GB: an 8 kB crate file whose tables
+    make usd-core allocate 15 GB; the reader caps the address space while usd-core reads."""
+    pytest.importorskip("pxr")
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, sys, motionconv\n"
+        "try:\n"
+        f"    motionconv.read({str(FINDINGS / name)!r})\n"
+        "except motionconv.MotionConvError as exc:\n"
+        "    print('error:', exc)\n"
+        "print('rss', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr[-500:]
+    assert f"error: {FINDINGS / name}" in run.stdout
+    rss_kb = int(run.stdout.rsplit("rss", 1)[1])
+    assert rss_kb < 1_500_000, f"{rss_kb / 1e6:.1f} GB"
