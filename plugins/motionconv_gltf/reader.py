@@ -205,7 +205,14 @@ def _key_times(gltf, buffers: list[bytes], index: int, path: Path, field: str) -
 
 
 def _key_values(
-    gltf, buffers: list[bytes], sampler, target: str, keys: int, path: Path, field: str
+    gltf,
+    buffers: list[bytes],
+    sampler,
+    target: str,
+    keys: int,
+    path: Path,
+    field: str,
+    channel: str,
 ) -> np.ndarray:
     """A sampler's values: of the target's type, one per key (three for CUBICSPLINE)."""
     index = sampler.output
@@ -213,7 +220,8 @@ def _key_values(
     if acc.type != PATH_TYPES[target]:
         raise ReadError(
             path,
-            f"a {target} channel needs {PATH_TYPES[target]} values, accessor {index} is {acc.type}",
+            f"{channel} targets {target}, which needs {PATH_TYPES[target]} values; accessor "
+            f"{index} is {acc.type}",
             field=f"accessors[{index}].type",
         )
     per_key = 3 if sampler.interpolation == "CUBICSPLINE" else 1
@@ -259,7 +267,7 @@ def _tracks(
 ) -> list:
     """(joint, path, key times, values, interpolation) of every channel on a joint."""
     tracks = []
-    for c in anim.channels:
+    for k, c in enumerate(anim.channels):
         if c.target.node not in index_of or c.target.path not in (
             "translation",
             "rotation",
@@ -269,7 +277,10 @@ def _tracks(
         sampler = anim.samplers[c.sampler]
         field = f"animations[{anim_index}].samplers[{c.sampler}]"
         times = _key_times(gltf, buffers, sampler.input, path, field)
-        values = _key_values(gltf, buffers, sampler, c.target.path, len(times), path, field)
+        channel = f"animations[{anim_index}].channels[{k}]"
+        values = _key_values(
+            gltf, buffers, sampler, c.target.path, len(times), path, field, channel
+        )
         mode = sampler.interpolation or "LINEAR"
         if mode == "CUBICSPLINE":
             values = values.reshape(len(times), 3, -1)[:, 1]
