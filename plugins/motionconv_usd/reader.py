@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -237,9 +239,44 @@ def _check_animation_joints(path: Path, anim_query) -> None:
         )
 
 
-def _read_usd(path: Path, skeleton: str | None) -> Motion:
+def _survives_reading(path: Path, skeleton: str | None) -> bool:
+    """Whether usd-core can read the file without crashing the process. A damaged crate
+    (.usdc, or one inside a .usdz) can make usd-core fault (a segmentation fault no
+    exception catches, found by the fuzz target), so such a file is first read in a forked
+    child, whole. Where there is no fork, it is trusted."""
+    if not hasattr(os, "fork") or path.suffix.lower() not in (".usdc", ".usdz", ".usd"):
+        return True
+    with open(path, "rb") as fh:
+        head = fh.read(8)
+    if path.suffix.lower() == ".usd" and head != b"PXR-USDC":
+        return True  # a text layer: usd-core's parser reports its errors
+    pid = os.fork()
+    if pid == 0:  # the child: open, and say how it went by the exit code
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, 1)
+            os.dup2(devnull, 2)
+            _read_usd(path, skeleton, probe=False)
+        except BaseException:
+            pass
+        os._exit(0)
+    deadline = time.monotonic() + 60
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.WIFEXITED(status)
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return False
+        time.sleep(0.005)
+
+
+def _read_usd(path: Path, skeleton: str | None, probe: bool = True) -> Motion:
     from pxr import Tf, Usd, UsdGeom
 
+    if probe and not _survives_reading(path, skeleton):
+        raise ReadError(path, "usd-core crashes or hangs reading this file (a damaged crate?)")
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as exc:

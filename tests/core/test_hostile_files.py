@@ -67,7 +67,9 @@ FINDINGS = Path(__file__).resolve().parents[1] / "data" / "fuzz"
 @pytest.mark.parametrize("name", sorted(p.name for p in FINDINGS.iterdir()))
 def test_fuzz_findings_stay_fixed_in_little_memory(name):
     """Inputs the atheris targets found. usdc-claims-15GB: an 8 kB crate file whose tables
-    make usd-core allocate 15 GB; the reader caps the address space while usd-core reads."""
+    make usd-core allocate 15 GB (the reader caps the address space while usd-core reads);
+    usdc-segfault: a crate file usd-core crashes on (the reader tries it in a forked child
+    first)."""
     pytest.importorskip("pxr")
     import subprocess
     import sys
