@@ -242,16 +242,20 @@ def _check_animation_joints(path: Path, anim_query) -> None:
 def _survives_reading(path: Path, skeleton: str | None) -> bool:
     """Whether usd-core can read the file without crashing the process. A damaged crate
     (.usdc, or one inside a .usdz) can make usd-core fault (a segmentation fault no
-    exception catches, found by the fuzz target), so such a file is first read in a forked
-    child, whole. Where there is no fork, it is trusted."""
+    exception catches, found by the fuzz target), so such a file is first read, whole, in a
+    forked child (or a fresh interpreter, when this process has threads). Where there is no
+    fork, it is trusted."""
     if not hasattr(os, "fork") or path.suffix.lower() not in (".usdc", ".usdz", ".usd"):
         return True
     with open(path, "rb") as fh:
         head = fh.read(8)
     if path.suffix.lower() == ".usd" and head != b"PXR-USDC":
         return True  # a text layer: usd-core's parser reports its errors
+    threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else 2
+    if threads > 1:  # fork is unsafe in a process with threads: a fresh interpreter instead
+        return _survives_in_subprocess(path, skeleton)
     pid = os.fork()
-    if pid == 0:  # the child: open, and say how it went by the exit code
+    if pid == 0:  # the child: read, and say how it went by the exit code
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 1)
@@ -260,7 +264,7 @@ def _survives_reading(path: Path, skeleton: str | None) -> bool:
         except BaseException:
             pass
         os._exit(0)
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + _PROBE_SECONDS
     while True:
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
@@ -270,6 +274,29 @@ def _survives_reading(path: Path, skeleton: str | None) -> bool:
             os.waitpid(pid, 0)
             return False
         time.sleep(0.005)
+
+
+_PROBE_SECONDS = 60
+
+
+def _survives_in_subprocess(path: Path, skeleton: str | None) -> bool:
+    """The same trial read in a fresh interpreter (for a process that has threads)."""
+    import subprocess
+
+    code = (
+        "import sys\nfrom motionconv_usd.reader import _read_usd\ntry:\n"
+        "    _read_usd(__import__('pathlib').Path(sys.argv[1]), sys.argv[2] or None, "
+        "probe=False)\nexcept BaseException:\n    pass\n"
+    )
+    try:
+        run = subprocess.run(
+            [sys.executable, "-c", code, str(path), skeleton or ""],
+            capture_output=True,
+            timeout=_PROBE_SECONDS,
+        )
+    except subprocess.TimeoutExpired:
+        return False
+    return run.returncode == 0
 
 
 def _read_usd(path: Path, skeleton: str | None, probe: bool = True) -> Motion:
