@@ -276,7 +276,7 @@ def _survives_reading(path: Path, skeleton: str | None) -> bool:
         time.sleep(0.005)
 
 
-_PROBE_SECONDS = 60
+_PROBE_SECONDS = 15  # a trial read this long is a hang: refused, well under 20 s
 
 
 def _survives_in_subprocess(path: Path, skeleton: str | None) -> bool:
