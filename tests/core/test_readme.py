@@ -34,3 +34,36 @@ def test_ci_runs_the_readme_test_command():
     )
     assert out.stdout.strip() == setup_commands()[1]
     assert "bash .ci/readme-test-command" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_the_capture_format_ships_with_every_field_the_reader_reads():
+    text = (ROOT / "docs" / "capture-format.md").read_text(encoding="utf-8")
+    fields = [
+        "format",
+        "version",
+        "skeleton.joint_names",
+        "skeleton.parent_indices",
+        "skeleton.neutral_local_transforms",
+        "device",
+        "started_at",
+        "timestamp",
+        "anchor_transform",
+        "joint_model_transforms",
+        "joint_local_transforms",
+        "is_tracked",
+        "joints_tracked",
+        "estimated_scale_factor",
+    ]
+    source = (ROOT / "plugins" / "motionconv_arkit" / "capture.py").read_text()
+    for field in fields:
+        assert f"`{field}`" in text, field
+        assert field.rsplit(".", 1)[-1] in source, field  # the reader really reads it
+    assert "shared/spec" not in (ROOT / "docs" / "arkit.md").read_text()
+
+
+def test_every_test_data_file_has_its_provenance():
+    provenance = (ROOT / "tests" / "data" / "PROVENANCE.md").read_text(encoding="utf-8")
+    for path in (ROOT / "tests" / "data" / "bvh").rglob("*.bvh"):
+        rel = f"{path.parent.name}/{path.name}"
+        assert rel in provenance or path.parent.name in provenance, rel
+    assert "hostile/" in provenance and "fuzz/" in provenance
