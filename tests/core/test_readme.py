@@ -54,7 +54,10 @@ def test_the_capture_format_ships_with_every_field_the_reader_reads():
         "joints_tracked",
         "estimated_scale_factor",
     ]
-    source = (ROOT / "plugins" / "motionconv_arkit" / "capture.py").read_text()
+    source = "".join(
+        (ROOT / "plugins" / "motionconv_arkit" / name).read_text()
+        for name in ("capture.py", "convert.py")
+    )
     for field in fields:
         assert f"`{field}`" in text, field
         assert field.rsplit(".", 1)[-1] in source, field  # the reader really reads it
