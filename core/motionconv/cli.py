@@ -401,24 +401,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="IN OUT, or IN... (files, globs, folders) with --out-dir",
     )
     conv.add_argument(
-        "--from",
-        dest="from_format",
-        metavar="F",
-        help="input format name (default: recognised by content or extension)",
-    )
-    conv.add_argument(
         "--to",
         dest="to_format",
         metavar="F",
         help="output format name or extension (see `motionconv formats`; default: OUT's extension)",
     )
-    conv.add_argument(
-        "-r",
-        dest="read_option",
-        action="append",
-        metavar="KEY=VALUE",
-        help="reader option (repeatable; see `motionconv formats`)",
-    )
+    add_reading_flags(conv)
     conv.add_argument(
         "-w",
         dest="write_option",
@@ -463,19 +451,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     info = sub.add_parser("info", help="describe motion files", parents=[common])
     info.add_argument("files", nargs="+", metavar="FILE")
-    info.add_argument(
-        "--from",
-        dest="from_format",
-        metavar="F",
-        help="input format name (default: recognised by content or extension)",
-    )
-    info.add_argument(
-        "-r",
-        dest="read_option",
-        action="append",
-        metavar="KEY=VALUE",
-        help="reader option (repeatable; see `motionconv formats`)",
-    )
+    add_reading_flags(info)
     info.add_argument("--json", action="store_true", help="machine-readable JSON")
     info.add_argument("--tree", action="store_true", help="with several files: their trees too")
     info.set_defaults(func=_cmd_info)
@@ -510,19 +486,7 @@ def add_preview_command(sub: Any) -> None:
         metavar="OUT",
         help=".png (contact sheet), .gif or .mp4 (animation)",
     )
-    prev.add_argument(
-        "--from",
-        dest="from_format",
-        metavar="F",
-        help="input format name (default: recognised by content or extension)",
-    )
-    prev.add_argument(
-        "-r",
-        dest="read_option",
-        action="append",
-        metavar="KEY=VALUE",
-        help="reader option (repeatable; see `motionconv formats`)",
-    )
+    add_reading_flags(prev)
     prev.add_argument("--fps", type=float, help="animation rate (default: the motion's)")
     prev.add_argument(
         "--size",
@@ -533,6 +497,23 @@ def add_preview_command(sub: Any) -> None:
     prev.add_argument("--frames", type=int, default=8, help="frames on a contact sheet")
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
     prev.set_defaults(func=_cmd_preview)
+
+
+def add_reading_flags(parser: argparse.ArgumentParser) -> None:
+    """``--from`` and ``-r``, as every command that reads a file takes them."""
+    parser.add_argument(
+        "--from",
+        dest="from_format",
+        metavar="F",
+        help="input format name (default: recognised by content or extension)",
+    )
+    parser.add_argument(
+        "-r",
+        dest="read_option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="reader option (repeatable; see `motionconv formats`)",
+    )
 
 
 def subcommand(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
