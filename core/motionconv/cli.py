@@ -558,13 +558,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 # -- console scripts of plugins ------------------------------------------------------
 
 
-def add_option_flags(
-    parser: Any, options: Sequence[Any], dest_prefix: str, defaults: dict[str, Any] | None = None
-) -> None:
-    """Expose format options as ``--name-with-dashes`` flags."""
+def add_option_flags(parser: Any, options: Sequence[Any], dest_prefix: str) -> None:
+    """Expose format options as ``--name-with-dashes`` flags (defaults: the Option's)."""
     for opt in options:
         flag = "--" + opt.name.replace("_", "-")
-        default = (defaults or {}).get(opt.name, opt.default)
+        default = opt.default
         shown = "" if default is None else f" (default: {default})"
         kwargs: dict[str, Any] = {
             "dest": dest_prefix + opt.name,
@@ -594,7 +592,6 @@ def convert_script(
     description: str,
     to_format: str,
     from_format: str | None = None,
-    read_defaults: dict[str, Any] | None = None,
 ) -> Callable[..., int]:
     """Build a console script ``prog IN OUT [options]``: a thin wrapper over convert.
 
@@ -634,7 +631,6 @@ def convert_script(
                 parser.add_argument_group(f"{read_spec.name} input"),
                 read_spec.read_options,
                 "r_",
-                read_defaults,
             )
         read_names = {o.name for o in read_spec.read_options} if read_spec else set()
         add_option_flags(
@@ -645,8 +641,7 @@ def convert_script(
         args = parser.parse_args(argv)
 
         def job() -> int:
-            read_opts = dict(read_defaults or {})
-            read_opts.update(_parse_pairs(args.read_option, "-r"))
+            read_opts = _parse_pairs(args.read_option, "-r")
             read_opts.update(collect_flags(args, "r_"))
             write_opts = _parse_pairs(args.write_option, "-w")
             write_opts.update(collect_flags(args, "w_"))
