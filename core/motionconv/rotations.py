@@ -447,3 +447,21 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle (radians) of the rotation taking ``b`` to ``a``."""
     dot = np.abs(np.sum(np.asarray(a) * np.asarray(b), axis=-1))
     return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+
+
+def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation (..., 4) turning direction ``a`` onto direction ``b`` (half a
+    turn about an axis across ``a`` when they are opposite)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-300)
+    b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-300)
+    a, b = np.broadcast_arrays(a, b)
+    q = np.concatenate([np.cross(a, b), 1.0 + np.sum(a * b, axis=-1, keepdims=True)], axis=-1)
+    opposite = q[..., 3] < 1e-9
+    if opposite.any():
+        helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+        across = np.cross(a, helper)
+        across /= np.maximum(np.linalg.norm(across, axis=-1, keepdims=True), 1e-300)
+        q[opposite] = np.concatenate([across, np.zeros(a.shape[:-1] + (1,))], axis=-1)[opposite]
+    return normalize(q)

@@ -255,7 +255,7 @@ class _State:
         bone = self.positions[:, target] - self.world_pos[j]
         if step.hinge is None:
             rest_dir = rot.quat_apply(reference, self.sk.rest_translations[target])
-            return rot.quat_multiply(_shortest_arc(rest_dir, bone), reference)
+            return rot.quat_multiply(rot.shortest_arc(rest_dir, bone), reference)
         a, b, c = step.hinge
         rest_normal_a = np.cross(
             self.sk.rest_translations[b],
@@ -292,7 +292,7 @@ class _State:
         # the smallest turn: continuity is judged, and a straight limb's plane held, there,
         # so the body turning or the limb swinging does not count as the plane turning.
         rest_dir = rot.quat_apply(reference, self.sk.rest_translations[b])
-        reference = rot.quat_multiply(_shortest_arc(rest_dir, first), reference)
+        reference = rot.quat_multiply(rot.shortest_arc(rest_dir, first), reference)
         rel = rot.quat_apply(rot.quat_conjugate(reference), raw / np.maximum(size, 1e-300)[:, None])
         rest_unit = rest_normal / max(float(np.linalg.norm(rest_normal)), 1e-300)
         # Clearly bent: the natural sign (the bend in the rest pose's sense, as real knees
@@ -361,7 +361,7 @@ class _State:
         )
         each = _per_joint(bend_axis, rest_span, angle, twist, count)
         moved = _powers_applied(each, segments)
-        turn = _shortest_arc(moved.sum(axis=1), wanted_dir)
+        turn = rot.shortest_arc(moved.sum(axis=1), wanted_dir)
         reached = np.cumsum(rot.quat_apply(turn[:, None], moved), axis=1)
         for i, k in enumerate(joints):
             power = _power(each, i + 1)
@@ -431,20 +431,6 @@ def _frame(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     second = np.asarray(second, dtype=np.float64)
     e2 = _unit(second - np.sum(second * e1, axis=-1, keepdims=True) * e1)
     return np.stack([e1, e2, np.cross(e1, e2)], axis=-1)
-
-
-def _shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation (F, 4) turning direction ``a`` onto direction ``b``."""
-    a, b = _unit(np.asarray(a, dtype=np.float64)), _unit(np.asarray(b, dtype=np.float64))
-    a, b = np.broadcast_arrays(a, b)
-    q = np.concatenate([np.cross(a, b), 1.0 + np.sum(a * b, axis=-1, keepdims=True)], axis=-1)
-    opposite = q[..., 3] < 1e-9
-    if opposite.any():  # half a turn about any axis across ``a``
-        helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-        q[opposite] = np.concatenate(
-            [_unit(np.cross(a, helper)), np.zeros(a.shape[:-1] + (1,))], axis=-1
-        )[opposite]
-    return rot.normalize(q)
 
 
 def _rotation_vector(q: np.ndarray) -> np.ndarray:
