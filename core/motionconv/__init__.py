@@ -20,6 +20,7 @@ from .errors import (
 from .hookspecs import hookimpl
 from .model import Motion, Skeleton
 from .registry import FormatSpec, Option
+from .retarget import retarget
 
 
 def _version() -> str:
@@ -50,5 +51,6 @@ __all__ = [
     "formats",
     "hookimpl",
     "read",
+    "retarget",
     "write",
 ]

@@ -6,12 +6,12 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .errors import ModelError, MotionConvError, ReadError, WriteError, warn
+from .errors import ModelError, MotionConvError, OptionError, ReadError, WriteError, warn
 from .fileio import atomic_output, check_output
 from .losses import losses
 from .model import Motion
 from .plugins import registry
-from .registry import FormatSpec
+from .registry import FormatSpec, Option
 
 
 def formats() -> list[FormatSpec]:
@@ -43,6 +43,50 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
     return motion
 
 
+# Write options every format takes: the motion is put on another skeleton first.
+RIG_OPTIONS = (
+    Option("rig", str, help="retarget onto the skeleton in this file (BVH, glTF or USD) first"),
+    Option("rig_map", str, help="with rig: a mapping file (ROLE_OR_JOINT = TARGET_JOINT lines)"),
+)
+_RIG_NAMES = tuple(o.name for o in RIG_OPTIONS)
+
+
+def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(rig options, the format's own options); the rig files are checked to exist, so
+    a typo fails before a long input is read."""
+    rig = {k: v for k, v in options.items() if k in _RIG_NAMES and v is not None}
+    own = {k: v for k, v in options.items() if k not in _RIG_NAMES}
+    if "rig_map" in rig and "rig" not in rig:
+        raise OptionError("rig_map needs rig (the file holding the target skeleton)")
+    for name, value in rig.items():
+        if not isinstance(value, (str, os.PathLike)):
+            continue
+        if not Path(value).is_file():
+            raise ReadError(Path(value), f"no such file (given as {name})")
+    return rig, own
+
+
+def load_rig_options(rig_options: dict[str, Any]) -> dict[str, Any]:
+    """The rig read (it is small), so a rig that is not one fails before a long input is
+    read; a mapping file is read with it."""
+    if not rig_options or not isinstance(rig_options["rig"], (str, os.PathLike)):
+        return rig_options
+    from .humanoid import read_mapping
+
+    loaded = dict(rig_options, rig=read(rig_options["rig"]))
+    if isinstance(loaded.get("rig_map"), (str, os.PathLike)):
+        loaded["rig_map"] = read_mapping(loaded["rig_map"])
+    return loaded
+
+
+def _retargeted(motion: Motion, rig_options: dict[str, Any]) -> Motion:
+    if not rig_options:
+        return motion
+    from .retarget import retarget
+
+    return retarget(motion, rig_options["rig"], rig_options.get("rig_map"))
+
+
 def write(
     motion: Motion,
     path: os.PathLike | str,
@@ -53,11 +97,14 @@ def write(
     **options: Any,
 ) -> Path:
     """Write a motion atomically. Like ``convert`` (and the command line), an existing file
-    is kept unless ``force=True``."""
+    is kept unless ``force=True``. ``rig=FILE`` (and ``rig_map=FILE``) retarget the motion
+    onto that file's skeleton first (``motionconv.retarget``)."""
     path = Path(path)
     spec = registry().for_writing(path, format)
-    opts = spec.check_options(options, "write")
+    rig_options, own = split_rig_options(options)
+    opts = spec.check_options(own, "write")
     check_output(path, force=force, inputs=tuple(Path(p) for p in inputs))
+    motion = _retargeted(motion, rig_options)
     lost = losses(motion, spec.cannot_hold)
     if lost:
         warn(f"{spec.name} cannot hold {'; '.join(lost)}: not written", path)
@@ -89,12 +136,15 @@ def convert(
     write_options: dict[str, Any] | None = None,
     force: bool = False,
 ) -> Motion:
-    """Read ``src`` and write ``dst``; returns the motion that was written."""
+    """Read ``src`` and write ``dst``; returns the motion that was written (retargeted,
+    when the write options name a ``rig``)."""
     dst_path = Path(dst)
-    # Fail on the output before reading a possibly long input.
+    # Fail on the output (and the rig's files) before reading a possibly long input.
     spec = registry().for_writing(dst_path, to_format)
-    spec.check_options(write_options or {}, "write")
+    rig_options, own = split_rig_options(write_options or {})
+    spec.check_options(own, "write")
     check_output(dst_path, force=force, inputs=(Path(src),))
-    motion = read(src, from_format, **(read_options or {}))
-    write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **(write_options or {}))
+    rig_options = load_rig_options(rig_options)
+    motion = _retargeted(read(src, from_format, **(read_options or {})), rig_options)
+    write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **own)
     return motion

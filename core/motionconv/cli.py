@@ -16,7 +16,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from .errors import MotionConvError, MotionConvWarning, OptionError, WriteError
+from .errors import MotionConvError, MotionConvWarning, OptionError, ReadError, WriteError
 
 PROG = "motionconv"
 
@@ -116,7 +116,43 @@ def _cmd_convert(args: argparse.Namespace) -> int:
         force=args.force,
     )
     if not args.quiet:
+        _say_report(motion)
         print(_success_line(dst, motion), file=sys.stderr)
+    return 0
+
+
+def _say_report(motion: Any) -> None:
+    """The retarget report line, when the motion was retargeted."""
+    report = motion.meta.get("retarget:report")
+    if report:
+        print(report, file=sys.stderr)
+
+
+def _cmd_retarget(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .api import load_rig_options, read, split_rig_options, write
+    from .fileio import check_output
+    from .plugins import registry
+    from .retarget import retarget
+
+    src, rig, dst = Path(args.source), Path(args.rig), Path(args.output)
+    write_options = _parse_pairs(args.write_option, "-w")
+    # Everything that can fail on the command line fails before the source is read.
+    spec = registry().for_writing(dst, args.to_format)
+    _, own = split_rig_options(write_options)
+    spec.check_options(own, "write")
+    rig_options, _ = split_rig_options({"rig": str(rig), "rig_map": args.map})
+    check_output(dst, force=args.force, inputs=(src, rig))
+    if not src.is_file():
+        raise ReadError(src, "no such file")
+    loaded = load_rig_options(rig_options)
+    motion = read(src, args.from_format, **_parse_pairs(args.read_option, "-r"))
+    result = retarget(motion, loaded["rig"], loaded.get("rig_map"))
+    write(result, dst, spec.name, force=args.force, inputs=(src, rig), **own)
+    if not args.quiet:
+        _say_report(result)
+        print(_success_line(dst, result), file=sys.stderr)
     return 0
 
 
@@ -497,6 +533,41 @@ def add_preview_command(sub: Any) -> None:
     prev.add_argument("--frames", type=int, default=8, help="frames on a contact sheet")
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
     prev.set_defaults(func=_cmd_preview)
+
+
+def add_retarget_command(sub: Any) -> None:
+    """The ``retarget`` subcommand (added through the plugin hook, as ``preview`` is)."""
+    cmd = sub.add_parser(
+        "retarget",
+        help="put a motion on another skeleton (a Mixamo, VRM, Unreal or your own rig)",
+        description=(
+            "Read SOURCE, put its motion on the skeleton of TARGET_RIG (any BVH, glTF or "
+            "USD file holding one: only its joints, names and rest pose are used) and "
+            "write OUTPUT in the format its extension names. One line reports which "
+            "humanoid roles were mapped."
+        ),
+        parents=[sub.motionconv_common],
+    )
+    cmd.add_argument("source", metavar="SOURCE", help="the motion (any format motionconv reads)")
+    cmd.add_argument("rig", metavar="TARGET_RIG", help="the file holding the target skeleton")
+    cmd.add_argument("output", metavar="OUTPUT", help="the retargeted motion")
+    cmd.add_argument(
+        "--map",
+        metavar="FILE",
+        help="mapping file for rigs the name table does not know: ROLE_OR_JOINT = TARGET_JOINT",
+    )
+    add_reading_flags(cmd)
+    cmd.add_argument(
+        "--to",
+        dest="to_format",
+        metavar="F",
+        help="output format name or extension (default: OUTPUT's extension)",
+    )
+    cmd.add_argument(
+        "-w", dest="write_option", action="append", metavar="KEY=VALUE", help="writer option"
+    )
+    cmd.add_argument("--force", action="store_true", help="replace an existing OUTPUT")
+    cmd.set_defaults(func=_cmd_retarget)
 
 
 def add_reading_flags(parser: argparse.ArgumentParser) -> None:

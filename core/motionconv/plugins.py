@@ -23,9 +23,10 @@ class _CoreCommands:
 
     @hookspecs.hookimpl
     def motionconv_add_commands(self, subparsers) -> None:
-        from .cli import add_preview_command
+        from .cli import add_preview_command, add_retarget_command
 
         add_preview_command(subparsers)
+        add_retarget_command(subparsers)
 
 
 @dataclass

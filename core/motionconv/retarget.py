@@ -112,6 +112,7 @@ def pair_skeletons(
     target: Skeleton,
     mapping: MappingLike = None,
     target_name: str = "the target rig",
+    source_name: str = "the source",
 ) -> Pairing:
     """Match both skeletons' roles (and a mapping file's pairs) into joint pairs."""
     mapping = _load_mapping(mapping)
@@ -138,7 +139,7 @@ def pair_skeletons(
     missing_t = [r for r in humanoid.ROLES if r not in paired_roles and r in src.roles]
     missing_s = [r for r in humanoid.ROLES if r not in paired_roles and r not in src.roles]
     if not any(label == "hips" for _, _, label in pairs):
-        side = "source" if "hips" not in src.roles else target_name
+        side = source_name if "hips" not in src.roles else target_name
         raise MotionConvError(
             f"{side}: no hips joint found (the joint the legs and the spine branch from); "
             f"name it in a mapping file (hips = JOINT)"
@@ -182,7 +183,7 @@ def load_rig(rig: Rig) -> tuple[Skeleton, dict, str]:
     if isinstance(rig, Skeleton):
         return rig, {}, "the target rig"
     if isinstance(rig, Motion):
-        return rig.skeleton, rig.meta, "the target rig"
+        return rig.skeleton, rig.meta, str(rig.meta.get("source_path", "the target rig"))
     from .api import read
 
     motion = read(rig)
@@ -196,7 +197,8 @@ def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None) -> Motion:
     source's motion; ``result.meta["retarget:report"]`` says which roles were mapped.
     """
     target, rig_meta, name = load_rig(rig)
-    pairing = pair_skeletons(motion.skeleton, target, mapping, name)
+    source_name = str(motion.meta.get("source_path", "the source"))
+    pairing = pair_skeletons(motion.skeleton, target, mapping, name, source_name)
     out = _Retargeter(motion, target, pairing).run()
     meta = {k: v for k, v in motion.meta.items() if not _per_joint(v, motion.skeleton)}
     meta.pop("joint_set", None)

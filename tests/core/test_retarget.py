@@ -1,0 +1,364 @@
+"""Retargeting: the source's motion on the target's skeleton.
+
+Synthetic truth first (a copy of the source's own skeleton, with other joint frames and
+another rest pose, must give back the very same positions; a scaled copy, the positions
+scaled), then real rigs: ARKit captures and corpus BVH onto a Mixamo rig, where every
+bone of the role chains must point where the source's points, bones keep the target's
+lengths and the feet meet the floor where the source's do.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import motionconv
+from motionconv import humanoid, ops
+from motionconv import rotations as rot
+from motionconv.retarget import retarget
+
+from ..conftest import CORPUS, ROOT, corpus_file
+
+EXAMPLE = ROOT / "examples" / "walk_turn.jsonl"
+MIXAMO_SHARED = "mixamo/test_freebvh.bvh"  # the real Mixamo rig (shared corpus only)
+MIXAMO_NAMED = CORPUS / "bvh-toolbox" / "walk01.bvh"  # Mixamo's names, MIT licence
+CMU = CORPUS / "cmu-cgspeed" / "01_01.bvh"
+
+# The bones of the role chains, parent role to child role.
+BONES = [("spine", "chest"), ("chest", "neck"), ("neck", "head")] + [
+    (f"{side}{a}", f"{side}{b}")
+    for side in ("left", "right")
+    for a, b in (
+        ("Shoulder", "UpperArm"),
+        ("UpperArm", "LowerArm"),
+        ("LowerArm", "Hand"),
+        ("UpperLeg", "LowerLeg"),
+        ("LowerLeg", "Foot"),
+        ("Foot", "Toes"),
+    )
+]
+
+
+def read(path, **options) -> motionconv.Motion:
+    """A file read without its readers' notes (units guessed, gaps filled)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", motionconv.MotionConvWarning)
+        return motionconv.read(path, **options)
+
+
+def first_frames(motion: motionconv.Motion, count: int) -> motionconv.Motion:
+    """The first ``count`` frames (tests stay fast on long takes)."""
+    count = min(count, motion.frame_count)
+    return motion.replace(
+        rotations=motion.rotations[:count],
+        translations=motion.translations[:count],
+        times=None if motion.times is None else motion.times[:count],
+        valid=None if motion.valid is None else motion.valid[:count],
+    )
+
+
+def subtree(skeleton: motionconv.Skeleton, joint: int) -> np.ndarray:
+    inside = np.zeros(skeleton.joint_count, dtype=bool)
+    inside[joint] = True
+    for j, p in enumerate(skeleton.parents):
+        if p >= 0 and inside[p]:
+            inside[j] = True
+    return inside
+
+
+def reshaped(
+    skeleton: motionconv.Skeleton,
+    seed: int,
+    arms_down: float = 0.0,
+    scale: float = 1.0,
+    facing: float = 0.0,
+) -> motionconv.Skeleton:
+    return reshaped_with_turns(skeleton, seed, arms_down, scale, facing)[0]
+
+
+def reshaped_with_turns(
+    skeleton: motionconv.Skeleton,
+    seed: int,
+    arms_down: float = 0.0,
+    scale: float = 1.0,
+    facing: float = 0.0,
+) -> tuple[motionconv.Skeleton, np.ndarray]:
+    """The same skeleton with random joint frames (rest rotations), the arms lowered by
+    ``arms_down`` degrees about the body's forward axis (T-pose to A-pose), every length
+    times ``scale``, and the whole figure turned ``facing`` degrees about +Y."""
+    rng = np.random.default_rng(seed)
+    r0, p0 = ops.rest_world(skeleton)
+    tips = p0[skeleton.tip_parents] + rot.quat_apply(r0[skeleton.tip_parents], skeleton.tip_offsets)
+    frames = rng.normal(size=(skeleton.joint_count, 4))
+    frames /= np.linalg.norm(frames, axis=1, keepdims=True)
+    r1, p1, tips1 = rot.quat_multiply(r0, frames), p0.copy(), tips.copy()
+    turns = rot.identity_quaternions((skeleton.joint_count,))
+    roles = humanoid.match_roles(skeleton).roles
+    for side in ("left", "right"):
+        arm, fore = roles[f"{side}UpperArm"], roles[f"{side}LowerArm"]
+        out = p0[fore] - p0[arm]
+        axis = np.cross(out, [0.0, -1.0, 0.0])
+        axis /= np.linalg.norm(axis)
+        turn = rot.axis_angle_to_quat(axis, np.asarray(np.radians(arms_down)))
+        moved = subtree(skeleton, arm)
+        p1[moved] = p0[arm] + rot.quat_apply(turn, p0[moved] - p0[arm])
+        r1[moved] = rot.quat_multiply(turn, r1[moved])
+        turns[moved] = turn
+        at = moved[skeleton.tip_parents]
+        tips1[at] = p0[arm] + rot.quat_apply(turn, tips[at] - p0[arm])
+    p1, tips1 = p1 * scale, tips1 * scale
+    if facing:
+        turn = rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), np.asarray(np.radians(facing)))
+        p1, tips1 = rot.quat_apply(turn, p1), rot.quat_apply(turn, tips1)
+        r1, turns = rot.quat_multiply(turn, r1), rot.quat_multiply(turn, turns)
+    local_r, local_t = ops.local_from_world(skeleton.parents, r1, p1)
+    offsets = rot.quat_apply(
+        rot.quat_conjugate(r1[skeleton.tip_parents]), tips1 - p1[skeleton.tip_parents]
+    )
+    shaped = skeleton.replace(
+        rest_rotations=local_r, rest_translations=local_t, tip_offsets=offsets
+    )
+    return shaped, turns
+
+
+def on_skeleton(
+    motion: motionconv.Motion, skeleton: motionconv.Skeleton, turns: np.ndarray
+) -> motionconv.Motion:
+    """The same world motion on a reshaped copy of its skeleton: each joint's world
+    rotation is the original one from the rest, undoing the rest's ``turns``, then the new
+    rest rotation; world positions are unchanged."""
+    world_rot, world_pos = ops.forward_kinematics(motion)[::-1]
+    r0, _ = ops.rest_world(motion.skeleton)
+    r1, _ = ops.rest_world(skeleton)
+    delta = rot.quat_multiply(world_rot, rot.quat_conjugate(r0)[None])
+    world = rot.quat_multiply(rot.quat_multiply(delta, rot.quat_conjugate(turns)[None]), r1[None])
+    local_r, local_t = ops.local_from_world(skeleton.parents, world, world_pos)
+    # a rigid skeleton still: under the hips, bones keep their rest offsets
+    still = below_hips(skeleton)
+    still[humanoid.match_roles(skeleton).roles["hips"]] = False
+    assert np.abs(local_t[:, still] - skeleton.rest_translations[still]).max() < 1e-9
+    return motion.replace(skeleton=skeleton, rotations=local_r, translations=local_t)
+
+
+def below_hips(skeleton: motionconv.Skeleton) -> np.ndarray:
+    """The hips and everything under them (a root above the hips keeps its rest)."""
+    return subtree(skeleton, humanoid.match_roles(skeleton).roles["hips"])
+
+
+# ---- synthetic truth ---------------------------------------------------------------
+
+
+def sources() -> list[tuple[str, motionconv.Motion]]:
+    return [
+        ("arkit-capture", read(EXAMPLE, joints="all")),
+        ("cmu", first_frames(read(CMU), 400)),
+        ("makehuman", read(CORPUS / "makehuman" / "walk1.bvh")),
+    ]
+
+
+@pytest.mark.parametrize("name,motion", sources(), ids=lambda v: v if isinstance(v, str) else "")
+def test_copy_with_other_joint_frames_and_an_a_pose_gives_back_the_positions(name, motion):
+    """T-pose source onto its own skeleton in an A-pose with random joint frames: every
+    joint at and under the hips is where it was, every frame (hip scaling 1)."""
+    target = reshaped(motion.skeleton, seed=1, arms_down=40.0)
+    arm = humanoid.match_roles(target).roles["leftLowerArm"]
+    assert ops.rest_world(target)[1][arm, 1] < ops.rest_world(motion.skeleton)[1][arm, 1] - 0.05
+    out = retarget(motion, target)
+    assert out.skeleton is target
+    keep = below_hips(motion.skeleton)
+    want = ops.forward_kinematics(motion)[0][:, keep]
+    got = ops.forward_kinematics(out)[0][:, keep]
+    assert np.abs(got - want).max() < 1e-9
+
+
+@pytest.mark.parametrize(
+    "name,motion", sources()[:2], ids=lambda v: v if isinstance(v, str) else ""
+)
+def test_an_a_pose_source_onto_a_t_pose_copy(name, motion):
+    """The other way round: the source rests in an A-pose with joint frames of its own
+    (its motion unchanged in the world), the target in the original T-pose."""
+    a_pose, turns = reshaped_with_turns(motion.skeleton, seed=2, arms_down=35.0)
+    source = on_skeleton(motion, a_pose, turns)
+    out = retarget(source, motion.skeleton)
+    keep = below_hips(motion.skeleton)
+    want = ops.forward_kinematics(motion)[0][:, keep]
+    assert np.abs(ops.forward_kinematics(out)[0][:, keep] - want).max() < 1e-9
+
+
+@pytest.mark.parametrize("facing", [90.0, 180.0])
+def test_a_rig_resting_the_other_way_round_moves_the_sources_way(facing):
+    """A rig that rests facing +X (or -Z) is turned to face where the source faces: its
+    walk goes where the source's goes."""
+    motion = read(EXAMPLE, joints="all")
+    target = reshaped(motion.skeleton, seed=6, arms_down=20.0, facing=facing)
+    out = retarget(motion, target)
+    keep = below_hips(motion.skeleton)
+    want = ops.forward_kinematics(motion)[0][:, keep]
+    assert np.abs(ops.forward_kinematics(out)[0][:, keep] - want).max() < 1e-9
+
+
+@pytest.mark.parametrize("factor", [2.0, 0.5])
+def test_a_scaled_copy_gives_the_positions_scaled(factor):
+    motion = read(EXAMPLE, joints="all")
+    target = reshaped(motion.skeleton, seed=3, scale=factor)
+    out = retarget(motion, target)
+    keep = below_hips(motion.skeleton)
+    want = factor * ops.forward_kinematics(motion)[0][:, keep]
+    assert np.abs(ops.forward_kinematics(out)[0][:, keep] - want).max() < 1e-9
+
+
+def test_the_result_does_not_depend_on_the_sources_joint_frames():
+    motion = first_frames(read(CMU), 300)
+    rig = read(MIXAMO_NAMED).skeleton
+    reframed, turns = reshaped_with_turns(motion.skeleton, seed=4)
+    a = ops.forward_kinematics(retarget(motion, rig))[0]
+    b = ops.forward_kinematics(retarget(on_skeleton(motion, reframed, turns), rig))[0]
+    assert np.abs(a - b).max() < 1e-9
+
+
+# ---- real rigs ---------------------------------------------------------------------
+
+
+def rokoko_rig() -> motionconv.Skeleton:
+    """A rig with Rokoko Studio's Newton names and its four spine joints, cut from the
+    ARKit skeleton and given joint frames of its own (no Rokoko file is in the corpus)."""
+    full = read(EXAMPLE, joints="all")
+    newton = {
+        "hips_joint": "Hips",
+        "spine_1_joint": "Spine1",
+        "spine_3_joint": "Spine2",
+        "spine_5_joint": "Spine3",
+        "spine_7_joint": "Spine4",
+        "neck_1_joint": "Neck",
+        "head_joint": "Head",
+    }
+    for side, Side in (("left", "Left"), ("right", "Right")):
+        newton.update(
+            {
+                f"{side}_shoulder_1_joint": f"{Side}Shoulder",
+                f"{side}_arm_joint": f"{Side}Arm",
+                f"{side}_forearm_joint": f"{Side}ForeArm",
+                f"{side}_hand_joint": f"{Side}Hand",
+                f"{side}_upLeg_joint": f"{Side}Thigh",
+                f"{side}_leg_joint": f"{Side}Shin",
+                f"{side}_foot_joint": f"{Side}Foot",
+                f"{side}_toes_joint": f"{Side}Toe",
+            }
+        )
+    cut = ops.subset(full, list(newton)).skeleton
+    renamed = cut.replace(names=tuple(newton[n] for n in cut.names))
+    return reshaped(renamed, seed=5)
+
+
+def mixamo_rigs() -> list[tuple[str, object]]:
+    return [
+        ("mixamo", lambda: read(corpus_file(MIXAMO_SHARED)).skeleton),
+        ("mixamo-names", lambda: read(MIXAMO_NAMED).skeleton),
+    ]
+
+
+def real_sources() -> list[tuple[str, object]]:
+    return [
+        ("arkit-tracked", lambda: read(EXAMPLE)),
+        ("arkit-all", lambda: read(EXAMPLE, joints="all")),
+        ("cmu", lambda: first_frames(read(CMU), 1200)),
+        ("mixamo", lambda: read(corpus_file(MIXAMO_SHARED))),
+        ("rokoko", lambda: retarget(read(EXAMPLE, joints="all"), rokoko_rig())),
+    ]
+
+
+def bone_angles(source: motionconv.Motion, out: motionconv.Motion) -> dict[str, float]:
+    """Per role-chain bone, the largest angle (degrees, over all frames) between the
+    target's bone and the source's, in world space."""
+    roles_s = humanoid.match_roles(source.skeleton).roles
+    roles_t = humanoid.match_roles(out.skeleton).roles
+    ps, pt = ops.forward_kinematics(source)[0], ops.forward_kinematics(out)[0]
+    angles = {}
+    for a, b in BONES:
+        if not all(r in roles_s and r in roles_t for r in (a, b)):
+            continue
+        ds = ps[:, roles_s[b]] - ps[:, roles_s[a]]
+        dt = pt[:, roles_t[b]] - pt[:, roles_t[a]]
+        if min(np.linalg.norm(ds, axis=-1).min(), np.linalg.norm(dt, axis=-1).min()) < 1e-3:
+            continue  # a bone of no length (CMU's neck sits on its chest) has no direction
+        cos = np.sum(ds * dt, -1) / np.linalg.norm(ds, axis=-1) / np.linalg.norm(dt, axis=-1)
+        angles[f"{a}->{b}"] = float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
+    return angles
+
+
+def lowest_leg_point(motion: motionconv.Motion) -> np.ndarray:
+    """(F,) the height of the lowest joint or end site of the legs."""
+    roles = humanoid.match_roles(motion.skeleton).roles
+    sk = motion.skeleton
+    legs = subtree(sk, roles["leftUpperLeg"]) | subtree(sk, roles["rightUpperLeg"])
+    pos, wrot = ops.forward_kinematics(motion)
+    tips = ops.tip_world_positions(motion, pos, wrot)[:, legs[sk.tip_parents]]
+    return np.concatenate([pos[:, legs, 1], tips[..., 1]], axis=1).min(axis=1)
+
+
+def leg_ratio(source: motionconv.Skeleton, target: motionconv.Skeleton) -> float:
+    """Target over source: thigh + shin + the ankle's height in the rest pose (measured
+    here independently of the code under test)."""
+
+    def length(sk):
+        roles = humanoid.match_roles(sk).roles
+        _, p = ops.rest_world(sk)
+        total = []
+        for side in ("left", "right"):
+            up, low, foot = (roles[f"{side}{r}"] for r in ("UpperLeg", "LowerLeg", "Foot"))
+            m = motionconv.Motion(
+                skeleton=sk,
+                fps=1,
+                rotations=sk.rest_rotations[None],
+                translations=sk.rest_translations[None],
+            )
+            under = subtree(sk, foot)
+            pos, wrot = ops.forward_kinematics(m)
+            tips = ops.tip_world_positions(m, pos, wrot)[0, under[sk.tip_parents], 1]
+            sole = min(p[under, 1].min(), tips.min() if tips.size else np.inf)
+            total.append(
+                np.linalg.norm(p[low] - p[up])
+                + np.linalg.norm(p[foot] - p[low])
+                + p[foot, 1]
+                - sole
+            )
+        return float(np.mean(total))
+
+    return length(target) / length(source)
+
+
+@pytest.mark.parametrize(
+    "rig_name,rig",
+    mixamo_rigs() + [("rokoko", rokoko_rig)],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
+@pytest.mark.parametrize(
+    "src_name,src", real_sources(), ids=lambda v: v if isinstance(v, str) else ""
+)
+def test_real_rigs(src_name, src, rig_name, rig):
+    source, target = src(), rig()
+    out = retarget(source, target)
+    assert out.skeleton is target and out.frame_count == source.frame_count
+    # every bone of the role chains points where the source's does, every frame
+    angles = bone_angles(source, out)
+    assert len(angles) >= 12, angles
+    assert max(angles.values()) < 2.0, angles
+    # bone lengths are the target's, every frame
+    pos = ops.forward_kinematics(out)[0]
+    child = np.flatnonzero(target.parents >= 0)
+    hips = humanoid.match_roles(target).roles["hips"]
+    child = child[child != hips]
+    lengths = np.linalg.norm(pos[:, child] - pos[:, target.parents[child]], axis=-1)
+    rest = np.linalg.norm(target.rest_translations[child], axis=-1)
+    assert np.abs(lengths - rest).max() < 1e-9
+    # the lowest foot over the take is the source's, scaled by the legs' ratio
+    scale = leg_ratio(source.skeleton, target)
+    low_s, low_t = lowest_leg_point(source), lowest_leg_point(out)
+    assert abs(low_t.min() - scale * low_s.min()) < 0.01
+    # and where the source's foot is on its floor, the target's is near its own: 2 cm, or
+    # 4 cm for a target whose feet have no toes to bend at the ball of the foot
+    planted = low_s < low_s.min() + 0.01
+    has_toes = "leftToes" in humanoid.match_roles(target).roles
+    assert np.abs(low_t[planted] - scale * low_s[planted]).max() < (0.02 if has_toes else 0.04)
