@@ -403,13 +403,17 @@ def read_mapping(path: Path | str) -> Mapping:
             pairs.append((key.strip(), value.strip(), number))
     mapping = Mapping(path=path)
     for key, value, number in pairs:
-        role = _ROLE_BY_KEY.get(key.lower())
-        if role is not None:
-            mapping.roles[role] = value
+        if key in ROLES:  # exact: "LeftHand" may be a source joint; settled when applied
+            mapping.roles[key] = value
         else:
             mapping.joints[key] = value
         mapping.lines[key] = number
     return mapping
+
+
+def role_named(key: str) -> str | None:
+    """The role a key names in any case (``LeftUpperArm`` -> ``leftUpperArm``), if any."""
+    return _ROLE_BY_KEY.get(key.lower())
 
 
 def where(mapping: Mapping, key: str) -> str:

@@ -82,15 +82,25 @@ def _apply_mapping(
     """The target's roles as the file fixes them, and the file's source -> target pairs."""
     match = humanoid.match_roles(target)
     roles = dict(match.roles)
-    for role, joint in mapping.roles.items():
+    wanted = dict(mapping.roles)
+    said = {role: role for role in wanted}  # the key each role was written as
+    joints = {}
+    for key, joint in mapping.joints.items():  # a source joint first, else a role any case
+        role = humanoid.role_named(key) if key not in source.names else None
+        if role is not None:
+            wanted[role] = joint
+            said[role] = key
+        else:
+            joints[key] = joint
+    for role, joint in wanted.items():
         if joint not in target.names:
             raise MotionConvError(
-                f"{humanoid.where(mapping, role)}: {role} names {joint!r}, which is not a "
+                f"{humanoid.where(mapping, said[role])}: {role} names {joint!r}, which is not a "
                 f"joint of {target_name}"
             )
         roles[role] = target.index(joint)
     extra: dict[int, int] = {}
-    for src, joint in mapping.joints.items():
+    for src, joint in joints.items():
         if src not in source.names:
             raise MotionConvError(
                 f"{humanoid.where(mapping, src)}: {src!r} is neither a humanoid role "
@@ -101,8 +111,8 @@ def _apply_mapping(
                 f"{humanoid.where(mapping, src)}: {joint!r} is not a joint of {target_name}"
             )
         extra[source.index(src)] = target.index(joint)
-    fixed = humanoid.RoleMatch(roles, match.scheme, set(mapping.roles))
-    scheme = match.scheme if not mapping.roles else f"{match.scheme} + {mapping.path}"
+    fixed = humanoid.RoleMatch(roles, match.scheme, set(wanted))
+    scheme = match.scheme if not wanted else f"{match.scheme} + {mapping.path}"
     settled = humanoid.settle(target, fixed)
     return humanoid.RoleMatch(settled.roles, scheme, fixed.fixed), extra
 
