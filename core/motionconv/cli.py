@@ -329,10 +329,23 @@ def _cmd_preview(args: argparse.Namespace) -> int:
     src, out = Path(args.input), Path(args.output)
     if out.suffix.lower() not in (".png", ".gif", ".mp4"):  # before reading the input
         raise WriteError(out, "a preview must end in .png, .gif or .mp4")
+    if args.beside and out.suffix.lower() != ".png":
+        raise WriteError(out, "--beside draws on a .png contact sheet only")
     check_output(out, force=args.force, inputs=(src,))
     motion = read(src, args.from_format, **_parse_pairs(args.read_option, "-r"))
+    beside = None
+    if args.beside:
+        beside = (read(args.beside), Path(args.beside).name)
     with atomic_path(out) as tmp:
-        preview(motion, tmp, src.name, fps=args.fps, size=args.size, count=args.frames)
+        preview(
+            motion,
+            tmp,
+            src.name,
+            fps=args.fps,
+            size=args.size,
+            count=args.frames,
+            beside=beside,
+        )
     if not args.quiet:
         print(f"{out}: preview of {motion.frame_count} frames", file=sys.stderr)
     return 0
@@ -368,7 +381,12 @@ def _cmd_formats(args: argparse.Namespace) -> int:
         }
         for f in formats()
     ]
-    if args.json:
+    from .api import RIG_OPTIONS
+
+    every_writer = _option_rows(RIG_OPTIONS)
+    if args.json:  # there, every writer lists the options all writers take
+        for row in rows:
+            row["write_options"] += every_writer if row["write"] else []
         print(json.dumps(rows, indent=2, default=str))
         return 0
     for row in rows:
@@ -378,6 +396,9 @@ def _cmd_formats(args: argparse.Namespace) -> int:
             for opt in row[key]:
                 choices = f" ({'|'.join(map(str, opt['choices']))})" if opt["choices"] else ""
                 print(f"           {label} {opt['name']}={opt['default']}{choices}: {opt['help']}")
+    print("every writer")
+    for opt in every_writer:
+        print(f"           -w {opt['name']}=FILE: {opt['help']}")
     return 0
 
 
@@ -531,6 +552,11 @@ def add_preview_command(sub: Any) -> None:
         help="pixels, 256x256 and up (default 1600x800 for .png, 960x540 for animations)",
     )
     prev.add_argument("--frames", type=int, default=8, help="frames on a contact sheet")
+    prev.add_argument(
+        "--beside",
+        metavar="FILE",
+        help=".png: a second motion (a retargeted result, say) drawn below IN, same frames",
+    )
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
     prev.set_defaults(func=_cmd_preview)
 

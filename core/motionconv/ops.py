@@ -98,12 +98,12 @@ def world_positions_of(
     parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray, joints: list[int]
 ) -> np.ndarray:
     """World positions (F, len(joints), 3) of some joints, composing only their chains."""
-    chain, sub_parents, remap = _chain(parents, joints)
+    chain, sub_parents, remap = joint_chain(parents, joints)
     _, pos = compose_world(sub_parents, rotations[:, chain], translations[:, chain])
     return pos[:, remap[np.asarray(joints, dtype=np.int64)]]
 
 
-def _chain(parents: np.ndarray, joints) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def joint_chain(parents: np.ndarray, joints) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The joints and all their ancestors (sorted, so parents come first), their parents
     within that chain, and each original joint's index in it (-1 if not in it)."""
     needed: set[int] = set()
@@ -230,7 +230,7 @@ def subset(
     new_parents = np.where(nearest[idx] >= 0, remap[np.maximum(nearest[idx], 0)], -1)
 
     # Forward kinematics of the kept joints' chains only (not of every dropped leaf).
-    chain, chain_parents, in_chain = _chain(sk.parents, idx)
+    chain, chain_parents, in_chain = joint_chain(sk.parents, idx)
     world_rot, world_pos = compose_world(
         chain_parents, motion.rotations[:, chain], motion.translations[:, chain]
     )

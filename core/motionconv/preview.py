@@ -103,42 +103,60 @@ def _check_size(size: tuple[int, int], minimum: tuple[int, int], path: Path) -> 
 
 
 def contact_sheet(
-    motion: Motion, path: Path, title: str, size: tuple[int, int] = (1600, 800), count: int = 8
+    motion: Motion,
+    path: Path,
+    title: str,
+    size: tuple[int, int] = (1600, 800),
+    count: int = 8,
+    beside: tuple[Motion, str] | None = None,
 ) -> None:
-    """Evenly spaced frames, front view above side view, with frame numbers and times."""
+    """Evenly spaced frames, front view above side view, with frame numbers and times;
+    with ``beside`` (a second motion and its title, such as a retargeted result), its
+    front and side views of the same frames below."""
     _check_size(size, MIN_SIZE, path)
-    if motion.frame_count == 0:
+    figures = [(motion, title)] + ([beside] if beside is not None else [])
+    if any(m.frame_count == 0 for m, _ in figures):
         raise WriteError(path, "the motion has no frames to show")
     plt = _pyplot()
-    pos, segments = _segments(motion)
+    drawn = [_segments(m) for m, _ in figures]
     # A thumbnail holds fewer panels and smaller text: about 150 px a panel, 8 pt a line.
-    count = max(1, min(count, motion.frame_count, max(2, size[0] // 150)))
+    frames = min(m.frame_count for m, _ in figures)
+    count = max(1, min(count, frames, max(2, size[0] // 150)))
     text = min(1.0, size[0] / 1200)
-    picks = np.unique(np.linspace(0, motion.frame_count - 1, count).round().astype(int))
-    floor = float(pos[..., 1].min())
-    # Each panel centred on its frame's figure, all at one scale (the largest pose).
-    extent = float(np.max(np.ptp(pos[picks], axis=1))) * 0.6 + 1e-3
+    picks = np.unique(np.linspace(0, frames - 1, count).round().astype(int))
     dpi = 100
     fig, axes = plt.subplots(
-        2, len(picks), figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi, squeeze=False
+        2 * len(figures),
+        len(picks),
+        figsize=(size[0] / dpi, size[1] / dpi),
+        dpi=dpi,
+        squeeze=False,
     )
-    fig.subplots_adjust(left=0.03, right=0.99, top=0.88, bottom=0.02, wspace=0.06, hspace=0.08)
-    for col, frame in enumerate(picks):
-        mid = (pos[frame].min(axis=0) + pos[frame].max(axis=0)) / 2
-        limits = tuple((float(mid[a] - extent), float(mid[a] + extent)) for a in range(3))
-        for row, horizontal in enumerate((0, 2)):
-            ax = axes[row, col]
-            _draw(ax, segments[frame], pos[frame], horizontal, limits, floor)
-            if row == 0:
-                ax.set_title(
-                    f"frame {frame}\n{frame / motion.fps:.2f} s", fontsize=max(5.0, 9 * text)
-                )
-        axes[0, 0].set_ylabel("front", fontsize=max(5.0, 10 * text))
-        axes[1, 0].set_ylabel("side", fontsize=max(5.0, 10 * text))
+    top = 0.88 if len(figures) == 1 else 0.92
+    fig.subplots_adjust(left=0.04, right=0.99, top=top, bottom=0.02, wspace=0.06, hspace=0.08)
+    for k, ((shown, name), (pos, segments)) in enumerate(zip(figures, drawn)):
+        floor = float(pos[..., 1].min())
+        # Each panel centred on its frame's figure, all at one scale (the largest pose).
+        extent = float(np.max(np.ptp(pos[picks], axis=1))) * 0.6 + 1e-3
+        for col, frame in enumerate(picks):
+            mid = (pos[frame].min(axis=0) + pos[frame].max(axis=0)) / 2
+            limits = tuple((float(mid[a] - extent), float(mid[a] + extent)) for a in range(3))
+            for row, horizontal in enumerate((0, 2)):
+                ax = axes[2 * k + row, col]
+                _draw(ax, segments[frame], pos[frame], horizontal, limits, floor)
+                if k == 0 and row == 0:
+                    ax.set_title(
+                        f"frame {frame}\n{frame / shown.fps:.2f} s", fontsize=max(5.0, 9 * text)
+                    )
+        label = "" if len(figures) == 1 else f"{name}\n"
+        axes[2 * k, 0].set_ylabel(f"{label}front", fontsize=max(5.0, 10 * text))
+        axes[2 * k + 1, 0].set_ylabel(f"{label}side", fontsize=max(5.0, 10 * text))
     caption = (
         f"{title}: {motion.skeleton.joint_count} joints, {motion.frame_count} frames "
         f"at {motion.fps:g} fps, {motion.duration:.2f} s"
     )
+    if beside is not None:
+        caption += f"; below, {beside[1]}: {beside[0].skeleton.joint_count} joints"
     fig.suptitle(
         caption if size[0] >= 600 else f"{motion.frame_count} frames, {motion.duration:.1f} s",
         fontsize=max(6.0, 12 * text),
@@ -221,11 +239,16 @@ def preview(
     fps: float | None = None,
     size: tuple[int, int] | None = None,
     count: int = 8,
+    beside: tuple[Motion, str] | None = None,
 ) -> None:
-    """A PNG contact sheet, or a GIF / MP4 animation, chosen by the extension."""
+    """A PNG contact sheet, or a GIF / MP4 animation, chosen by the extension; a second
+    motion ``beside`` the first is drawn below it on a contact sheet."""
     suffix = path.suffix.lower()
     if suffix == ".png":
-        contact_sheet(motion, path, title, size or (1600, 800), count)
+        default = (1600, 800) if beside is None else (1600, 1400)
+        contact_sheet(motion, path, title, size or default, count, beside)
+    elif beside is not None:
+        raise WriteError(path, "--beside draws on a .png contact sheet only")
     elif suffix in (".gif", ".mp4"):
         animation(motion, path, title, fps, size or (960, 540))
     else:

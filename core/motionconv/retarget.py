@@ -358,9 +358,16 @@ class _Retargeter:
     def run(self) -> Motion:
         motion, target = self.motion, self.target
         frames = motion.frame_count
-        pos_s, rot_s = ops.forward_kinematics(motion)
-        self.pos_s = pos_s
-        self.delta = lambda s: rot.quat_multiply(rot_s[:, s], rot.quat_conjugate(self.r0s[s]))
+        # The source's world transforms, of the paired joints' chains only (not of every
+        # finger and face joint a capture carries).
+        chain, sub_parents, at = ops.joint_chain(
+            motion.skeleton.parents, sorted(self.s_of.values())
+        )
+        rot_s, pos_s = ops.compose_world(
+            sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
+        )
+        self.source_pos = lambda s: pos_s[:, at[s]]
+        self.delta = lambda s: rot.quat_multiply(rot_s[:, at[s]], rot.quat_conjugate(self.r0s[s]))
         self.align = self.alignments()
         self.scale = self._scale()
         world_rot: dict[int, np.ndarray] = {}
@@ -375,7 +382,7 @@ class _Retargeter:
                 w = self._interior_rotation(j, owner[j])
             world_rot[j] = w
             if j == self.hips:
-                world_pos[j] = self.scale * pos_s[:, self.s_of[j]]
+                world_pos[j] = self.scale * self.source_pos(self.s_of[j])
             else:
                 p = int(target.parents[j])
                 world_pos[j] = world_pos[p] + rot.quat_apply(
@@ -417,7 +424,7 @@ class _Retargeter:
         legs = self._legs()
         if not legs:
             return
-        mid_s = np.mean([self.pos_s[:, s] for s, _ in legs], axis=0)
+        mid_s = np.mean([self.source_pos(s) for s, _ in legs], axis=0)
         mid_t = np.mean([world_pos[t] for _, t in legs], axis=0)
         world_pos[self.hips] = world_pos[self.hips] + (self.scale * mid_s - mid_t)
 
@@ -456,7 +463,7 @@ class _Retargeter:
         if pivot is None or self._chords(a, b) is None:
             return
         turned = [pivot] + path[path.index(pivot) + 1 :] if pivot != a else [a] + path
-        want = self.pos_s[:, self.s_of[b]] - self.pos_s[:, self.s_of[a]]
+        want = self.source_pos(self.s_of[b]) - self.source_pos(self.s_of[a])
         want = want / np.maximum(np.linalg.norm(want, axis=-1, keepdims=True), 1e-300)
         origin, centre, end = world_pos[a], world_pos[pivot], world_pos[b]
         radius = np.linalg.norm(end - centre, axis=-1)
@@ -569,7 +576,7 @@ def _lowest(motion: Motion, legs: list[int]) -> np.ndarray:
     joints = list(np.flatnonzero(below))
     tips = [k for k, p in enumerate(sk.tip_parents) if below[p]]
     needed = sorted(set(joints) | {int(sk.tip_parents[k]) for k in tips})
-    chain, sub_parents, remap = ops._chain(sk.parents, needed)
+    chain, sub_parents, remap = ops.joint_chain(sk.parents, needed)
     world_rot, world_pos = ops.compose_world(
         sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
     )
