@@ -337,3 +337,22 @@ def test_info_for_many_files(library, capsys):
 def test_batch_docs_exist():
     text = (ROOT / "docs" / "batch.md").read_text()
     assert "--dask-scheduler" in text and "LocalCluster" in text
+
+
+def test_a_second_motion_beside_the_first(tmp_path, inputs, capsys):
+    """``--beside``: the retargeted result drawn below its source, same frames: twice the
+    figure pixels of one sheet's rows, in a taller picture."""
+    rig = CORPUS / "bvh-toolbox" / "walk01.bvh"
+    result = tmp_path / "on_rig.bvh"
+    assert main(["-q", "retarget", str(inputs["bvh"]), str(rig), str(result)]) == 0
+    one, two = tmp_path / "one.png", tmp_path / "two.png"
+    assert main(["preview", str(inputs["bvh"]), "-o", str(one), "-q"]) == 0
+    assert main(["preview", str(inputs["bvh"]), "--beside", str(result), "-o", str(two)]) == 0
+    image = PIL.open(two)
+    assert image.size == (1600, 1400)
+    rgb = np.asarray(image.convert("RGB"))
+    top, bottom = rgb[: rgb.shape[0] // 2], rgb[rgb.shape[0] // 2 :]
+    for half in (top, bottom):
+        assert figure_pixels(PIL.fromarray(half)) > 1000
+    assert main(["preview", str(inputs["bvh"]), "--beside", str(result), "-o", "x.gif"]) == 1
+    assert "--beside draws on a .png contact sheet only" in capsys.readouterr().err
