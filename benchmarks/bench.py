@@ -284,6 +284,22 @@ def main() -> int:
         t_glb <= 0.25 * t_cbvh,
     )
 
+    rig = motionconv.read(CORPUS / "bvh-toolbox" / "walk01.bvh").skeleton  # Mixamo's names
+    from motionconv import ops
+
+    t_fk, t_retarget = best_side_by_side(
+        lambda: ops.forward_kinematics(capture),
+        lambda: motionconv.retarget(capture, rig),
+        repeat=args.repeat,
+    )
+    row(
+        "retarget the capture (91 joints) onto a Mixamo rig vs its forward kinematics",
+        t_retarget,
+        t_fk,
+        "<= 2x",
+        t_retarget <= 2 * t_fk,
+    )
+
     if not args.quick:
         import orjson
 

@@ -212,3 +212,41 @@ def test_blender_plays_corpus_files_converted_to_gltf_at_our_positions(rel, corp
     height = ops.skeleton_height(source.skeleton)
     err = np.abs(heads[: source.frame_count] - ours[:, idx]).max()
     assert err < 1e-4 * height, f"{err:.3g} m"
+
+
+@pytest.mark.parametrize("source_rel", ["arkit", "cmu-cgspeed/01_01.bvh"])
+def test_blender_plays_a_retargeted_take_in_the_sources_bone_directions(source_rel, tmp_path):
+    """Retarget onto the Mixamo rig; Blender's importer, not our reader, opens the result:
+    every role-chain bone points where the source's does (2 degrees), every frame."""
+    from motionconv import humanoid
+
+    from ..core.test_retarget import BONES, EXAMPLE, MIXAMO_SHARED, first_frames, read
+
+    rig = corpus_file(MIXAMO_SHARED)
+    if source_rel == "arkit":
+        source = read(EXAMPLE)
+    else:
+        source = first_frames(read(corpus_file(source_rel)), 600)
+    out = tmp_path / "on_mixamo.bvh"
+    motionconv.write(source, out, rig=str(rig))
+    names, heads, _ = blender_bone_heads(out, tmp_path)
+    frames = source.frame_count
+    assert len(heads) >= frames
+    roles_t = humanoid.match_roles(read(rig).skeleton).roles
+    roles_s = humanoid.match_roles(source.skeleton).roles
+    rig_names = read(rig).skeleton.names
+    ps = blender_axes(ops.forward_kinematics(source)[0])
+    checked = 0
+    for a, b in BONES:
+        if not all(r in roles_t and r in roles_s for r in (a, b)):
+            continue
+        ta = names.index(rig_names[roles_t[a]])
+        tb = names.index(rig_names[roles_t[b]])
+        dt = heads[:frames, tb] - heads[:frames, ta]
+        ds = ps[:, roles_s[b]] - ps[:, roles_s[a]]
+        if np.linalg.norm(ds, axis=-1).min() < 1e-3:
+            continue
+        cos = np.sum(dt * ds, -1) / np.linalg.norm(dt, axis=-1) / np.linalg.norm(ds, axis=-1)
+        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 2.0, (a, b)
+        checked += 1
+    assert checked >= 11
