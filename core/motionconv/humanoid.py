@@ -45,6 +45,9 @@ def _role_parents() -> dict[str, str | None]:
 
 ROLE_PARENT: dict[str, str | None] = _role_parents()
 _ROLE_BY_KEY = {r.lower(): r for r in ROLES}
+# The meta key under which a reader puts the roles a file declares (role -> joint name):
+# a VRM avatar's or animation's humanoid bones. They win over the name table.
+HUMANOID_KEY = "humanoid:roles"
 
 # Each scheme: role -> joint name(s). Capitalised keys are sided parts, written once with
 # {Side} (Left), {side} (left), {S} (L) or {s} (l) standing for the side.
@@ -261,8 +264,20 @@ def _lookup(skeleton: Skeleton) -> dict[str, int]:
     return out
 
 
-def match_roles(skeleton: Skeleton) -> RoleMatch:
-    """The scheme naming the most roles, with the torso checked against the hierarchy."""
+def match_roles(skeleton: Skeleton, declared: dict[str, str] | None = None) -> RoleMatch:
+    """The scheme naming the most roles, with the torso checked against the hierarchy.
+    ``declared`` (role -> joint name, as a VRM avatar's humanoid bones say) wins where it
+    names a joint the skeleton has."""
+    known = {
+        r: skeleton.index(n)
+        for r, n in (declared or {}).items()
+        if r in ROLES and n in skeleton.names
+    }
+    if known:
+        table = match_roles(skeleton)
+        roles = {r: j for r, j in table.roles.items() if j not in known.values()}
+        roles.update(known)
+        return settle(skeleton, RoleMatch(roles, "VRM humanoid bones", set(known)))
     lookup = _lookup(skeleton)
     best = RoleMatch({}, "none")
     for scheme, table in SCHEMES.items():

@@ -14,12 +14,14 @@ from .bones import bone_mesh
 from .cli import convert_script
 from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
 from .hookspecs import hookimpl
+from .humanoid import HUMANOID_KEY
 from .model import Motion, Skeleton, all_finite
 from .ops import UNIT_METRES
 from .registry import FormatSpec, Option, read_head
 from .solve import solve_rotations
 
 __all__ = [
+    "HUMANOID_KEY",
     "UNIT_METRES",
     "FormatSpec",
     "ModelError",

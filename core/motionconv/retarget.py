@@ -35,6 +35,7 @@ MappingLike = humanoid.Mapping | str | os.PathLike | dict | None
 # Meta a rig file carries about its own layout (channel orders, units, axes): the output
 # keeps the rig's. Timing and provenance stay the source's.
 _SOURCE_KEYS = ("source_format", "source_path", "bvh:frame_time", "motionconv:fps")
+HUMANOID_KEY = humanoid.HUMANOID_KEY
 
 
 @dataclass
@@ -77,10 +78,14 @@ def _load_mapping(mapping: MappingLike) -> humanoid.Mapping | None:
 
 
 def _apply_mapping(
-    mapping: humanoid.Mapping, source: Skeleton, target: Skeleton, target_name: str
+    mapping: humanoid.Mapping,
+    source: Skeleton,
+    target: Skeleton,
+    target_name: str,
+    declared: dict[str, str] | None,
 ) -> tuple[humanoid.RoleMatch, dict[int, int]]:
     """The target's roles as the file fixes them, and the file's source -> target pairs."""
-    match = humanoid.match_roles(target)
+    match = humanoid.match_roles(target, declared)
     roles = dict(match.roles)
     wanted = dict(mapping.roles)
     said = {role: role for role in wanted}  # the key each role was written as
@@ -123,14 +128,17 @@ def pair_skeletons(
     mapping: MappingLike = None,
     target_name: str = "the target rig",
     source_name: str = "the source",
+    declared: tuple[dict | None, dict | None] = (None, None),
 ) -> Pairing:
-    """Match both skeletons' roles (and a mapping file's pairs) into joint pairs."""
+    """Match both skeletons' roles (and a mapping file's pairs) into joint pairs.
+    ``declared``: the roles the source's and the target's files declare (a VRM avatar's
+    humanoid bones), which win over the name table."""
     mapping = _load_mapping(mapping)
-    src = humanoid.match_roles(source)
+    src = humanoid.match_roles(source, declared[0])
     if mapping is not None:
-        tgt, extra = _apply_mapping(mapping, source, target, target_name)
+        tgt, extra = _apply_mapping(mapping, source, target, target_name, declared[1])
     else:
-        tgt, extra = humanoid.match_roles(target), {}
+        tgt, extra = humanoid.match_roles(target, declared[1]), {}
     if not tgt.roles and not extra:
         raise MotionConvError(
             f"{target_name}: no humanoid joints found (none of its {target.joint_count} joint "
@@ -208,7 +216,8 @@ def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None) -> Motion:
     """
     target, rig_meta, name = load_rig(rig)
     source_name = str(motion.meta.get("source_path", "the source"))
-    pairing = pair_skeletons(motion.skeleton, target, mapping, name, source_name)
+    declared = (motion.meta.get(HUMANOID_KEY), rig_meta.get(HUMANOID_KEY))
+    pairing = pair_skeletons(motion.skeleton, target, mapping, name, source_name, declared)
     out = _Retargeter(motion, target, pairing).run()
     meta = {k: v for k, v in motion.meta.items() if not _per_joint(v, motion.skeleton)}
     meta.pop("joint_set", None)
@@ -289,6 +298,7 @@ class _Retargeter:
             for j in path:
                 uses[j] = uses.get(j, 0) + 1
         self.shared = {j for j, n in uses.items() if n > 1}
+        self.primary = {t: self._find_primary(t) for t in self.s_of}
 
     def _under_hips(self, t: int) -> bool:
         while t >= 0:
@@ -300,7 +310,7 @@ class _Retargeter:
     def _descendant_pairs(self, t: int) -> int:
         return sum(1 + self._descendant_pairs(c) for c in self.children[t])
 
-    def _primary(self, t: int) -> int | None:
+    def _find_primary(self, t: int) -> int | None:
         """The child pair whose bone the pair's alignment follows exactly: toward the
         chest from the hips, toward the head from the chest, else the longest branch."""
         kids = self.children[t]
@@ -329,7 +339,7 @@ class _Retargeter:
             cs = self.p0s[self.s_of[c]] - self.p0s[self.s_of[a]]
             if np.linalg.norm(ct) > self.eps_t and np.linalg.norm(cs) > self.eps_s:
                 return ct, cs
-            c = self._primary(c)
+            c = self.primary[c]
         return None
 
     def alignments(self) -> dict[int, np.ndarray]:
@@ -339,7 +349,7 @@ class _Retargeter:
         for t in sorted(self.s_of):
             parent = self.parent_pair.get(t)
             b = out[parent] if parent is not None else rot.identity_quaternions()
-            primary = self._primary(t)
+            primary = self.primary[t]
             chords = self._chords(t, primary) if primary is not None else None
             if chords is None:
                 out[t] = b
@@ -428,12 +438,20 @@ class _Retargeter:
         mid_t = np.mean([world_pos[t] for _, t in legs], axis=0)
         world_pos[self.hips] = world_pos[self.hips] + (self.scale * mid_s - mid_t)
 
+    def _bends(self, b: int) -> bool:
+        """Whether the chain from ``b``'s parent pair bends with the source's: a limb or
+        the spine does; the branches of a pelvis or a ribcage (hips to thighs, chest to
+        shoulders) are rigid with it and keep the target's shape."""
+        a = self.parent_pair[b]
+        return len(self.children[a]) == 1 or self.primary[a] == b
+
     def _interior_rotation(self, j: int, b: int) -> np.ndarray:
         """A joint between pairs ``a`` and ``b``: the source chain's rotation at the same
-        fraction of the chain's length (a joint two chains share moves with ``a``)."""
+        fraction of the chain's length; rigid with ``a`` on a fork's side branch or where
+        two chains share it."""
         a = self.parent_pair[b]
         base = rot.quat_multiply(self.align[a], self.r0t[j])
-        if j in self.shared:
+        if j in self.shared or not self._bends(b):
             return rot.quat_multiply(self.delta(self.s_of[a]), base)
         t_path = [a] + self.interior[b] + [b]
         s_path = _source_path(self.source, self.s_of[a], self.s_of[b])
@@ -452,10 +470,13 @@ class _Retargeter:
 
     def _straighten(self, b: int, world_rot: dict, world_pos: dict) -> None:
         """Turn the chain from pair ``a`` to pair ``b`` so ``b`` lies where the source's
-        bone a -> b points. The turn pivots at ``a``, or, when ``a`` is a fork (hips,
-        chest), at the chain's first joint of its own, so the fork's other bones stay."""
+        bone a -> b points. The turn pivots at ``a``, or, when ``a`` is a fork (the hips
+        toward the chest), at the chain's first joint of its own, so the fork's other
+        bones stay."""
         a = self.parent_pair[b]
         path = self.interior[b]
+        if not self._bends(b):
+            return
         if len(self.children[a]) == 1:
             pivot = a
         else:

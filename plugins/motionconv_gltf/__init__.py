@@ -35,5 +35,9 @@ def motionconv_register_formats(register) -> None:
             write_options=WRITE_OPTIONS,
             extra="gltf",
             cannot_hold=("timestamps", "tracking flags"),
+            # A binary glTF by its magic, whatever its extension: a VRM avatar (.vrm) or
+            # animation (.vrma) is read as the glTF it is (and never written: it is not VRM).
+            sniff=lambda head: head[:4] == b"glTF",
+            claims=(".glb", ".gltf"),
         )
     )

@@ -15,7 +15,7 @@ from urllib.parse import unquote
 
 import numpy as np
 
-from motionconv.plugin_api import Motion, ReadError, Skeleton, sampling, warn
+from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, Skeleton, sampling, warn
 from motionconv.plugin_api import rotations as rot
 
 from .checks import PATH_TYPES, check_document
@@ -36,7 +36,9 @@ def _load(path: Path):
     import pygltflib as g
 
     try:
-        gltf = g.GLTF2().load(str(path))
+        with open(path, "rb") as fh:  # binary by its magic: a .vrm avatar is a .glb
+            binary = fh.read(4) == b"glTF"
+        gltf = g.GLTF2().load_binary(str(path)) if binary else g.GLTF2().load_json(str(path))
     except Exception as exc:  # pygltflib raises many kinds for bad files
         raise ReadError(
             path, f"not a readable glTF file ({type(exc).__name__}: {str(exc)[:120]})"
@@ -371,22 +373,78 @@ def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
             raise ReadError(path, f"no animation {animation}", field="animations")
         tracks = _tracks(gltf, buffers, gltf.animations[animation], index_of, path, animation)
         fps, frames_q, frames_t, scales = _on_grid(tracks, rest_q, rest_t, ours.get("fps"), path)
-    # Non-joint ancestors of the roots place them in the scene.
-    for j in np.flatnonzero(parents < 0):
-        n = parent_of.get(order[j])
-        while n is not None:
-            t, q, _ = _node_trs(gltf.nodes[n])
-            frames_t[:, j] = rot.quat_apply(q, frames_t[:, j]) + t
-            frames_q[:, j] = rot.quat_multiply(q, frames_q[:, j])
-            n = parent_of.get(n)
+    _place_roots(gltf, path, parent_of, order, parents, rest_t, rest_q, frames_t, frames_q)
     skeleton = Skeleton(
         names=tuple(names), parents=parents, rest_translations=rest_t, rest_rotations=rest_q
     )
+    meta: dict[str, Any] = {"source_format": "gltf", "units": "m"}
+    humanoid = _humanoid_bones(gltf, {n: names[i] for i, n in enumerate(order)})
+    if humanoid:
+        meta[HUMANOID_KEY] = humanoid
     return Motion(
         skeleton=skeleton,
         fps=fps,
         rotations=frames_q,
         translations=frames_t,
         scales=scales,
-        meta={"source_format": "gltf", "units": "m"},
+        meta=meta,
     )
+
+
+def _place_roots(gltf, path, parent_of, order, parents, rest_t, rest_q, frames_t, frames_q):
+    """Non-joint ancestors of the roots (an armature node) place them in the scene, in the
+    rest pose as in every frame; a uniform scale there (Blender's 0.01 for a rig made in
+    centimetres) scales the joints' offsets. A non-uniform one cannot be kept: warned."""
+    subtree_of = np.arange(len(order))
+    for j in range(len(order)):
+        if parents[j] >= 0:
+            subtree_of[j] = subtree_of[parents[j]]
+    for j in np.flatnonzero(parents < 0):
+        n = parent_of.get(order[j])
+        factor = 1.0
+        while n is not None:
+            t, q, scale = _node_trs(gltf.nodes[n])
+            if np.ptp(scale) > 1e-6 * max(abs(scale).max(), 1e-12):
+                warn(f"node {n} scales unevenly ({scale.round(6).tolist()}): ignored", path)
+            else:
+                factor *= float(scale[0])
+                rest_t[j] *= float(scale[0])
+                frames_t[:, j] *= float(scale[0])
+            rest_t[j] = rot.quat_apply(q, rest_t[j]) + t
+            rest_q[j] = rot.quat_multiply(q, rest_q[j])
+            frames_t[:, j] = rot.quat_apply(q, frames_t[:, j]) + t
+            frames_q[:, j] = rot.quat_multiply(q, frames_q[:, j])
+            n = parent_of.get(n)
+        if factor != 1.0:
+            below = (subtree_of == j) & (np.arange(len(order)) != j)
+            rest_t[below] *= factor
+            frames_t[:, below] *= factor
+
+
+# VRM 0.x names the top of the spine "upperChest" when it has one: our chest role.
+_VRM_ROLES = {"upperChest": "chest"}
+
+
+def _humanoid_bones(gltf, joint_names: dict[int, str]) -> dict[str, str]:
+    """The humanoid bones a VRM avatar (VRM 0.x, VRMC_vrm 1.0) or a VRM animation
+    (VRMC_vrm_animation) declares: role -> joint name, for the joints read."""
+    ext = gltf.extensions if isinstance(gltf.extensions, dict) else {}
+    bones: dict[str, Any] = {}
+    vrm0 = ext.get("VRM")
+    if isinstance(vrm0, dict) and isinstance(vrm0.get("humanoid"), dict):
+        for entry in vrm0["humanoid"].get("humanBones") or []:
+            if isinstance(entry, dict) and isinstance(entry.get("bone"), str):
+                bones[entry["bone"]] = entry.get("node")
+    for key in ("VRMC_vrm", "VRMC_vrm_animation"):
+        humanoid = ext.get(key, {}).get("humanoid") if isinstance(ext.get(key), dict) else None
+        found = humanoid.get("humanBones") if isinstance(humanoid, dict) else None
+        if isinstance(found, dict):
+            bones.update({k: v.get("node") for k, v in found.items() if isinstance(v, dict)})
+    roles: dict[str, str] = {}
+    for bone, node in bones.items():
+        if isinstance(node, int) and not isinstance(node, bool) and node in joint_names:
+            role = _VRM_ROLES.get(bone, bone)
+            if role == "chest" and "upperChest" in bones and bone == "chest":
+                continue  # the chest below an upper chest is a spine joint between
+            roles[role] = joint_names[node]
+    return roles

@@ -184,3 +184,117 @@ def test_three_js_plays_the_retargeted_file_in_the_sources_directions(tmp_path, 
         assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 2.0, (a, b)
         checked += 1
     assert checked >= 11
+
+
+# ---- VRM avatars: the roles their files declare ---------------------------------------
+
+
+def glb_json(path) -> tuple[dict, bytes]:
+    """A .glb's JSON document and its binary chunk."""
+    import struct
+
+    data = path.read_bytes()
+    length = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + length])
+    rest = data[20 + length :]
+    bin_length = struct.unpack_from("<I", rest, 0)[0]
+    return doc, rest[8 : 8 + bin_length]
+
+
+def write_glb(path, doc: dict, blob: bytes) -> None:
+    import struct
+
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    blob += b"\0" * (-len(blob) % 4)
+    body = struct.pack("<II", len(text), 0x4E4F534A) + text
+    body += struct.pack("<II", len(blob), 0x004E4942) + blob
+    path.write_bytes(struct.pack("<III", 0x46546C67, 2, 12 + len(body)) + body)
+
+
+def avatar(tmp_path, version: int):
+    """A rig whose joints have no names any table knows (``bn_00`` ...), resting facing
+    away (-Z, as VRM 0.x avatars do), its roles declared in a VRM extension, in a .vrm."""
+    from .test_retarget import reshaped
+
+    rig = read(BVH_RIG).skeleton
+    roles = humanoid.match_roles(rig).roles
+    turned = reshaped(rig, seed=7, facing=180.0 if version == 0 else 0.0)
+    plain = turned.replace(names=tuple(f"bn_{i:02d}" for i in range(rig.joint_count)))
+    glb = tmp_path / "plain.glb"
+    still = motionconv.Motion(
+        skeleton=plain,
+        fps=30,
+        rotations=plain.rest_rotations[None],
+        translations=plain.rest_translations[None],
+    )
+    motionconv.write(still, glb)
+    doc, blob = glb_json(glb)
+    doc.pop("animations", None)
+    node = {n["name"]: i for i, n in enumerate(doc["nodes"]) if "name" in n}
+    vrm_names = {r: r for r in roles}
+    vrm_names["chest"] = "upperChest"  # Mixamo's Spine2 is VRM's upper chest
+    spine1 = node[plain.names[rig.index("Spine1")]]
+    bones = {vrm_names[r]: node[plain.names[j]] for r, j in roles.items()}
+    bones["chest"] = spine1  # and its Spine1 the chest below it
+    if version == 0:
+        doc["extensions"] = {
+            "VRM": {"humanoid": {"humanBones": [{"bone": b, "node": n} for b, n in bones.items()]}}
+        }
+    else:
+        doc["extensions"] = {
+            "VRMC_vrm": {"humanoid": {"humanBones": {b: {"node": n} for b, n in bones.items()}}}
+        }
+    doc["extensionsUsed"] = list(doc["extensions"])
+    out = tmp_path / f"avatar{version}.vrm"
+    write_glb(out, doc, blob)
+    return out, plain, rig
+
+
+@pytest.mark.parametrize("version", [0, 1])
+def test_a_vrm_avatar_is_driven_through_the_roles_it_declares(tmp_path, capsys, version):
+    path, plain, rig = avatar(tmp_path, version)
+    motion = first_frames(read(CMU), 300)
+    out = tmp_path / "on_avatar.bvh"
+    assert main(["retarget", str(CMU), str(path), str(out)]) == 0
+    assert "target names: VRM humanoid bones" in capsys.readouterr().err
+    on_avatar = retarget(motion, path)
+    assert on_avatar.skeleton.names == plain.names
+    # the same motion as on the named rig (glTF keeps no End Sites: nor does it here),
+    # whichever way the avatar rested
+    no_tips = rig.replace(tip_parents=np.zeros(0, dtype=np.int64), tip_offsets=np.zeros((0, 3)))
+    named = ops.forward_kinematics(retarget(motion, no_tips))[0]
+    got = ops.forward_kinematics(on_avatar)[0]
+    assert np.abs(got - named).max() < 1e-6
+    assert not humanoid.match_roles(plain).roles  # the table alone finds nothing
+
+
+def test_an_armature_node_scale_and_turn_are_part_of_the_rig(tmp_path):
+    """Blender exports a rig made in centimetres under an armature node scaled 0.01 (and a
+    Z-up one turned): the rig read from the glTF is the figure in metres, standing."""
+    rig = read(BVH_RIG).skeleton
+    in_cm = rig.replace(rest_translations=rig.rest_translations * 100)
+    glb = tmp_path / "cm.glb"
+    still = motionconv.Motion(
+        skeleton=in_cm,
+        fps=30,
+        rotations=in_cm.rest_rotations[None],
+        translations=in_cm.rest_translations[None],
+    )
+    motionconv.write(still, glb)
+    doc, blob = glb_json(glb)
+    roots = [n for n in doc["scenes"][0]["nodes"] if doc["nodes"][n].get("name") in rig.names]
+    half = np.sqrt(0.5)
+    doc["nodes"].append(
+        {"name": "Armature", "children": roots, "scale": [0.01] * 3, "rotation": [0, half, 0, half]}
+    )
+    doc["scenes"][0]["nodes"] = [n for n in doc["scenes"][0]["nodes"] if n not in roots]
+    doc["scenes"][0]["nodes"].append(len(doc["nodes"]) - 1)
+    wrapped = tmp_path / "wrapped.glb"
+    write_glb(wrapped, doc, blob)
+    got = read(wrapped)
+    assert got.skeleton.names == rig.names
+    turn = np.array([0, half, 0, half])
+    want = motionconv.rotations.quat_apply(turn, ops.rest_world(rig)[1])
+    assert np.abs(ops.rest_world(got.skeleton)[1] - want).max() < 1e-9
+    assert np.abs(ops.forward_kinematics(got)[0][0] - want).max() < 1e-9
