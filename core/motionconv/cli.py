@@ -214,16 +214,18 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 
 def describe(motion: Any, fmt: str) -> dict[str, Any]:
     """What ``info`` shows, as plain data."""
-    from . import ops
+    from . import humanoid, ops
 
     sk = motion.skeleton
+    match = humanoid.match_roles(sk, motion.meta.get(humanoid.HUMANOID_KEY))
     # Per-joint entries (dicts keyed by joint names, such as a format's channel layouts)
     # are data for writers, not a summary.
     names = set(sk.names)
     meta = {
         k: v
         for k, v in motion.meta.items()
-        if k != "source_path" and not (isinstance(v, dict) and v and set(v) <= names)
+        if k not in ("source_path", humanoid.HUMANOID_KEY)
+        and not (isinstance(v, dict) and v and set(v) <= names)
     }
     return {
         "format": fmt,
@@ -234,6 +236,11 @@ def describe(motion: Any, fmt: str) -> dict[str, Any]:
         "duration_s": motion.duration,
         "units": motion.meta.get("units", "m"),
         "tips": int(sk.tip_parents.size),
+        # what retarget would map: role -> joint
+        "humanoid": {
+            "names": match.scheme,
+            "roles": {r: sk.names[j] for r, j in sorted(match.roles.items())},
+        },
         "tree": [
             {"name": n, "parent": None if p < 0 else sk.names[p]}
             for n, p in zip(sk.names, sk.parents)
@@ -273,6 +280,10 @@ def _cmd_info(args: argparse.Namespace) -> int:
     for key, value in data["meta"].items():
         if key not in ("source_format", "units"):
             print(f"{key + ':':<10} {value}")
+    from .humanoid import ROLES
+
+    found = data["humanoid"]
+    print(f"humanoid:  {len(found['roles'])} of {len(ROLES)} roles ({found['names']} names)")
     print("tree:")
     print("\n".join(_tree_lines(motion)))
     return 0

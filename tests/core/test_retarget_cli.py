@@ -298,3 +298,13 @@ def test_an_armature_node_scale_and_turn_are_part_of_the_rig(tmp_path):
     want = motionconv.rotations.quat_apply(turn, ops.rest_world(rig)[1])
     assert np.abs(ops.rest_world(got.skeleton)[1] - want).max() < 1e-9
     assert np.abs(ops.forward_kinematics(got)[0][0] - want).max() < 1e-9
+
+
+def test_info_shows_the_roles_retarget_would_map(capsys):
+    assert main(["info", "--json", str(BVH_RIG)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["humanoid"]["names"] == "Mixamo"
+    assert data["humanoid"]["roles"]["leftUpperArm"] == "LeftArm"
+    assert data["humanoid"]["roles"]["chest"] == "Spine1"  # where the arms branch off
+    assert main(["info", str(BVH_RIG)]) == 0
+    assert "humanoid:  19 of 21 roles (Mixamo names)" in capsys.readouterr().out
