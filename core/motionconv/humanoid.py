@@ -362,15 +362,11 @@ def settle(skeleton: Skeleton, match: RoleMatch) -> RoleMatch:
 
 
 def _mapped_parent_role(role: str, roles: dict[str, int]) -> str | None:
+    """The nearest role above ``role`` that is in ``roles``."""
     up = ROLE_PARENT[role]
     while up is not None and up not in roles:
         up = ROLE_PARENT[up]
     return up
-
-
-def parent_role(role: str, roles) -> str | None:
-    """The nearest role above ``role`` that is in ``roles``."""
-    return _mapped_parent_role(role, roles)
 
 
 # ---- mapping files ------------------------------------------------------------------

@@ -218,9 +218,7 @@ def test_blender_plays_corpus_files_converted_to_gltf_at_our_positions(rel, corp
 def test_blender_plays_a_retargeted_take_in_the_sources_bone_directions(source_rel, tmp_path):
     """Retarget onto the Mixamo rig; Blender's importer, not our reader, opens the result:
     every role-chain bone points where the source's does (2 degrees), every frame."""
-    from motionconv import humanoid
-
-    from ..core.test_retarget import BONES, EXAMPLE, MIXAMO_SHARED, first_frames, read
+    from ..core.test_retarget import EXAMPLE, MIXAMO_SHARED, first_frames, played_bone_angles, read
 
     rig = corpus_file(MIXAMO_SHARED)
     if source_rel == "arkit":
@@ -230,23 +228,7 @@ def test_blender_plays_a_retargeted_take_in_the_sources_bone_directions(source_r
     out = tmp_path / "on_mixamo.bvh"
     motionconv.write(source, out, rig=str(rig))
     names, heads, _ = blender_bone_heads(out, tmp_path)
-    frames = source.frame_count
-    assert len(heads) >= frames
-    roles_t = humanoid.match_roles(read(rig).skeleton).roles
-    roles_s = humanoid.match_roles(source.skeleton).roles
-    rig_names = read(rig).skeleton.names
-    ps = blender_axes(ops.forward_kinematics(source)[0])
-    checked = 0
-    for a, b in BONES:
-        if not all(r in roles_t and r in roles_s for r in (a, b)):
-            continue
-        ta = names.index(rig_names[roles_t[a]])
-        tb = names.index(rig_names[roles_t[b]])
-        dt = heads[:frames, tb] - heads[:frames, ta]
-        ds = ps[:, roles_s[b]] - ps[:, roles_s[a]]
-        if np.linalg.norm(ds, axis=-1).min() < 1e-3:
-            continue
-        cos = np.sum(dt * ds, -1) / np.linalg.norm(dt, axis=-1) / np.linalg.norm(ds, axis=-1)
-        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 2.0, (a, b)
-        checked += 1
-    assert checked >= 11
+    assert len(heads) >= source.frame_count
+    ours = np.stack([heads[..., 0], heads[..., 2], -heads[..., 1]], axis=-1)  # Blender's Z-up
+    angles = played_bone_angles(source, read(rig).skeleton, names, ours)
+    assert len(angles) >= 11 and max(angles.values()) < 2.0, angles

@@ -272,15 +272,28 @@ def real_sources() -> list[tuple[str, object]]:
 def bone_angles(source: motionconv.Motion, out: motionconv.Motion) -> dict[str, float]:
     """Per role-chain bone, the largest angle (degrees, over all frames) between the
     target's bone and the source's, in world space."""
+    return played_bone_angles(
+        source, out.skeleton, list(out.skeleton.names), ops.forward_kinematics(out)[0]
+    )
+
+
+def played_bone_angles(
+    source: motionconv.Motion, rig: motionconv.Skeleton, names: list[str], positions: np.ndarray
+) -> dict[str, float]:
+    """The same for a target as a client plays it: ``positions`` (F, K, 3) of the joints
+    ``names`` (a client's order, our axes), the rig's roles found by the rig's names."""
     roles_s = humanoid.match_roles(source.skeleton).roles
-    roles_t = humanoid.match_roles(out.skeleton).roles
-    ps, pt = ops.forward_kinematics(source)[0], ops.forward_kinematics(out)[0]
+    roles_t = humanoid.match_roles(rig).roles
+    where = {n: i for i, n in enumerate(names)}
+    ps = ops.forward_kinematics(source)[0]
+    frames = min(len(positions), source.frame_count)
     angles = {}
     for a, b in BONES:
         if not all(r in roles_s and r in roles_t for r in (a, b)):
             continue
-        ds = ps[:, roles_s[b]] - ps[:, roles_s[a]]
-        dt = pt[:, roles_t[b]] - pt[:, roles_t[a]]
+        ds = ps[:frames, roles_s[b]] - ps[:frames, roles_s[a]]
+        tb, ta = where[rig.names[roles_t[b]]], where[rig.names[roles_t[a]]]
+        dt = positions[:frames, tb] - positions[:frames, ta]
         if min(np.linalg.norm(ds, axis=-1).min(), np.linalg.norm(dt, axis=-1).min()) < 1e-3:
             continue  # a bone of no length (CMU's neck sits on its chest) has no direction
         cos = np.sum(ds * dt, -1) / np.linalg.norm(ds, axis=-1) / np.linalg.norm(dt, axis=-1)

@@ -16,7 +16,15 @@ from motionconv.retarget import retarget
 
 from ..clients import threejs_positions
 from ..conftest import CORPUS
-from .test_retarget import BONES, CMU, EXAMPLE, MIXAMO_NAMED, bone_angles, first_frames, read
+from .test_retarget import (
+    CMU,
+    EXAMPLE,
+    MIXAMO_NAMED,
+    bone_angles,
+    first_frames,
+    played_bone_angles,
+    read,
+)
 
 BVH_RIG = MIXAMO_NAMED  # Mixamo's names, 19 joints (no toes)
 
@@ -167,26 +175,22 @@ def test_three_js_plays_the_retargeted_file_in_the_sources_directions(tmp_path, 
     out = tmp_path / f"on_rig{suffix}"
     motionconv.write(source, out, rig=str(BVH_RIG))
     names, got, _ = threejs_positions(out, fps=source.fps)
-    rig = read(BVH_RIG).skeleton
-    roles_t = humanoid.match_roles(rig).roles
-    roles_s = humanoid.match_roles(source.skeleton).roles
-    ps = ops.forward_kinematics(source)[0]
-    checked = 0
-    for a, b in BONES:
-        if not all(r in roles_t and r in roles_s for r in (a, b)):
-            continue
-        ta, tb = names.index(rig.names[roles_t[a]]), names.index(rig.names[roles_t[b]])
-        dt = got[:, tb] - got[:, ta]
-        ds = ps[:, roles_s[b]] - ps[:, roles_s[a]]
-        if np.linalg.norm(ds, axis=-1).min() < 1e-3:
-            continue
-        cos = np.sum(dt * ds, -1) / np.linalg.norm(dt, axis=-1) / np.linalg.norm(ds, axis=-1)
-        assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 2.0, (a, b)
-        checked += 1
-    assert checked >= 11
+    assert len(got) >= source.frame_count
+    angles = played_bone_angles(source, read(BVH_RIG).skeleton, names, got)
+    assert len(angles) >= 11 and max(angles.values()) < 2.0, angles
 
 
 # ---- VRM avatars: the roles their files declare ---------------------------------------
+
+
+def standing(skeleton: motionconv.Skeleton) -> motionconv.Motion:
+    """One frame of the rest pose: a character as its file holds it."""
+    return motionconv.Motion(
+        skeleton=skeleton,
+        fps=30,
+        rotations=skeleton.rest_rotations[None],
+        translations=skeleton.rest_translations[None],
+    )
 
 
 def glb_json(path) -> tuple[dict, bytes]:
@@ -222,13 +226,7 @@ def avatar(tmp_path, version: int):
     turned = reshaped(rig, seed=7, facing=180.0 if version == 0 else 0.0)
     plain = turned.replace(names=tuple(f"bn_{i:02d}" for i in range(rig.joint_count)))
     glb = tmp_path / "plain.glb"
-    still = motionconv.Motion(
-        skeleton=plain,
-        fps=30,
-        rotations=plain.rest_rotations[None],
-        translations=plain.rest_translations[None],
-    )
-    motionconv.write(still, glb)
+    motionconv.write(standing(plain), glb)
     doc, blob = glb_json(glb)
     doc.pop("animations", None)
     node = {n["name"]: i for i, n in enumerate(doc["nodes"]) if "name" in n}
@@ -275,13 +273,7 @@ def test_an_armature_node_scale_and_turn_are_part_of_the_rig(tmp_path):
     rig = read(BVH_RIG).skeleton
     in_cm = rig.replace(rest_translations=rig.rest_translations * 100)
     glb = tmp_path / "cm.glb"
-    still = motionconv.Motion(
-        skeleton=in_cm,
-        fps=30,
-        rotations=in_cm.rest_rotations[None],
-        translations=in_cm.rest_translations[None],
-    )
-    motionconv.write(still, glb)
+    motionconv.write(standing(in_cm), glb)
     doc, blob = glb_json(glb)
     roots = [n for n in doc["scenes"][0]["nodes"] if doc["nodes"][n].get("name") in rig.names]
     half = np.sqrt(0.5)

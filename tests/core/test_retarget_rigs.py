@@ -28,6 +28,17 @@ def at(joint: str, to: str | None = None, t: float = 0.0) -> np.ndarray:
     return p if to is None else p + t * (_P0[BASE.skeleton.index(to)] - p)
 
 
+def parents_first(joints: list[tuple[str, str | None, np.ndarray]]) -> list:
+    """The joints reordered so every parent comes before its children."""
+    order, placed = [], set()
+    while len(order) < len(joints):
+        for j in joints:
+            if j[0] not in placed and (j[1] is None or j[1] in placed):
+                order.append(j)
+                placed.add(j[0])
+    return order
+
+
 def build(joints: list[tuple[str, str | None, np.ndarray]], seed: int) -> Skeleton:
     """A skeleton from (name, parent name, rest world position), given joint frames."""
     names = [n for n, _, _ in joints]
@@ -88,14 +99,7 @@ def humanoid_rig(
             joints.append((n["toes"], n["foot"], at(f"{s}_toes_joint")))
     for name, parent, pos in extras:
         joints.append((name, parent, pos))
-    # parents before children: extras may split a limb, so order by depth in the table
-    order, placed = [], set()
-    while len(order) < len(joints):
-        for j in joints:
-            if j[0] not in placed and (j[1] is None or j[1] in placed):
-                order.append(j)
-                placed.add(j[0])
-    return build(order, seed)
+    return build(parents_first(joints), seed)
 
 
 MIXAMO_SIDE = {
@@ -300,13 +304,7 @@ def _rigify() -> Skeleton:
             world.append((p0[b] + p0[c]) / 2)
             parents[c] = len(names) - 1
     joints = [(n, names[p] if p >= 0 else None, w) for n, p, w in zip(names, parents, world)]
-    order, placed = [], set()
-    while len(order) < len(joints):
-        for j in joints:
-            if j[0] not in placed and (j[1] is None or j[1] in placed):
-                order.append(j)
-                placed.add(j[0])
-    return build(order, seed=21)
+    return build(parents_first(joints), seed=21)
 
 
 @pytest.mark.parametrize("scheme", sorted(RIGS))
