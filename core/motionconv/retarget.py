@@ -97,6 +97,14 @@ def _apply_mapping(
             said[role] = key
         else:
             joints[key] = joint
+    seen: dict[str, str] = {}
+    for key, joint in [(said[r], j) for r, j in wanted.items()] + list(joints.items()):
+        if joint in seen:
+            raise MotionConvError(
+                f"{humanoid.where(mapping, key)}: {joint!r} is already given to "
+                f"{seen[joint]}; one target joint plays one part"
+            )
+        seen[joint] = key
     for role, joint in wanted.items():
         if joint not in target.names:
             raise MotionConvError(
@@ -410,12 +418,11 @@ class _Retargeter:
         return legs if len(legs) == 2 else []
 
     def _scale(self) -> float:
-        """Target leg length over source leg length (1 for a copy); the figures'
-        standing heights when the legs are not paired down to the feet."""
+        """Target leg length over source leg length (1 for a copy). Without paired legs
+        (an upper body), the torso's: hips to head, neck or chest; else standing heights."""
         ratios = []
         for side in ("left", "right"):
-            roles = [f"{side}{part}" for part in ("UpperLeg", "LowerLeg", "Foot")]
-            found = [next((t for t, r in self.label.items() if r == role), None) for role in roles]
+            found = [self._joint_of(f"{side}{part}") for part in ("UpperLeg", "LowerLeg", "Foot")]
             if None in found:
                 continue
             ls = leg_length(self.source, [self.s_of[t] for t in found])
@@ -424,8 +431,17 @@ class _Retargeter:
                 ratios.append(lt / ls)
         if ratios:
             return float(np.mean(ratios))
-        hs, ht = ops.standing_height(self.source), ops.standing_height(self.target)
-        return ht / hs if hs > 0 and ht > 0 else 1.0
+        top = next((t for t in map(self._joint_of, ("head", "neck", "chest")) if t), None)
+        if top is not None:
+            ls = np.linalg.norm(self.p0s[self.s_of[top]] - self.p0s[self.s_of[self.hips]])
+            lt = np.linalg.norm(self.p0t[top] - self.p0t[self.hips])
+        else:
+            ls, lt = ops.standing_height(self.source), ops.standing_height(self.target)
+        return float(lt / ls) if ls > 0 and lt > 0 else 1.0
+
+    def _joint_of(self, role: str) -> int | None:
+        """The target joint paired for ``role``, if any."""
+        return next((t for t, r in self.label.items() if r == role), None)
 
     def _seat(self, world_pos: dict) -> None:
         """Move the hips so the target's hip joints are where the source's are, scaled:

@@ -130,6 +130,7 @@ def test_a_mapping_file_names_the_joints_of_an_unknown_rig(tmp_path, capsys):
         ("LeftHand = no_such_bone\n", "line 1: 'no_such_bone' is not a joint of"),
         ("LeftUpperArm = no_such_bone\n", "line 1: leftUpperArm names 'no_such_bone'"),
         ("hips Hips\n", "line 1: expected ROLE_OR_JOINT = TARGET_JOINT"),
+        ("hips = Hips\nspine = Hips\n", "line 2: 'Hips' is already given to hips"),
     ],
 )
 def test_a_mapping_file_naming_missing_joints_is_one_line(tmp_path, capsys, text, message):
@@ -300,3 +301,25 @@ def test_info_shows_the_roles_retarget_would_map(capsys):
     assert data["humanoid"]["roles"]["chest"] == "Spine1"  # where the arms branch off
     assert main(["info", str(BVH_RIG)]) == 0
     assert "humanoid:  19 of 21 roles (Mixamo names)" in capsys.readouterr().out
+
+
+def test_an_upper_body_rig_keeps_the_sources_hip_height_by_its_torso(tmp_path):
+    """A rig without legs (a desk avatar): the hips are scaled by the torso's length, not
+    by a standing height the rig does not have."""
+    rig = read(BVH_RIG)
+    upper = ops.subset(rig, [n for n in rig.skeleton.names if "Leg" not in n and "Foot" not in n])
+    motion = first_frames(read(CMU), 200)
+    out = retarget(motion, upper.skeleton)
+    assert "leftUpperLeg (no target joint)" in out.meta["retarget:report"]
+    _, p_rig = ops.rest_world(rig.skeleton)
+    _, p_src = ops.rest_world(motion.skeleton)
+    roles_t = humanoid.match_roles(rig.skeleton).roles
+    roles_s = humanoid.match_roles(motion.skeleton).roles
+    torso = np.linalg.norm(p_rig[roles_t["head"]] - p_rig[roles_t["hips"]]) / np.linalg.norm(
+        p_src[roles_s["head"]] - p_src[roles_s["hips"]]
+    )
+    hips_t = ops.forward_kinematics(out)[0][:, upper.skeleton.index("Hips")]
+    hips_s = ops.forward_kinematics(motion)[0][:, roles_s["hips"]]
+    assert np.abs(hips_t - torso * hips_s).max() < 1e-9
+    angles = bone_angles(motion, out)
+    assert len(angles) >= 8 and max(angles.values()) < 2.0, angles
