@@ -10,6 +10,7 @@ lengths and the feet meet the floor where the source's do.
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -266,7 +267,21 @@ def real_sources() -> list[tuple[str, object]]:
         ("cmu", lambda: first_frames(read(CMU), 1200)),
         ("mixamo", lambda: read(corpus_file(MIXAMO_SHARED))),
         ("rokoko", lambda: retarget(read(EXAMPLE, joints="all"), rokoko_rig())),
+        ("motcap-take", motcap_take),
     ]
+
+
+def motcap_take() -> motionconv.Motion:
+    """A Blender Motion Capture app take (joint positions only, rotations solved)."""
+    import tempfile
+
+    from motionconv_arkit.synthetic import Performance
+    from motionconv_arkit.synthetic_takes import write_motcap
+
+    with tempfile.TemporaryDirectory(prefix="motionconv-retarget-") as folder:
+        path = Path(folder) / "take.json"
+        write_motcap(path, Performance(seed=3, hinges=True), 4.0, version="1.3")
+        return read(path)
 
 
 def bone_angles(source: motionconv.Motion, out: motionconv.Motion) -> dict[str, float]:
