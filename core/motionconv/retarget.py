@@ -70,9 +70,8 @@ def _load_mapping(mapping: MappingLike) -> humanoid.Mapping | None:
         return mapping
     if isinstance(mapping, dict):
         out = humanoid.Mapping(path=Path("<mapping>"))
-        for key, value in mapping.items():
-            role = next((r for r in humanoid.ROLES if r.lower() == str(key).lower()), None)
-            (out.roles if role else out.joints)[role or str(key)] = str(value)
+        for key, value in mapping.items():  # resolved as a file's lines are
+            (out.roles if key in humanoid.ROLES else out.joints)[str(key)] = str(value)
         return out
     return humanoid.read_mapping(mapping)
 
@@ -153,11 +152,18 @@ def pair_skeletons(
             f"names is in the table: Hips, LeftUpLeg, pelvis, thigh_l, ...); name them in a "
             f"mapping file (ROLE = JOINT lines)"
         )
+    if not src.roles and not extra:
+        raise MotionConvError(
+            f"{source_name}: no humanoid joints found (none of its {source.joint_count} joint "
+            f"names is in the table); pair them with the target's in a mapping file "
+            f"(SOURCE_JOINT = TARGET_JOINT lines)"
+        )
     both = [r for r in humanoid.ROLES if r in src.roles and r in tgt.roles]
     pairs = [(src.roles[r], tgt.roles[r], r) for r in both]
+    role_of = {j: r for r, j in tgt.roles.items()}
     for s, t in extra.items():  # the file's word wins over the tables'
         pairs = [p for p in pairs if p[0] != s and p[1] != t]
-        pairs.append((s, t, source.names[s]))
+        pairs.append((s, t, role_of.get(t, source.names[s])))
     named = _pairs_by_name(source, target, pairs)
     pairs += named
     pairs.sort(key=lambda p: p[1])

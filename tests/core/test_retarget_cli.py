@@ -165,7 +165,8 @@ def test_a_source_with_no_humanoid_roles_is_one_line(tmp_path, capsys):
     source = CORPUS / "fairmotion-writer" / "sinusoidal.bvh"
     assert main(["-q", "retarget", str(source), str(BVH_RIG), str(tmp_path / "o.bvh")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and str(source) in err[-1] and "no hips joint found" in err[-1]
+    assert len(err) == 1 and str(source) in err[-1] and "no humanoid joints found" in err[-1]
+    assert "SOURCE_JOINT = TARGET_JOINT" in err[-1]
 
 
 @pytest.mark.parametrize("suffix", [".bvh", ".glb"])
@@ -323,3 +324,26 @@ def test_an_upper_body_rig_keeps_the_sources_hip_height_by_its_torso(tmp_path):
     assert np.abs(hips_t - torso * hips_s).max() < 1e-9
     angles = bone_angles(motion, out)
     assert len(angles) >= 8 and max(angles.values()) < 2.0, angles
+
+
+def test_a_source_no_table_knows_is_paired_joint_by_joint(tmp_path):
+    """A suit's own names (``s_00`` ...): a mapping file pairs its joints with the rig's,
+    and the rig's roles do the rest."""
+    motion = first_frames(read(CMU), 200)
+    renamed = motion.skeleton.replace(
+        names=tuple(f"s_{i:02d}" for i in range(motion.skeleton.joint_count))
+    )
+    unknown = motion.replace(skeleton=renamed, meta={})
+    rig = read(BVH_RIG).skeleton
+    roles_s = humanoid.match_roles(motion.skeleton).roles
+    roles_t = humanoid.match_roles(rig).roles
+    lines = [
+        f"{renamed.names[roles_s[r]]} = {rig.names[j]}" for r, j in roles_t.items() if r in roles_s
+    ]
+    mapping = tmp_path / "suit.map"
+    mapping.write_text("\n".join(lines) + "\n")
+    with pytest.raises(motionconv.MotionConvError, match="no humanoid joints found"):
+        retarget(unknown, rig)
+    out = retarget(unknown, rig, mapping)
+    want = ops.forward_kinematics(retarget(motion, rig))[0]
+    assert np.abs(ops.forward_kinematics(out)[0] - want).max() < 1e-9
