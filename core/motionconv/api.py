@@ -66,14 +66,16 @@ def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str
     return rig, own
 
 
-def load_rig_options(rig_options: dict[str, Any]) -> dict[str, Any]:
-    """The rig read (it is small), so a rig that is not one fails before a long input is
-    read; a mapping file is read with it."""
+def load_rig_options(
+    rig_options: dict[str, Any], read_options: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The rig read (it is small; ``read_options`` for its reader), so a rig that is not
+    one fails before a long input is read; a mapping file is read with it."""
     if not rig_options or not isinstance(rig_options["rig"], (str, os.PathLike)):
         return rig_options
     from .humanoid import read_mapping
 
-    loaded = dict(rig_options, rig=read(rig_options["rig"]))
+    loaded = dict(rig_options, rig=read(rig_options["rig"], **(read_options or {})))
     if isinstance(loaded.get("rig_map"), (str, os.PathLike)):
         loaded["rig_map"] = read_mapping(loaded["rig_map"])
     return loaded

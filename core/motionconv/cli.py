@@ -146,7 +146,7 @@ def _cmd_retarget(args: argparse.Namespace) -> int:
     check_output(dst, force=args.force, inputs=(src, rig))
     if not src.is_file():
         raise ReadError(src, "no such file")
-    loaded = load_rig_options(rig_options)
+    loaded = load_rig_options(rig_options, _parse_pairs(args.rig_option, "-R"))
     motion = read(src, args.from_format, **_parse_pairs(args.read_option, "-r"))
     result = retarget(motion, loaded["rig"], loaded.get("rig_map"))
     write(result, dst, spec.name, force=args.force, inputs=(src, rig), **own)
@@ -594,6 +594,13 @@ def add_retarget_command(sub: Any) -> None:
         help="mapping file for rigs the name table does not know: ROLE_OR_JOINT = TARGET_JOINT",
     )
     add_reading_flags(cmd)
+    cmd.add_argument(
+        "-R",
+        dest="rig_option",
+        action="append",
+        metavar="KEY=VALUE",
+        help="reader option for TARGET_RIG (repeatable; -R units=cm, -R skin=1)",
+    )
     cmd.add_argument(
         "--to",
         dest="to_format",

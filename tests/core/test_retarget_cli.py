@@ -347,3 +347,15 @@ def test_a_source_no_table_knows_is_paired_joint_by_joint(tmp_path):
     out = retarget(unknown, rig, mapping)
     want = ops.forward_kinematics(retarget(motion, rig))[0]
     assert np.abs(ops.forward_kinematics(out)[0] - want).max() < 1e-9
+
+
+def test_the_rigs_reader_takes_its_own_options(tmp_path):
+    """``-R`` reads TARGET_RIG with reader options (a rig whose unit is guessed wrong)."""
+    plain, big = tmp_path / "plain.bvh", tmp_path / "big.bvh"
+    assert main(["-q", "retarget", str(CMU), str(BVH_RIG), str(plain)]) == 0
+    assert main(["-q", "retarget", str(CMU), str(BVH_RIG), str(big), "-R", "units=m"]) == 0
+    a, b = read(plain), read(big, units="m")  # each file in the unit its rig was read in
+    ratio = np.linalg.norm(b.skeleton.rest_translations[1:], axis=1) / np.linalg.norm(
+        a.skeleton.rest_translations[1:], axis=1
+    )
+    assert np.allclose(ratio[np.isfinite(ratio)], 100.0)
