@@ -396,8 +396,12 @@ def read_mapping(path: Path | str) -> Mapping:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
             raise MotionConvError(f"{path}: line {exc.lineno}: not valid JSON: {exc.msg}") from None
-        if not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
-            raise MotionConvError(f"{path}: every key and value must be a joint or role name")
+        if not isinstance(data, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in data.items()
+        ):
+            raise MotionConvError(
+                f"{path}: expected a JSON object of names, ROLE_OR_JOINT: TARGET_JOINT"
+            )
         pairs = [(k, v, 0) for k, v in data.items()]
     else:
         for number, line in enumerate(text.splitlines(), 1):

@@ -131,11 +131,18 @@ def test_a_mapping_file_names_the_joints_of_an_unknown_rig(tmp_path, capsys):
         ("LeftUpperArm = no_such_bone\n", "line 1: leftUpperArm names 'no_such_bone'"),
         ("hips Hips\n", "line 1: expected ROLE_OR_JOINT = TARGET_JOINT"),
         ("hips = Hips\nspine = Hips\n", "line 2: 'Hips' is already given to hips"),
+        ('["hips", "Hips"]', "line 1: expected ROLE_OR_JOINT = TARGET_JOINT"),
+        ('{"hips": 3}', "expected a JSON object of names"),
+        ('{"hips": "Hips",', "line 1: not valid JSON"),
+        (b"\xff\xfe\x00garbage", "cannot read the mapping file"),
     ],
 )
 def test_a_mapping_file_naming_missing_joints_is_one_line(tmp_path, capsys, text, message):
     mapping = tmp_path / "bad.map"
-    mapping.write_text(text)
+    if isinstance(text, bytes):
+        mapping.write_bytes(text)
+    else:
+        mapping.write_text(text)
     out = tmp_path / "o.bvh"
     argv = ["-q", "retarget", str(CMU), str(BVH_RIG), str(out), "--map", str(mapping)]
     assert main(argv) == 1
