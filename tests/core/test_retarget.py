@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import motionconv
 from motionconv import humanoid, ops
@@ -390,3 +392,25 @@ def test_real_rigs(src_name, src, rig_name, rig):
     planted = low_s < low_s.min() + 0.01
     has_toes = "leftToes" in humanoid.match_roles(target).roles
     assert np.abs(low_t[planted] - scale * low_s[planted]).max() < (0.02 if has_toes else 0.04)
+
+
+def test_any_reshaped_copy_gives_back_the_positions_scaled():
+    """Property: whatever joint frames, arm pose, facing and size a copy of the skeleton
+    rests in, the motion comes back exactly, scaled by the size."""
+    motion = first_frames(read(CMU), 60)
+    keep = below_hips(motion.skeleton)
+    want = ops.forward_kinematics(motion)[0][:, keep]
+
+    @settings(max_examples=25, deadline=None)
+    @given(
+        seed=st.integers(0, 2**16),
+        arms=st.floats(-60, 60),
+        facing=st.floats(-180, 180),
+        scale=st.floats(0.2, 5.0),
+    )
+    def check(seed, arms, facing, scale):
+        target = reshaped(motion.skeleton, seed, arms_down=arms, scale=scale, facing=facing)
+        got = ops.forward_kinematics(retarget(motion, target))[0][:, keep]
+        assert np.abs(got - scale * want).max() < 1e-8 * max(scale, 1.0)
+
+    check()
