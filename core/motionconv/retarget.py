@@ -356,6 +356,30 @@ class _Retargeter:
             c = self.primary[c]
         return None
 
+    def _leaf_chords(self, t: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Rest chords of a pair no other pair hangs from (a hand, the head, the toes):
+        toward the middle of what hangs from it in each skeleton, its children or its end
+        sites, so a hand points along the source's hand even when the rigs rest them
+        differently. None when either skeleton's joint ends there."""
+        ends = []
+        for skeleton, j, (r0, p0) in (
+            (self.target, t, (self.r0t, self.p0t)),
+            (self.source, self.s_of[t], (self.r0s, self.p0s)),
+        ):
+            kids = np.flatnonzero(skeleton.parents == j)
+            if kids.size:
+                end = p0[kids].mean(axis=0)
+            else:
+                offsets = skeleton.tip_offsets[skeleton.tip_parents == j]
+                if not len(offsets):
+                    return None
+                end = p0[j] + rot.quat_apply(r0[j], offsets.mean(axis=0))
+            ends.append(end - p0[j])
+        ct, cs = ends
+        if np.linalg.norm(ct) <= self.eps_t or np.linalg.norm(cs) <= self.eps_s:
+            return None
+        return ct, cs
+
     def alignments(self) -> dict[int, np.ndarray]:
         """B per pair: the world rotation taking the target's rest bones onto the
         source's, swing from the parent pair's, then the best twist about the bone."""
@@ -364,7 +388,7 @@ class _Retargeter:
             parent = self.parent_pair.get(t)
             b = out[parent] if parent is not None else rot.identity_quaternions()
             primary = self.primary[t]
-            chords = self._chords(t, primary) if primary is not None else None
+            chords = self._chords(t, primary) if primary is not None else self._leaf_chords(t)
             if chords is None:
                 out[t] = b
                 continue
@@ -528,12 +552,14 @@ class _Retargeter:
         """Raise or lower the whole take once, so the target's feet meet the floor at the
         source's floor height (scaled): two rigs' feet are shaped differently (CMU's
         ankle sits lower in its foot than Mixamo's), which scaling alone cannot absorb.
-        The floor of a take is where its feet are lowest over the take."""
-        legs = self._legs()
-        if not legs or out.frame_count == 0:
+        The floor of a take is where its feet (foot joints, toes, their end sites) are
+        lowest over the take: the feet, not a knee on the ground, carry a standing take."""
+        feet = [(self.s_of[t], t) for t in map(self._joint_of, ("leftFoot", "rightFoot")) if t]
+        feet = feet if len(feet) == 2 else self._legs()
+        if not feet or out.frame_count == 0:
             return out
-        floor_s = _lowest(self.motion, [s for s, _ in legs]).min()
-        floor_t = _lowest(out, [t for _, t in legs]).min()
+        floor_s = _lowest(self.motion, [s for s, _ in feet]).min()
+        floor_t = _lowest(out, [t for _, t in feet]).min()
         lift = np.array([0.0, self.scale * floor_s - floor_t, 0.0])
         parent = int(self.target.parents[self.hips])
         if parent >= 0:
@@ -609,7 +635,8 @@ def _midpoints(skeleton: Skeleton, path: list[int]) -> np.ndarray:
 
 
 def _lowest(motion: Motion, legs: list[int]) -> np.ndarray:
-    """(F,) the height of the lowest point (joint or end site) of the legs, per frame."""
+    """(F,) the height of the lowest point (joint or end site) at or under ``legs``, per
+    frame."""
     sk = motion.skeleton
     below = np.zeros(sk.joint_count, dtype=bool)
     below[legs] = True

@@ -318,11 +318,11 @@ def played_bone_angles(
     return angles
 
 
-def lowest_leg_point(motion: motionconv.Motion) -> np.ndarray:
-    """(F,) the height of the lowest joint or end site of the legs."""
+def lowest_foot_point(motion: motionconv.Motion) -> np.ndarray:
+    """(F,) the height of the lowest joint or end site of the feet (foot and toes)."""
     roles = humanoid.match_roles(motion.skeleton).roles
     sk = motion.skeleton
-    legs = subtree(sk, roles["leftUpperLeg"]) | subtree(sk, roles["rightUpperLeg"])
+    legs = subtree(sk, roles["leftFoot"]) | subtree(sk, roles["rightFoot"])
     pos, wrot = ops.forward_kinematics(motion)
     tips = ops.tip_world_positions(motion, pos, wrot)[:, legs[sk.tip_parents]]
     return np.concatenate([pos[:, legs, 1], tips[..., 1]], axis=1).min(axis=1)
@@ -385,7 +385,7 @@ def test_real_rigs(src_name, src, rig_name, rig):
     assert np.abs(lengths - rest).max() < 1e-9
     # the lowest foot over the take is the source's, scaled by the legs' ratio
     scale = leg_ratio(source.skeleton, target)
-    low_s, low_t = lowest_leg_point(source), lowest_leg_point(out)
+    low_s, low_t = lowest_foot_point(source), lowest_foot_point(out)
     assert abs(low_t.min() - scale * low_s.min()) < 0.01
     # and where the source's foot is on its floor, the target's is near its own: 2 cm, or
     # 4 cm for a target whose feet have no toes to bend at the ball of the foot
