@@ -356,30 +356,6 @@ class _Retargeter:
             c = self.primary[c]
         return None
 
-    def _leaf_chords(self, t: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """Rest chords of a pair no other pair hangs from (a hand, the head, the toes):
-        toward the middle of what hangs from it in each skeleton, its children or its end
-        sites, so a hand points along the source's hand even when the rigs rest them
-        differently. None when either skeleton's joint ends there."""
-        ends = []
-        for skeleton, j, (r0, p0) in (
-            (self.target, t, (self.r0t, self.p0t)),
-            (self.source, self.s_of[t], (self.r0s, self.p0s)),
-        ):
-            kids = np.flatnonzero(skeleton.parents == j)
-            if kids.size:
-                end = p0[kids].mean(axis=0)
-            else:
-                offsets = skeleton.tip_offsets[skeleton.tip_parents == j]
-                if not len(offsets):
-                    return None
-                end = p0[j] + rot.quat_apply(r0[j], offsets.mean(axis=0))
-            ends.append(end - p0[j])
-        ct, cs = ends
-        if np.linalg.norm(ct) <= self.eps_t or np.linalg.norm(cs) <= self.eps_s:
-            return None
-        return ct, cs
-
     def alignments(self) -> dict[int, np.ndarray]:
         """B per pair: the world rotation taking the target's rest bones onto the
         source's, swing from the parent pair's, then the best twist about the bone."""
@@ -388,7 +364,7 @@ class _Retargeter:
             parent = self.parent_pair.get(t)
             b = out[parent] if parent is not None else rot.identity_quaternions()
             primary = self.primary[t]
-            chords = self._chords(t, primary) if primary is not None else self._leaf_chords(t)
+            chords = self._chords(t, primary) if primary is not None else None
             if chords is None:
                 out[t] = b
                 continue
