@@ -366,3 +366,15 @@ def test_the_rigs_reader_takes_its_own_options(tmp_path):
         a.skeleton.rest_translations[1:], axis=1
     )
     assert np.allclose(ratio[np.isfinite(ratio)], 100.0)
+
+
+def test_a_batch_puts_every_file_on_the_rig(tmp_path, capsys):
+    sources = [CMU, CORPUS / "makehuman" / "walk1.bvh"]
+    out = tmp_path / "out"
+    argv = ["-q", "convert", *map(str, sources), "--to", "glb", "--out-dir", str(out)]
+    assert main([*argv, "-w", f"rig={BVH_RIG}", "-j", "2"]) == 0
+    names = read(BVH_RIG).skeleton.names
+    for src in sources:
+        got = read(out / f"{src.stem}.glb")
+        assert set(got.skeleton.names) == set(names)
+        assert got.frame_count == read(src).frame_count
