@@ -224,8 +224,7 @@ def describe(motion: Any, fmt: str) -> dict[str, Any]:
     meta = {
         k: v
         for k, v in motion.meta.items()
-        if k not in ("source_path", humanoid.HUMANOID_KEY)
-        and not (isinstance(v, dict) and v and set(v) <= names)
+        if k not in ("source_path", humanoid.HUMANOID_KEY) and not ops.is_per_joint(v, names)
     }
     return {
         "format": fmt,

@@ -282,13 +282,19 @@ def subset(
     )
 
 
+def is_per_joint(value, names) -> bool:
+    """Whether a meta entry is per joint: a dict keyed by (some of) these joint names, as a
+    format's channel layouts are."""
+    return isinstance(value, dict) and bool(value) and set(value) <= set(names)
+
+
 def _per_joint_meta(meta: dict, names: tuple[str, ...], kept: tuple[str, ...]) -> dict:
     """``meta`` with every per-joint entry (a dict keyed by joint names) cut to the kept
     joints, whichever format put it there."""
     all_names, keep = set(names), set(kept)
     out = dict(meta)
     for key, value in meta.items():
-        if isinstance(value, dict) and value and set(value) <= all_names:
+        if is_per_joint(value, all_names):
             out[key] = {n: v for n, v in value.items() if n in keep}
     return out
 

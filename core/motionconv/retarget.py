@@ -233,15 +233,12 @@ def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None) -> Motion:
     declared = (motion.meta.get(HUMANOID_KEY), rig_meta.get(HUMANOID_KEY))
     pairing = pair_skeletons(motion.skeleton, target, mapping, name, source_name, declared)
     out = _Retargeter(motion, target, pairing).run()
-    meta = {k: v for k, v in motion.meta.items() if not _per_joint(v, motion.skeleton)}
+    names = set(motion.skeleton.names)
+    meta = {k: v for k, v in motion.meta.items() if not ops.is_per_joint(v, names)}
     meta.pop("joint_set", None)
     meta.update({k: v for k, v in rig_meta.items() if k not in _SOURCE_KEYS})
     meta["retarget:report"] = pairing.report()
     return out.replace(meta=meta)
-
-
-def _per_joint(value, skeleton: Skeleton) -> bool:
-    return isinstance(value, dict) and bool(value) and set(value) <= set(skeleton.names)
 
 
 def leg_length(skeleton: Skeleton, chain: list[int]) -> float:
@@ -250,19 +247,14 @@ def leg_length(skeleton: Skeleton, chain: list[int]) -> float:
     the rest pose. Lengths, not rest heights, so a rig resting with its legs apart
     measures the same as one resting with them together."""
     upper, lower, foot = chain
-    wr, wp = ops.rest_world(skeleton)
-    below = np.zeros(skeleton.joint_count, dtype=bool)
-    below[foot] = True
-    for j, p in enumerate(skeleton.parents):
-        if p >= 0 and below[p]:
-            below[j] = True
-    points = [wp[below]]
-    if skeleton.tip_parents.size:
-        tips = wp[skeleton.tip_parents] + rot.quat_apply(
-            wr[skeleton.tip_parents], skeleton.tip_offsets
-        )
-        points.append(tips[below[skeleton.tip_parents]])
-    ankle = float(wp[foot, 1] - np.concatenate(points)[:, 1].min())
+    _, wp = ops.rest_world(skeleton)
+    rest = Motion(
+        skeleton=skeleton,
+        fps=1.0,
+        rotations=skeleton.rest_rotations[None],
+        translations=skeleton.rest_translations[None],
+    )
+    ankle = float(wp[foot, 1] - _lowest(rest, [foot])[0])
     thigh = float(np.linalg.norm(wp[lower] - wp[upper]))
     shin = float(np.linalg.norm(wp[foot] - wp[lower]))
     return thigh + shin + ankle
@@ -391,7 +383,14 @@ class _Retargeter:
             sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
         )
         self.source_pos = lambda s: pos_s[:, at[s]]
-        self.delta = lambda s: rot.quat_multiply(rot_s[:, at[s]], rot.quat_conjugate(self.r0s[s]))
+        deltas: dict[int, np.ndarray] = {}  # each source joint's, once: chains share them
+
+        def delta(s: int) -> np.ndarray:
+            if s not in deltas:
+                deltas[s] = rot.quat_multiply(rot_s[:, at[s]], rot.quat_conjugate(self.r0s[s]))
+            return deltas[s]
+
+        self.delta = delta
         self.align = self.alignments()
         self.scale = self._scale()
         world_rot: dict[int, np.ndarray] = {}
@@ -616,7 +615,7 @@ def _lowest(motion: Motion, legs: list[int]) -> np.ndarray:
     sk = motion.skeleton
     below = np.zeros(sk.joint_count, dtype=bool)
     below[legs] = True
-    for j, p in enumerate(sk.parents):
+    for j, p in enumerate(sk.parents):  # parents first: one pass marks the subtrees
         if p >= 0 and below[p]:
             below[j] = True
     joints = list(np.flatnonzero(below))
