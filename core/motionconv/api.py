@@ -61,6 +61,8 @@ def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str
     for name, value in rig.items():
         if not isinstance(value, (str, os.PathLike)):
             continue
+        if Path(value).is_dir():
+            raise ReadError(Path(value), f"is a folder, not a file (given as {name})")
         if not Path(value).is_file():
             raise ReadError(Path(value), f"no such file (given as {name})")
     return rig, own

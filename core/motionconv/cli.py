@@ -94,18 +94,13 @@ def _success_line(dst: Any, motion: Any) -> str:
 
 
 def _cmd_convert(args: argparse.Namespace) -> int:
-    from pathlib import Path
 
     from .api import convert
 
     if args.out_dir or args.dask_scheduler:
         return _cmd_batch(args)
     src, dst = args.paths
-    if Path(dst).is_dir() or dst.endswith(("/", os.sep)):
-        raise OptionError(
-            f"{dst} is a folder: name an output file, or convert into a folder "
-            f"with --out-dir {dst} --to FORMAT"
-        )
+    _refuse_folder(dst, f", or convert into a folder with --out-dir {dst} --to FORMAT")
     motion = convert(
         src,
         dst,
@@ -128,6 +123,14 @@ def _say_report(motion: Any) -> None:
         print(report, file=sys.stderr)
 
 
+def _refuse_folder(dst: str, hint: str = "") -> None:
+    """An OUT that is a folder is a usage mistake, named as one (not a missing writer)."""
+    from pathlib import Path
+
+    if Path(dst).is_dir() or dst.endswith(("/", os.sep)):
+        raise OptionError(f"{dst} is a folder: name an output file{hint}")
+
+
 def _cmd_retarget(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -139,13 +142,18 @@ def _cmd_retarget(args: argparse.Namespace) -> int:
     src, rig, dst = Path(args.source), Path(args.rig), Path(args.output)
     write_options = _parse_pairs(args.write_option, "-w")
     # Everything that can fail on the command line fails before the source is read.
+    _refuse_folder(args.output)
     spec = registry().for_writing(dst, args.to_format)
-    _, own = split_rig_options(write_options)
+    given, own = split_rig_options(write_options)
+    if given:
+        raise OptionError("retarget takes its rig as TARGET_RIG and its mapping as --map, not -w")
     spec.check_options(own, "write")
+    for path, name in ((src, "SOURCE"), (rig, "TARGET_RIG"), (args.map, "--map")):
+        if path is not None and not Path(path).is_file():
+            why = "is a folder, not a file" if Path(path).is_dir() else "no such file"
+            raise ReadError(Path(path), f"{why} (given as {name})")
     rig_options, _ = split_rig_options({"rig": str(rig), "rig_map": args.map})
     check_output(dst, force=args.force, inputs=(src, rig))
-    if not src.is_file():
-        raise ReadError(src, "no such file")
     loaded = load_rig_options(rig_options, _parse_pairs(args.rig_option, "-R"))
     motion = read(src, args.from_format, **_parse_pairs(args.read_option, "-r"))
     result = retarget(motion, loaded["rig"], loaded.get("rig_map"))

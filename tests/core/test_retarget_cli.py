@@ -164,8 +164,25 @@ def test_a_rig_with_no_humanoid_roles_is_one_line(tmp_path, capsys):
     # a missing rig fails before the source is read
     assert main(["convert", str(CMU), str(out), "-w", "rig=nope.bvh"]) == 1
     assert "nope.bvh: no such file (given as rig)" in capsys.readouterr().err
+    assert main(["convert", str(CMU), str(out), "-w", f"rig={tmp_path}"]) == 1
+    assert "is a folder, not a file (given as rig)" in capsys.readouterr().err
+    assert not out.exists()
     with pytest.raises(motionconv.MotionConvError, match="no humanoid joints found"):
         motionconv.retarget(read(CMU), rig)
+    # the command's own mistakes, named by its arguments
+    for argv, message in (
+        (
+            [str(CMU), str(BVH_RIG), str(out), "--map", "nope.map"],
+            "nope.map: no such file (given as --map)",
+        ),
+        ([str(CMU), "nope.glb", str(out)], "nope.glb: no such file (given as TARGET_RIG)"),
+        ([str(CMU), str(BVH_RIG), str(tmp_path)], "is a folder: name an output file"),
+        ([str(CMU), str(BVH_RIG), str(out), "-w", f"rig={BVH_RIG}"], "not -w"),
+    ):
+        assert main(["-q", "retarget", *argv]) == 1
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    assert not out.exists()
 
 
 def test_a_source_with_no_humanoid_roles_is_one_line(tmp_path, capsys):
