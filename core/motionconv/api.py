@@ -68,6 +68,11 @@ def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str
     return rig, own
 
 
+def _rig_inputs(rig_options: dict[str, Any]) -> tuple[Path, ...]:
+    """The rig's files: inputs too, never to be overwritten by the output."""
+    return tuple(Path(v) for v in rig_options.values() if isinstance(v, (str, os.PathLike)))
+
+
 def load_rig_options(
     rig_options: dict[str, Any], read_options: dict[str, Any] | None = None
 ) -> dict[str, Any]:
@@ -107,7 +112,8 @@ def write(
     spec = registry().for_writing(path, format)
     rig_options, own = split_rig_options(options)
     opts = spec.check_options(own, "write")
-    check_output(path, force=force, inputs=tuple(Path(p) for p in inputs))
+    inputs = tuple(Path(p) for p in inputs) + _rig_inputs(rig_options)
+    check_output(path, force=force, inputs=inputs)
     motion = _retargeted(motion, rig_options)
     lost = losses(motion, spec.cannot_hold)
     if lost:
@@ -147,7 +153,7 @@ def convert(
     spec = registry().for_writing(dst_path, to_format)
     rig_options, own = split_rig_options(write_options or {})
     spec.check_options(own, "write")
-    check_output(dst_path, force=force, inputs=(Path(src),))
+    check_output(dst_path, force=force, inputs=(Path(src),) + _rig_inputs(rig_options))
     rig_options = load_rig_options(rig_options)
     motion = _retargeted(read(src, from_format, **(read_options or {})), rig_options)
     write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **own)

@@ -152,6 +152,21 @@ def test_a_mapping_file_naming_missing_joints_is_one_line(tmp_path, capsys, text
     assert not out.exists()
 
 
+def test_the_rig_is_an_input_never_overwritten(tmp_path, capsys):
+    rig = tmp_path / "rig.bvh"
+    rig.write_bytes(BVH_RIG.read_bytes())
+    for argv in (
+        ["convert", str(CMU), str(rig), "-w", f"rig={rig}", "--force"],
+        ["retarget", str(CMU), str(rig), str(rig), "--force"],
+    ):
+        assert main(["-q", *argv]) == 1
+        assert "input" in capsys.readouterr().err
+        assert rig.read_bytes() == BVH_RIG.read_bytes()
+    with pytest.raises(motionconv.MotionConvError):
+        motionconv.write(read(CMU), rig, rig=str(rig), force=True)
+    assert rig.read_bytes() == BVH_RIG.read_bytes()
+
+
 def test_a_rig_with_no_humanoid_roles_is_one_line(tmp_path, capsys):
     rig = CORPUS / "bvh_anim-rust" / "test_simple.bvh"
     out = tmp_path / "o.bvh"
