@@ -96,10 +96,19 @@ def read_usd(path: Path, *, skeleton: str | None) -> Motion:
 
     usd-core's own diagnostics (printed straight to the process's stderr) are captured and
     become one warning, or the reason in the one-line error; its exceptions, and data of
-    the wrong types that only show when used, become a ReadError naming the file."""
+    the wrong types that only show when used, become a ReadError naming the file. A crate
+    file is read in a child process (see ``_read_apart``)."""
+    path = Path(path)
+    if _is_crate(path):
+        return _read_apart(path, skeleton)
+    return _read_here(path, skeleton)
+
+
+def _read_here(path: Path, skeleton: str | None) -> Motion:
+    """The read, in this process, under the memory cap and with usd-core's diagnostics
+    captured."""
     from pxr import Tf
 
-    path = Path(path)
     budget = max(2 << 30, 64 * path.stat().st_size)
     with _usd_diagnostics() as said, np.errstate(all="ignore"), _memory_cap(budget):
         try:
@@ -239,36 +248,84 @@ def _check_animation_joints(path: Path, anim_query) -> None:
         )
 
 
-def _survives_reading(path: Path, skeleton: str | None) -> bool:
-    """Whether usd-core can read the file without crashing the process. A damaged crate
-    (.usdc, or one inside a .usdz) can make usd-core fault (a segmentation fault no
-    exception catches, found by the fuzz target), so such a file is first read, whole, in a
-    forked child (or a fresh interpreter, when this process has threads). Where there is no
-    fork, it is trusted."""
+def _is_crate(path: Path) -> bool:
+    """A crate (binary) file, or a package holding one, where fork exists to read it in."""
     if not hasattr(os, "fork") or path.suffix.lower() not in (".usdc", ".usdz", ".usd"):
+        return False
+    if path.suffix.lower() != ".usd":
         return True
     with open(path, "rb") as fh:
-        head = fh.read(8)
-    if path.suffix.lower() == ".usd" and head != b"PXR-USDC":
-        return True  # a text layer: usd-core's parser reports its errors
-    threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else 2
-    if threads > 1:  # fork is unsafe in a process with threads: a fresh interpreter instead
-        return _survives_in_subprocess(path, skeleton)
+        return fh.read(8) == b"PXR-USDC"  # else a text layer: its parser reports errors
+
+
+def _read_apart(path: Path, skeleton: str | None) -> Motion:
+    """Read a crate file in a child process and take its result back. A damaged crate can
+    make usd-core fault (a segmentation fault no exception catches, found by the fuzz
+    target), and not always: a trial read in a child followed by the real read here could
+    survive the one and crash on the other. So usd-core never reads a crate in this
+    process. The child is forked, or a fresh interpreter when this process has threads
+    (fork is unsafe then); it sends back the motion, or the error, and the warnings."""
+    import pickle
+    import warnings
+
+    fd, name = tempfile.mkstemp(prefix="motionconv-usd-", suffix=".pickle")
+    os.close(fd)
+    result = Path(name)
+    try:
+        threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else 2
+        ran = (_run_in_subprocess if threads > 1 else _run_in_fork)(path, skeleton, result)
+        payload = result.read_bytes() if ran else b""
+    finally:
+        result.unlink(missing_ok=True)
+    if not payload:
+        raise ReadError(path, "usd-core crashes or hangs reading this file (a damaged crate?)")
+    kind, value, said = pickle.loads(payload)
+    for message in said:
+        warnings.warn(message, stacklevel=2)
+    if kind == "read error":
+        where, detail, line, frame, field = value
+        raise ReadError(where, detail, line=line, frame=frame, field=field)
+    if kind == "error":
+        raise ReadError(path, value)
+    # Built again here, so the model checks (and freezes) what crossed the process border.
+    return value.replace(skeleton=value.skeleton.replace())
+
+
+def child_read(path: Path, skeleton: str | None, result: Path) -> None:
+    """In the child: read, and write (kind, motion or error, warnings) to ``result``."""
+    import pickle
+    import warnings
+
+    from motionconv.plugin_api import MotionConvWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", MotionConvWarning)
+        try:
+            out: tuple = ("motion", _read_here(path, skeleton))
+        except ReadError as exc:
+            out = ("read error", (exc.path, exc.detail, exc.line, exc.frame, exc.field))
+        except Exception as exc:  # the model refusing what was read, and the like
+            out = ("error", f"{type(exc).__name__}: {str(exc)[:200]}")
+    said = [w.message for w in caught if isinstance(w.message, MotionConvWarning)]
+    result.write_bytes(pickle.dumps(out + (said,)))
+
+
+def _run_in_fork(path: Path, skeleton: str | None, result: Path) -> bool:
+    """``child_read`` in a forked child; whether it finished in time."""
     pid = os.fork()
-    if pid == 0:  # the child: read, and say how it went by the exit code
+    if pid == 0:
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
             os.dup2(devnull, 1)
-            os.dup2(devnull, 2)
-            _read_usd(path, skeleton, probe=False)
+            child_read(path, skeleton, result)
         except BaseException:
-            pass
+            os._exit(1)
         os._exit(0)
-    deadline = time.monotonic() + _PROBE_SECONDS
+    deadline = time.monotonic() + _CHILD_SECONDS
     while True:
         done, status = os.waitpid(pid, os.WNOHANG)
         if done:
-            return os.WIFEXITED(status)
+            return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
         if time.monotonic() > deadline:
             os.kill(pid, signal.SIGKILL)
             os.waitpid(pid, 0)
@@ -276,34 +333,31 @@ def _survives_reading(path: Path, skeleton: str | None) -> bool:
         time.sleep(0.005)
 
 
-_PROBE_SECONDS = 15  # a trial read this long is a hang: refused, well under 20 s
+_CHILD_SECONDS = 15  # a read this long is a hang: refused, well under 20 s
 
 
-def _survives_in_subprocess(path: Path, skeleton: str | None) -> bool:
-    """The same trial read in a fresh interpreter (for a process that has threads)."""
+def _run_in_subprocess(path: Path, skeleton: str | None, result: Path) -> bool:
+    """The same in a fresh interpreter (for a process that has threads)."""
     import subprocess
 
     code = (
-        "import sys\nfrom motionconv_usd.reader import _read_usd\ntry:\n"
-        "    _read_usd(__import__('pathlib').Path(sys.argv[1]), sys.argv[2] or None, "
-        "probe=False)\nexcept BaseException:\n    pass\n"
+        "import sys\nfrom pathlib import Path\nfrom motionconv_usd.reader import child_read\n"
+        "child_read(Path(sys.argv[1]), sys.argv[2] or None, Path(sys.argv[3]))\n"
     )
     try:
         run = subprocess.run(
-            [sys.executable, "-c", code, str(path), skeleton or ""],
+            [sys.executable, "-c", code, str(path), skeleton or "", str(result)],
             capture_output=True,
-            timeout=_PROBE_SECONDS,
+            timeout=_CHILD_SECONDS,
         )
     except subprocess.TimeoutExpired:
         return False
     return run.returncode == 0
 
 
-def _read_usd(path: Path, skeleton: str | None, probe: bool = True) -> Motion:
+def _read_usd(path: Path, skeleton: str | None) -> Motion:
     from pxr import Tf, Usd, UsdGeom
 
-    if probe and not _survives_reading(path, skeleton):
-        raise ReadError(path, "usd-core crashes or hangs reading this file (a damaged crate?)")
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as exc:
