@@ -7,7 +7,7 @@
 
 from __future__ import annotations
 
-from .api import convert, formats, read, write
+from .api import convert, formats, read, retarget, write
 from .errors import (
     ModelError,
     MotionConvError,
@@ -17,10 +17,9 @@ from .errors import (
     UnknownFormatError,
     WriteError,
 )
-from .hookspecs import hookimpl
-from .model import Motion, Skeleton
-from .registry import FormatSpec, Option
-from .retarget import retarget
+from .io.hookspecs import hookimpl
+from .io.registry import FormatSpec, Option
+from .model import Motion, Skeleton, ops, rotations, sampling
 
 
 def _version() -> str:
@@ -50,7 +49,10 @@ __all__ = [
     "convert",
     "formats",
     "hookimpl",
+    "ops",
     "read",
     "retarget",
+    "rotations",
+    "sampling",
     "write",
 ]

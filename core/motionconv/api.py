@@ -1,4 +1,5 @@
-"""The library API: read, write, convert, formats."""
+"""The library API: read, write, convert, retarget, formats. Paths become motions here:
+the layers below take Motions and Skeletons."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ModelError, MotionConvError, OptionError, ReadError, WriteError, warn
-from .fileio import atomic_output, check_output
-from .losses import losses
-from .model import Motion
-from .plugins import registry
-from .registry import FormatSpec, Option
+from .io.atomic import atomic_output, check_output
+from .io.plugins import registry
+from .io.registry import FormatSpec, Option
+from .model import Motion, Skeleton
+from .model.losses import losses
+from .rig import retarget as rig_retarget
+from .rig.mapping import Mapping, parse_mapping
 
 
 def formats() -> list[FormatSpec]:
@@ -38,6 +41,8 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
         raise spec.missing_library(path, exc) from exc
     except (OSError, UnicodeError, EOFError) as exc:
         raise ReadError(path, f"cannot read: {exc}") from exc
+    except MemoryError:  # a reader asked for more than the machine has: still one line
+        raise ReadError(path, "does not fit in memory (is the file damaged?)") from None
     motion.meta.setdefault("source_format", spec.name)
     motion.meta.setdefault("source_path", str(path))
     return motion
@@ -80,19 +85,51 @@ def load_rig_options(
     one fails before a long input is read; a mapping file is read with it."""
     if not rig_options or not isinstance(rig_options["rig"], (str, os.PathLike)):
         return rig_options
-    from .humanoid import read_mapping
-
     loaded = dict(rig_options, rig=read(rig_options["rig"], **(read_options or {})))
     if isinstance(loaded.get("rig_map"), (str, os.PathLike)):
         loaded["rig_map"] = read_mapping(loaded["rig_map"])
     return loaded
 
 
+def read_mapping(path: os.PathLike | str) -> Mapping:
+    """A mapping file (``ROLE_OR_JOINT = TARGET_JOINT`` lines, or a JSON object)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeError) as exc:
+        raise MotionConvError(f"{path}: cannot read the mapping file: {exc}") from None
+    return parse_mapping(text, path)
+
+
+Rig = Skeleton | Motion | str | os.PathLike
+MappingLike = Mapping | dict | str | os.PathLike | None
+
+
+def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None) -> Motion:
+    """``motion`` on the rig's skeleton (a Skeleton, a Motion, or a file holding one).
+
+    The result has the rig's joints, names, hierarchy, rest pose and bone lengths, the
+    layout its file's format keeps (BVH channel orders and units), and the source's
+    motion; ``result.meta["retarget:report"]`` says which roles were mapped. ``mapping``:
+    a mapping file, or a dict of ``ROLE_OR_JOINT: TARGET_JOINT``.
+    """
+    name = None
+    if isinstance(rig, (str, os.PathLike)):
+        name, rig = str(rig), read(rig)
+    if isinstance(mapping, (str, os.PathLike)):
+        mapping = read_mapping(mapping)
+    out = rig_retarget.retarget(motion, rig, mapping, target_name=name)
+    if not isinstance(rig, Motion):
+        return out
+    # What the rig's format says describes its file's layout, not its timing, is kept.
+    fmt = rig.meta.get("source_format")
+    keys = registry().get(fmt).layout_meta if fmt in registry().names() else ()
+    return out.replace(meta={**out.meta, **{k: rig.meta[k] for k in keys if k in rig.meta}})
+
+
 def _retargeted(motion: Motion, rig_options: dict[str, Any]) -> Motion:
     if not rig_options:
         return motion
-    from .retarget import retarget
-
     return retarget(motion, rig_options["rig"], rig_options.get("rig_map"))
 
 
@@ -145,16 +182,17 @@ def convert(
     read_options: dict[str, Any] | None = None,
     write_options: dict[str, Any] | None = None,
     force: bool = False,
+    rig_read_options: dict[str, Any] | None = None,
 ) -> Motion:
     """Read ``src`` and write ``dst``; returns the motion that was written (retargeted,
-    when the write options name a ``rig``)."""
+    when the write options name a ``rig``, read with ``rig_read_options``)."""
     dst_path = Path(dst)
     # Fail on the output (and the rig's files) before reading a possibly long input.
     spec = registry().for_writing(dst_path, to_format)
     rig_options, own = split_rig_options(write_options or {})
     spec.check_options(own, "write")
     check_output(dst_path, force=force, inputs=(Path(src),) + _rig_inputs(rig_options))
-    rig_options = load_rig_options(rig_options)
+    rig_options = load_rig_options(rig_options, rig_read_options)
     motion = _retargeted(read(src, from_format, **(read_options or {})), rig_options)
     write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **own)
     return motion

@@ -1,5 +1,7 @@
-"""Batch conversion: many inputs (files, globs, folders) to one output folder, in parallel
-processes or on a Dask distributed cluster. One failing file never stops the others."""
+"""Conversion requests and batches: a ``Job`` is one conversion (the command line's convert
+and retarget, every console script and every file of a batch run one), and many inputs
+(files, globs, folders) go to one output folder in parallel processes or on a Dask
+distributed cluster. One failing file never stops the others."""
 
 from __future__ import annotations
 
@@ -11,21 +13,50 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .api import convert
 from .errors import MotionConvError
-from .install import pip_install
+from .io.install import pip_install
+from .io.plugins import registry
+from .model import Motion
 
 
 @dataclass
 class Job:
-    """One input and the output it becomes (plain data, so it pickles to workers)."""
+    """One conversion: an input, the output it becomes, and the options of both (plain
+    data, so it pickles to workers). ``write_options`` may hold ``rig`` and ``rig_map``;
+    ``rig_read_options`` are the rig's reader options."""
 
     src: str
     dst: str
-    from_format: str | None
-    to_format: str
+    from_format: str | None = None
+    to_format: str | None = None
     read_options: dict[str, Any] = field(default_factory=dict)
     write_options: dict[str, Any] = field(default_factory=dict)
     force: bool = False
+    rig_read_options: dict[str, Any] = field(default_factory=dict)
+
+    def run(self) -> Motion:
+        """Convert; returns the motion written. Errors are raised."""
+        return convert(
+            self.src,
+            self.dst,
+            from_format=self.from_format,
+            to_format=self.to_format,
+            read_options=self.read_options,
+            write_options=self.write_options,
+            force=self.force,
+            rig_read_options=self.rig_read_options,
+        )
+
+
+def success_line(dst: os.PathLike | str, motion: Motion) -> str:
+    """What a finished conversion says: the output, its joints, frames and rate."""
+    joints = motion.meta.get("joint_set")
+    which = f" ({joints} joint set)" if joints else ""
+    return (
+        f"{dst}: {motion.skeleton.joint_count} joints{which}, {motion.frame_count} "
+        f"frames at {motion.fps:g} fps"
+    )
 
 
 @dataclass
@@ -38,8 +69,6 @@ class Result:
 
 
 def _readable_extensions() -> tuple[str, ...]:
-    from .plugins import registry
-
     return tuple(e for f in registry().all() if f.can_read for e in f.extensions)
 
 
@@ -77,8 +106,6 @@ def plan(
     force: bool,
 ) -> list[Job]:
     """One job per input; each output is named after its input, with the format's extension."""
-    from .plugins import registry
-
     spec, named_ext = registry().target(to_format)
     ext = extension or named_ext or spec.extensions[0]
     if not ext.startswith("."):
@@ -105,15 +132,7 @@ def plan(
             raise MotionConvError(f"{src} and {seen[str(dst)]} would both become {dst}")
         seen[str(dst)] = src
         jobs.append(
-            Job(
-                str(src),
-                str(dst),
-                from_format,
-                spec.name,
-                dict(read_options),
-                dict(write_options),
-                force,
-            )
+            Job(str(src), str(dst), from_format, spec.name, read_options, write_options, force)
         )
     if not jobs:
         raise MotionConvError("no input files")
@@ -122,29 +141,14 @@ def plan(
 
 def convert_job(job: Job) -> Result:
     """Run one job; any error becomes a failed Result (never an exception)."""
-    from .api import convert
-
     caught: list[warnings.WarningMessage] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             Path(job.dst).parent.mkdir(parents=True, exist_ok=True)
-            motion = convert(
-                job.src,
-                job.dst,
-                from_format=job.from_format,
-                to_format=job.to_format,
-                read_options=job.read_options,
-                write_options=job.write_options,
-                force=job.force,
-            )
+            motion = job.run()
         return Result(
-            job.src,
-            job.dst,
-            True,
-            f"{motion.skeleton.joint_count} joints, "
-            f"{motion.frame_count} frames at {motion.fps:g} fps",
-            [str(w.message) for w in caught],
+            job.src, job.dst, True, success_line(job.dst, motion), [str(w.message) for w in caught]
         )
     except MotionConvError as exc:
         return Result(job.src, job.dst, False, str(exc), [str(w.message) for w in caught])

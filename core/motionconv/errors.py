@@ -6,9 +6,11 @@ file, where in it (line, frame or field) and what was expected.
 
 from __future__ import annotations
 
+import contextlib
 import contextvars
 import os
 import warnings
+from collections.abc import Iterator
 
 # Whether the command line is running: messages then name its flags (--force), else the
 # library's keyword arguments (force=True).
@@ -20,9 +22,14 @@ def flag(command_line: str, library: str) -> str:
     return command_line if _COMMAND_LINE.get() else library
 
 
-def command_line(on: bool = True) -> contextvars.Token:
-    """Mark the current context as the command line (``run`` does)."""
-    return _COMMAND_LINE.set(on)
+@contextlib.contextmanager
+def command_line() -> Iterator[None]:
+    """Within it, the current context is the command line (``run`` uses it)."""
+    token = _COMMAND_LINE.set(True)
+    try:
+        yield
+    finally:
+        _COMMAND_LINE.reset(token)
 
 
 class MotionConvError(Exception):

@@ -7,18 +7,18 @@ its reader and writer work on the neutral model with the helpers below.
 
 from __future__ import annotations
 
-from . import ops, progress, sampling
-from . import rotations as rotations
-from .blocks import map_blocks, rows_per_block
-from .bones import bone_mesh
-from .cli import convert_script
+from .commands.script import convert_script
 from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
-from .hookspecs import hookimpl
-from .humanoid import HUMANOID_KEY
-from .model import Motion, Skeleton, all_finite
-from .ops import UNIT_METRES
-from .registry import FormatSpec, Option, read_head
-from .solve import solve_rotations
+from .io import progress
+from .io.hookspecs import hookimpl
+from .io.registry import FormatSpec, Option, read_head
+from .model import Motion, Skeleton, all_finite, ops, sampling
+from .model import rotations as rotations
+from .model.blocks import map_blocks, rows_per_block
+from .model.ops import UNIT_METRES
+from .model.solve import solve_rotations
+from .render.bones import bone_mesh
+from .rig.schemes import HUMANOID_KEY
 
 __all__ = [
     "HUMANOID_KEY",

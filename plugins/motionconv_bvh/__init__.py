@@ -113,11 +113,6 @@ WRITE_OPTIONS = (
 )
 
 
-def sniff(head: bytes) -> bool:
-    """A BVH file starts (after a BOM and white space) with HIERARCHY."""
-    return head.lstrip(b"\xef\xbb\xbf \t\r\n")[:9].upper() == b"HIERARCHY"
-
-
 @hookimpl
 def motionconv_register_formats(register) -> None:
     register(
@@ -127,9 +122,11 @@ def motionconv_register_formats(register) -> None:
             description="Biovision Hierarchy motion capture",
             reader="motionconv_bvh.reader:read_bvh",
             writer="motionconv_bvh.writer:write_bvh",
-            sniff=None,
             read_options=READ_OPTIONS,
             write_options=WRITE_OPTIONS,
             cannot_hold=("scale", "tracking flags", "timestamps"),
+            # What a motion retargeted onto a BVH rig keeps of the rig's file, so that it is
+            # written as the rig was: channel orders, units, up axis, original names.
+            layout_meta=("units", "bvh:channels", "bvh:up_axis", "bvh:original_names"),
         )
     )

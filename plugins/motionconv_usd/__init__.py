@@ -32,5 +32,6 @@ def motionconv_register_formats(register) -> None:
             write_options=WRITE_OPTIONS,
             extra="usd",
             cannot_hold=("timestamps", "tracking flags"),
+            layout_meta=("units", "usd:meters_per_unit", "usd:up_axis"),
         )
     )

@@ -1,0 +1,252 @@
+"""Retargeting: a motion put on another skeleton, bone directions matched in world space.
+
+Each joint that plays a humanoid role in both skeletons (a *pair*) turns, in the world, as
+the source's joint turns from its rest pose: ``W = D_source * B * W0_target``, where
+``D_source`` is the source joint's world rotation relative to its rest and ``B`` the
+pair's rest alignment (``plan.RetargetPlan``).
+
+Joints between two pairs (Mixamo's Spine1 between spine and chest, a twist bone) take
+the source's rotations spread along the chain, matched by length; the chain is then
+turned so that its far end lies where the source's bone points. Every other joint keeps
+its rest pose relative to its parent. The hips follow the source's hip joints, scaled by
+the ratio of leg lengths, and the take is raised or lowered once so the feet meet the
+floor where the source's did.
+
+Three steps with explicit inputs and outputs: ``pair_skeletons`` (which joint follows
+which), ``RetargetPlan`` (the rest poses' alignment) and ``solve`` (every frame at once:
+loops run over joints only). No file is read here: the API turns a path into a rig.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model import Motion, Skeleton, ops
+from ..model import rotations as rot
+from .pairing import MappingLike, pair_skeletons
+from .plan import RetargetPlan
+from .schemes import HUMANOID_KEY
+
+
+def retarget(
+    motion: Motion,
+    target: Skeleton | Motion,
+    mapping: MappingLike = None,
+    *,
+    target_name: str | None = None,
+) -> Motion:
+    """``motion`` on the target's skeleton: a Skeleton, or a Motion (a rig file's) whose
+    skeleton and declared humanoid roles are used.
+
+    The result has the target's joints, names, hierarchy, rest pose and bone lengths, and
+    the source's motion, times, rate and tracking flags;
+    ``result.meta["retarget:report"]`` says which roles were mapped.
+    """
+    rig_meta = target.meta if isinstance(target, Motion) else {}
+    skeleton = target.skeleton if isinstance(target, Motion) else target
+    name = target_name or str(rig_meta.get("source_path", "the target rig"))
+    source_name = str(motion.meta.get("source_path", "the source"))
+    declared = (motion.meta.get(HUMANOID_KEY), rig_meta.get(HUMANOID_KEY))
+    pairing = pair_skeletons(motion.skeleton, skeleton, mapping, name, source_name, declared)
+    out = solve(RetargetPlan(motion.skeleton, skeleton, pairing), motion)
+    names = set(motion.skeleton.names)
+    meta = {k: v for k, v in motion.meta.items() if not ops.is_per_joint(v, names)}
+    meta.pop("joint_set", None)
+    meta.pop(HUMANOID_KEY, None)
+    if HUMANOID_KEY in rig_meta:  # the target's declared roles name its joints: still true
+        meta[HUMANOID_KEY] = rig_meta[HUMANOID_KEY]
+    meta["retarget:report"] = pairing.report()
+    return out.replace(meta=meta)
+
+
+class SourceWorld:
+    """The source motion's world transforms along the paired chains (not every finger and
+    face joint a capture carries), and each source joint's turn from its rest."""
+
+    def __init__(self, motion: Motion, plan: RetargetPlan) -> None:
+        chain, sub_parents, self._at = ops.joint_chain(
+            motion.skeleton.parents, sorted(plan.s_of.values())
+        )
+        self._rot, self._pos = ops.compose_world(
+            sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
+        )
+        self._rest = plan.r0s
+        self._deltas: dict[int, np.ndarray] = {}  # each source joint's, once: chains share them
+
+    def position(self, s: int) -> np.ndarray:
+        """(F, 3) world positions of source joint ``s``."""
+        return self._pos[:, self._at[s]]
+
+    def delta(self, s: int) -> np.ndarray:
+        """(F, 4) world rotation of source joint ``s`` relative to its rest."""
+        if s not in self._deltas:
+            self._deltas[s] = rot.quat_multiply(
+                self._rot[:, self._at[s]], rot.quat_conjugate(self._rest[s])
+            )
+        return self._deltas[s]
+
+
+def solve(plan: RetargetPlan, motion: Motion) -> Motion:
+    """Every frame of ``motion`` on the plan's target: world rotations of the pairs and
+    the joints between them, then joint-local transforms, then the floor."""
+    source = SourceWorld(motion, plan)
+    target = plan.target
+    world_rot: dict[int, np.ndarray] = {}
+    world_pos: dict[int, np.ndarray] = {}
+    owner = {j: t for t, path in plan.interior.items() for j in path}
+    for j in sorted(set(plan.s_of) | set(owner)):
+        if j in plan.s_of:
+            base = rot.quat_multiply(plan.align[j], plan.r0t[j])
+            world_rot[j] = rot.quat_multiply(source.delta(plan.s_of[j]), base)
+        else:
+            world_rot[j] = _interior_rotation(plan, source, j, owner[j])
+        if j == plan.hips:
+            world_pos[j] = plan.scale * source.position(plan.s_of[j])
+        else:
+            p = int(target.parents[j])
+            world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], target.rest_translations[j])
+        if j in plan.parent_pair:
+            _straighten(plan, source, j, world_rot, world_pos)
+    _seat(plan, source, world_pos)
+    out = _locals(plan, motion, world_rot, world_pos)
+    return _meet_floor(plan, motion, out)
+
+
+def _seat(plan: RetargetPlan, source: SourceWorld, world_pos: dict) -> None:
+    """Move the hips so the target's hip joints are where the source's are, scaled:
+    the legs then reach the floor as the source's do, however the two pelvises
+    differ in shape (the legs' tops sit at different depths below the hips joint)."""
+    legs = plan.legs()
+    if not legs:
+        return
+    mid_s = np.mean([source.position(s) for s, _ in legs], axis=0)
+    mid_t = np.mean([world_pos[t] for _, t in legs], axis=0)
+    world_pos[plan.hips] = world_pos[plan.hips] + (plan.scale * mid_s - mid_t)
+
+
+def _interior_rotation(plan: RetargetPlan, source: SourceWorld, j: int, b: int) -> np.ndarray:
+    """A joint between pairs ``a`` and ``b``: the source chain's rotation at the same
+    fraction of the chain's length; rigid with ``a`` on a fork's side branch or where
+    two chains share it."""
+    a = plan.parent_pair[b]
+    base = rot.quat_multiply(plan.align[a], plan.r0t[j])
+    if j in plan.shared or not plan.bends(b):
+        return rot.quat_multiply(source.delta(plan.s_of[a]), base)
+    t_path = [a] + plan.interior[b] + [b]
+    s_path = plan.source.path(plan.s_of[a], plan.s_of[b])
+    if s_path is None or len(s_path) < 2:  # not in one line: the two ends alone
+        s_path = [plan.s_of[a], plan.s_of[b]]
+    u = _midpoints(plan.target, t_path)[t_path.index(j)]
+    mids = _midpoints(plan.source, s_path)[:-1]
+    governing = s_path[:-1]
+    k = int(np.searchsorted(mids, u, side="right")) - 1
+    if k < 0:
+        d = source.delta(governing[0])
+    elif k >= len(governing) - 1:
+        d = source.delta(governing[-1])
+    else:
+        w = (u - mids[k]) / max(mids[k + 1] - mids[k], 1e-12)
+        d = rot.slerp(source.delta(governing[k]), source.delta(governing[k + 1]), np.asarray(w))
+    return rot.quat_multiply(d, base)
+
+
+def _straighten(
+    plan: RetargetPlan, source: SourceWorld, b: int, world_rot: dict, world_pos: dict
+) -> None:
+    """Turn the chain from pair ``a`` to pair ``b`` so ``b`` lies where the source's
+    bone a -> b points. The turn pivots at ``a``, or, when ``a`` is a fork (the hips
+    toward the chest), at the chain's first joint of its own, so the fork's other
+    bones stay."""
+    a = plan.parent_pair[b]
+    path = plan.interior[b]
+    if not plan.bends(b):
+        return
+    if len(plan.children[a]) == 1:
+        pivot = a
+    else:
+        pivot = next((j for j in path if j not in plan.shared), None)
+    if pivot is None or plan.chords(a, b) is None:
+        return
+    turned = [pivot] + path[path.index(pivot) + 1 :] if pivot != a else [a] + path
+    want = source.position(plan.s_of[b]) - source.position(plan.s_of[a])
+    want = want / np.maximum(np.linalg.norm(want, axis=-1, keepdims=True), 1e-300)
+    origin, centre, end = world_pos[a], world_pos[pivot], world_pos[b]
+    radius = np.linalg.norm(end - centre, axis=-1)
+    if pivot == a:
+        reach = radius
+    else:  # where the ray from a meets the sphere the end can reach about the pivot
+        w = centre - origin
+        along = np.sum(want * w, axis=-1)
+        disc = along**2 - np.sum(w * w, axis=-1) + radius**2
+        reach = along + np.sqrt(np.maximum(disc, 0.0))
+    goal = origin + reach[:, None] * want
+    turn = rot.shortest_arc(end - centre, goal - centre)
+    for j in turned:
+        world_rot[j] = rot.quat_multiply(turn, world_rot[j])
+    for j in turned[1:] + [b]:
+        world_pos[j] = centre + rot.quat_apply(turn, world_pos[j] - centre)
+
+
+def _meet_floor(plan: RetargetPlan, motion: Motion, out: Motion) -> Motion:
+    """Raise or lower the whole take once, so the target's feet meet the floor at the
+    source's floor height (scaled): two rigs' feet are shaped differently (CMU's
+    ankle sits lower in its foot than Mixamo's), which scaling alone cannot absorb.
+    The floor of a take is where its feet (foot joints, toes, their end sites) are
+    lowest over the take: the feet, not a knee on the ground, carry a standing take."""
+    feet = [(plan.s_of[t], t) for t in map(plan.joint_of, ("leftFoot", "rightFoot")) if t]
+    feet = feet if len(feet) == 2 else plan.legs()
+    if not feet or out.frame_count == 0:
+        return out
+    floor_s = ops.lowest_under(motion, [s for s, _ in feet]).min()
+    floor_t = ops.lowest_under(out, [t for _, t in feet]).min()
+    lift = np.array([0.0, plan.scale * floor_s - floor_t, 0.0])
+    parent = int(plan.target.parents[plan.hips])
+    if parent >= 0:
+        lift = rot.quat_apply(rot.quat_conjugate(plan.r0t[parent]), lift)
+    translations = out.translations.copy()
+    translations[:, plan.hips] += lift
+    return out.replace(translations=translations)
+
+
+def _locals(plan: RetargetPlan, motion: Motion, world_rot: dict, world_pos: dict) -> Motion:
+    """Joint-local rotations and translations; undriven joints keep their rest."""
+    target, frames = plan.target, motion.frame_count
+    count = target.joint_count
+    local_rot = np.broadcast_to(target.rest_rotations, (frames, count, 4)).copy()
+    local_tr = np.broadcast_to(target.rest_translations, (frames, count, 3)).copy()
+    full: dict[int, np.ndarray] = {}
+    for j in range(count):
+        p = int(target.parents[j])
+        if j in world_rot:
+            parent = full.get(p) if p >= 0 else None
+            if parent is None:
+                parent = plan.r0t[p] if p >= 0 else rot.identity_quaternions()
+            inv = rot.quat_conjugate(parent)
+            local_rot[:, j] = rot.normalize(rot.quat_multiply(inv, world_rot[j]))
+            full[j] = world_rot[j]
+            if j == plan.hips:
+                origin = plan.p0t[p] if p >= 0 else np.zeros(3)
+                local_tr[:, j] = rot.quat_apply(inv, world_pos[j] - origin)
+    valid = None
+    if motion.valid is not None:
+        valid = np.ones((frames, count), dtype=bool)
+        for t, s in plan.s_of.items():
+            valid[:, t] = motion.valid[:, s]
+    return Motion(
+        skeleton=target,
+        fps=motion.fps,
+        rotations=local_rot,
+        translations=local_tr,
+        times=motion.times,
+        valid=valid,
+        meta={},
+    )
+
+
+def _midpoints(skeleton: Skeleton, path: list[int]) -> np.ndarray:
+    """Where along the chain (0 to 1, by rest length) the bone each joint starts lies."""
+    lengths = np.linalg.norm(skeleton.rest_translations[path[1:]], axis=1)
+    if lengths.sum() <= 0:
+        lengths = np.ones(len(path) - 1)
+    ends = np.concatenate([[0.0], np.cumsum(lengths)]) / lengths.sum()
+    return np.concatenate([(ends[:-1] + ends[1:]) / 2, [1.0]])

@@ -1,0 +1,325 @@
+"""What the tests share, in one place: where the data is, the corpus, world positions and
+round trips, the Node.js clients (the Khronos glTF-Validator and three.js), and the
+measures the retarget and recorder-app tests use. No test module imports another."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import motionconv
+from motionconv import ops
+from motionconv import rotations as rot
+from motionconv.model import Motion
+from motionconv.rig.roles import match_roles
+
+# ---- where the data is ---------------------------------------------------------------
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CORPUS = ROOT / "tests" / "data" / "bvh"
+
+SHARED = ROOT.parent / "shared"
+
+SHARED_CORPUS = SHARED / "corpus" / "bvh"
+
+NOT_SHARED = (
+    "needs the shared corpus at ../shared/corpus/bvh (its licence keeps it out of "
+    "the repository; see tests/data/PROVENANCE.md)"
+)
+
+
+def corpus_files() -> list[Path]:
+    """Every corpus file: the repository's, and the shared corpus's others when present."""
+    files = {p.relative_to(CORPUS): p for p in CORPUS.rglob("*.bvh")}
+    if SHARED_CORPUS.is_dir():
+        for p in SHARED_CORPUS.rglob("*.bvh"):
+            files.setdefault(p.relative_to(SHARED_CORPUS), p)
+    return [files[k] for k in sorted(files)]
+
+
+def corpus_file(rel: str) -> Path:
+    """A corpus file by its relative path; skips the test when only the shared corpus has
+    it and the shared corpus is not beside the checkout."""
+    for base in (CORPUS, SHARED_CORPUS):
+        if (base / rel).is_file():
+            return base / rel
+    pytest.skip(NOT_SHARED)
+
+
+# ---- positions and round trips -----------------------------------------------------
+
+
+def world_positions(motion: Motion) -> np.ndarray:
+    return ops.forward_kinematics(motion)[0]
+
+
+def roundtrip(motion: Motion, path: Path, **write_options) -> Motion:
+    """Write ``motion`` to ``path`` (format from its extension) and read it back."""
+    motionconv.write(motion, path, **write_options)
+    return motionconv.read(path)
+
+
+def assert_same_positions(
+    a: Motion, b: Motion, rel: float = 1e-6, atol: float = 0.0, any_order: bool = False
+) -> None:
+    """Same joint names, frame count and world positions within rel x skeleton height
+    (or ``atol`` metres, whichever is larger). ``any_order``: the same names, matched by
+    name (BVH lists joints depth-first, whatever order the model had)."""
+    if any_order:
+        assert sorted(a.skeleton.names) == sorted(b.skeleton.names)
+        order = [b.skeleton.index(n) for n in a.skeleton.names]
+    else:
+        assert a.skeleton.names == b.skeleton.names
+        order = list(range(b.skeleton.joint_count))
+    assert a.frame_count == b.frame_count
+    if not a.frame_count:
+        return
+    height = ops.skeleton_height(a.skeleton)
+    err = np.abs(world_positions(a) - world_positions(b)[:, order]).max()
+    assert err <= max(rel * height, atol), (
+        f"max position error {err:.3g} m > {rel} x height {height:.3g}"
+    )
+
+
+def with_growing_scales(motion: Motion) -> Motion:
+    """``motion`` with every joint's scale growing from 1 to 1.5 over the take."""
+    frames, joints = motion.frame_count, motion.skeleton.joint_count
+    grow = np.linspace(1.0, 1.5, frames)[:, None, None] * np.ones((frames, joints, 3))
+    return motion.replace(scales=grow)
+
+
+def assert_read_error(path: Path, content: str | bytes, match: str | None = None) -> None:
+    """Writing ``content`` to ``path`` makes a file that reads as a ReadError (``match``)."""
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    with pytest.raises(motionconv.ReadError, match=match):
+        motionconv.read(path)
+
+
+# ---- the Node.js clients ------------------------------------------------------------
+
+NODE_DIR = Path(__file__).resolve().parent / "node"
+NODE = shutil.which("node")
+
+
+def require(package: str) -> str:
+    """The node executable, when ``package`` is installed in tests/node; else skip (fail
+    under CI, which must have installed it)."""
+    if not NODE or not (NODE_DIR / "node_modules" / package).is_dir():
+        if os.environ.get("CI"):
+            pytest.fail(f"{package} is not installed (npm ci --prefix tests/node)")
+        pytest.skip(f"{package} not installed: npm ci --prefix tests/node")
+    return NODE
+
+
+def threejs_positions(path: Path, fps: float | None = None) -> tuple[list[str], np.ndarray, float]:
+    """Joint names, world positions (F, J, 3) at every frame and the frame rate, as three.js
+    plays ``path`` (BVHLoader or GLTFLoader, an AnimationMixer). BVH End Sites are left out;
+    a glTF clip is sampled at ``fps``."""
+    node = require("three")
+    run = subprocess.run(
+        [node, str(NODE_DIR / "positions.mjs"), str(path), str(fps or "")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    if run.returncode:
+        raise AssertionError(f"three.js could not play {path}: {run.stderr[-2000:]}")
+    data = json.loads(run.stdout)
+    names, positions = data["names"], np.asarray(data["positions"], dtype=np.float64)
+    keep = [i for i, n in enumerate(names) if n != "ENDSITE"]
+    return [names[i] for i in keep], positions[:, keep], float(data["fps"])
+
+
+# ---- retargeting: sources, rigs and bone directions -----------------------------------
+
+EXAMPLE = ROOT / "examples" / "walk_turn.jsonl"
+
+
+MIXAMO_SHARED = "mixamo/test_freebvh.bvh"  # the real Mixamo rig (shared corpus only)
+
+
+MIXAMO_NAMED = CORPUS / "bvh-toolbox" / "walk01.bvh"  # Mixamo's names, MIT licence
+
+
+CMU = CORPUS / "cmu-cgspeed" / "01_01.bvh"
+
+
+# The bones of the role chains, parent role to child role.
+BONES = [("spine", "chest"), ("chest", "neck"), ("neck", "head")] + [
+    (f"{side}{a}", f"{side}{b}")
+    for side in ("left", "right")
+    for a, b in (
+        ("Shoulder", "UpperArm"),
+        ("UpperArm", "LowerArm"),
+        ("LowerArm", "Hand"),
+        ("UpperLeg", "LowerLeg"),
+        ("LowerLeg", "Foot"),
+        ("Foot", "Toes"),
+    )
+]
+
+
+def read(path, **options) -> motionconv.Motion:
+    """A file read without its readers' notes (units guessed, gaps filled)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", motionconv.MotionConvWarning)
+        return motionconv.read(path, **options)
+
+
+def first_frames(motion: motionconv.Motion, count: int) -> motionconv.Motion:
+    """The first ``count`` frames (tests stay fast on long takes)."""
+    count = min(count, motion.frame_count)
+    return motion.replace(
+        rotations=motion.rotations[:count],
+        translations=motion.translations[:count],
+        times=None if motion.times is None else motion.times[:count],
+        valid=None if motion.valid is None else motion.valid[:count],
+    )
+
+
+def subtree(skeleton: motionconv.Skeleton, joint: int) -> np.ndarray:
+    inside = np.zeros(skeleton.joint_count, dtype=bool)
+    inside[joint] = True
+    for j, p in enumerate(skeleton.parents):
+        if p >= 0 and inside[p]:
+            inside[j] = True
+    return inside
+
+
+def reshaped(
+    skeleton: motionconv.Skeleton,
+    seed: int,
+    arms_down: float = 0.0,
+    scale: float = 1.0,
+    facing: float = 0.0,
+) -> motionconv.Skeleton:
+    return reshaped_with_turns(skeleton, seed, arms_down, scale, facing)[0]
+
+
+def reshaped_with_turns(
+    skeleton: motionconv.Skeleton,
+    seed: int,
+    arms_down: float = 0.0,
+    scale: float = 1.0,
+    facing: float = 0.0,
+) -> tuple[motionconv.Skeleton, np.ndarray]:
+    """The same skeleton with random joint frames (rest rotations), the arms lowered by
+    ``arms_down`` degrees about the body's forward axis (T-pose to A-pose), every length
+    times ``scale``, and the whole figure turned ``facing`` degrees about +Y."""
+    rng = np.random.default_rng(seed)
+    r0, p0 = ops.rest_world(skeleton)
+    tips = p0[skeleton.tip_parents] + rot.quat_apply(r0[skeleton.tip_parents], skeleton.tip_offsets)
+    frames = rng.normal(size=(skeleton.joint_count, 4))
+    frames /= np.linalg.norm(frames, axis=1, keepdims=True)
+    r1, p1, tips1 = rot.quat_multiply(r0, frames), p0.copy(), tips.copy()
+    turns = rot.identity_quaternions((skeleton.joint_count,))
+    roles = match_roles(skeleton).roles
+    for side in ("left", "right"):
+        arm, fore = roles[f"{side}UpperArm"], roles[f"{side}LowerArm"]
+        out = p0[fore] - p0[arm]
+        axis = np.cross(out, [0.0, -1.0, 0.0])
+        axis /= np.linalg.norm(axis)
+        turn = rot.axis_angle_to_quat(axis, np.asarray(np.radians(arms_down)))
+        moved = subtree(skeleton, arm)
+        p1[moved] = p0[arm] + rot.quat_apply(turn, p0[moved] - p0[arm])
+        r1[moved] = rot.quat_multiply(turn, r1[moved])
+        turns[moved] = turn
+        at = moved[skeleton.tip_parents]
+        tips1[at] = p0[arm] + rot.quat_apply(turn, tips[at] - p0[arm])
+    p1, tips1 = p1 * scale, tips1 * scale
+    if facing:
+        turn = rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), np.asarray(np.radians(facing)))
+        p1, tips1 = rot.quat_apply(turn, p1), rot.quat_apply(turn, tips1)
+        r1, turns = rot.quat_multiply(turn, r1), rot.quat_multiply(turn, turns)
+    local_r, local_t = ops.local_from_world(skeleton.parents, r1, p1)
+    offsets = rot.quat_apply(
+        rot.quat_conjugate(r1[skeleton.tip_parents]), tips1 - p1[skeleton.tip_parents]
+    )
+    shaped = skeleton.replace(
+        rest_rotations=local_r, rest_translations=local_t, tip_offsets=offsets
+    )
+    return shaped, turns
+
+
+def bone_angles(source: motionconv.Motion, out: motionconv.Motion) -> dict[str, float]:
+    """Per role-chain bone, the largest angle (degrees, over all frames) between the
+    target's bone and the source's, in world space."""
+    return played_bone_angles(
+        source, out.skeleton, list(out.skeleton.names), ops.forward_kinematics(out)[0]
+    )
+
+
+def played_bone_angles(
+    source: motionconv.Motion, rig: motionconv.Skeleton, names: list[str], positions: np.ndarray
+) -> dict[str, float]:
+    """The same for a target as a client plays it: ``positions`` (F, K, 3) of the joints
+    ``names`` (a client's order, our axes), the rig's roles found by the rig's names."""
+    roles_s = match_roles(source.skeleton).roles
+    roles_t = match_roles(rig).roles
+    where = {n: i for i, n in enumerate(names)}
+    ps = ops.forward_kinematics(source)[0]
+    frames = min(len(positions), source.frame_count)
+    angles = {}
+    for a, b in BONES:
+        if not all(r in roles_s and r in roles_t for r in (a, b)):
+            continue
+        ds = ps[:frames, roles_s[b]] - ps[:frames, roles_s[a]]
+        tb, ta = where[rig.names[roles_t[b]]], where[rig.names[roles_t[a]]]
+        dt = positions[:frames, tb] - positions[:frames, ta]
+        if min(np.linalg.norm(ds, axis=-1).min(), np.linalg.norm(dt, axis=-1).min()) < 1e-3:
+            continue  # a bone of no length (CMU's neck sits on its chest) has no direction
+        cos = np.sum(ds * dt, -1) / np.linalg.norm(ds, axis=-1) / np.linalg.norm(dt, axis=-1)
+        angles[f"{a}->{b}"] = float(np.degrees(np.arccos(np.clip(cos, -1, 1))).max())
+    return angles
+
+
+# ---- recorder apps' takes --------------------------------------------------------------
+
+RECORDED = [
+    "left_leg_joint",
+    "left_foot_joint",
+    "right_leg_joint",
+    "right_foot_joint",
+    "spine_7_joint",
+    "left_shoulder_1_joint",
+    "left_arm_joint",
+    "left_forearm_joint",
+    "left_hand_joint",
+    "neck_1_joint",
+    "head_joint",
+    "right_shoulder_1_joint",
+    "right_arm_joint",
+    "right_forearm_joint",
+    "right_hand_joint",
+]
+
+
+def recorded_world(path) -> np.ndarray:
+    """World positions (N, 15, 3) of the recorded joints, decoded here from the file's own
+    numbers with scipy: the anchor is the conjugate of Rz(yaw) Ry(pitch) Rx(roll)."""
+    data = json.loads(path.read_text())
+    if isinstance(data, dict):
+        values = np.asarray(data["moto"], dtype=float)
+        values[:, :16] *= 1e-5
+        values[:, 16] *= 1e-2
+    else:
+        values = np.asarray(data, dtype=float)
+    pitch, yaw, roll = values[:, 16].T
+    anchor = Rotation.from_euler("ZYX", np.stack([yaw, pitch, roll], axis=1)).inv()
+    return np.stack([anchor.apply(values[:, j]) + values[:, 15] for j in range(15)], axis=1)
+
+
+def first_of_each_frame(frames: np.ndarray, count: int) -> np.ndarray:
+    return np.searchsorted(frames, np.arange(count))
