@@ -11,10 +11,12 @@ from .commands.script import convert_script
 from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
 from .io import progress
 from .io.hookspecs import hookimpl
+from .io.isolated import memory_cap, read_isolated
 from .io.registry import FormatSpec, Option, read_head
 from .model import Motion, Skeleton, all_finite, ops, sampling
 from .model import rotations as rotations
 from .model.blocks import map_blocks, rows_per_block
+from .model.names import unique_names
 from .model.ops import UNIT_METRES
 from .model.solve import solve_rotations
 from .render.bones import bone_mesh
@@ -37,11 +39,14 @@ __all__ = [
     "hookimpl",
     "map_blocks",
     "ops",
+    "memory_cap",
     "progress",
+    "read_isolated",
     "read_head",
     "rotations",
     "rows_per_block",
     "sampling",
     "solve_rotations",
+    "unique_names",
     "warn",
 ]

@@ -15,6 +15,7 @@ from motionconv.plugin_api import (
     all_finite,
     ops,
     rows_per_block,
+    unique_names,
     warn,
 )
 from motionconv.plugin_api import rotations as rot
@@ -82,26 +83,8 @@ def _upright(path: Path, motion: Motion, up: str) -> Motion:
 
 
 def _unique_names(path: Path, names: list[str]) -> tuple[list[str], dict[str, str]]:
-    """Make duplicate joint names unique (``name~2``), remembering the originals."""
-    seen: dict[str, int] = {}
-    out: list[str] = []
-    renamed: dict[str, str] = {}
-    taken = set(names)
-    for name in names:
-        if name not in seen:
-            seen[name] = 1
-            out.append(name)
-            continue
-        n = seen[name]
-        while True:
-            n += 1
-            candidate = f"{name}~{n}"
-            if candidate not in taken:
-                break
-        seen[name] = n
-        taken.add(candidate)
-        out.append(candidate)
-        renamed[candidate] = name
+    """Make duplicate joint names unique (``name_2``), remembering the originals."""
+    out, renamed = unique_names(names)
     if renamed:
         warn(
             f"{len(renamed)} duplicate joint name(s) made unique, e.g. "

@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 
-from motionconv.plugin_api import Motion, WriteError, ops, progress, warn
+from motionconv.plugin_api import Motion, WriteError, ops, progress, unique_names, warn
 from motionconv.plugin_api import rotations as rot
 
 from .number_text import format_rows
@@ -44,18 +44,8 @@ _UNBINDABLE = re.compile(r"[\s\[\].:/]")  # three.js cannot bind tracks to these
 
 def web_safe_names(names: list[str]) -> list[str]:
     """Names three.js can bind animation tracks to: ``[ ] . : /`` and white space become
-    ``_`` (``mixamorig:Hips`` -> ``mixamorig_Hips``), kept unique with a number."""
-    out: list[str] = []
-    taken: set[str] = set()
-    for name in names:
-        safe = _UNBINDABLE.sub("_", name)
-        candidate, n = safe, 1
-        while candidate in taken:
-            n += 1
-            candidate = f"{safe}_{n}"
-        taken.add(candidate)
-        out.append(candidate)
-    return out
+    ``_`` (``mixamorig:Hips`` -> ``mixamorig_Hips``), kept unique."""
+    return unique_names(_UNBINDABLE.sub("_", name) for name in names)[0]
 
 
 def _rotation_channels(order: str) -> list[str]:

@@ -15,7 +15,15 @@ from urllib.parse import unquote
 
 import numpy as np
 
-from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, Skeleton, sampling, warn
+from motionconv.plugin_api import (
+    HUMANOID_KEY,
+    Motion,
+    ReadError,
+    Skeleton,
+    sampling,
+    unique_names,
+    warn,
+)
 from motionconv.plugin_api import rotations as rot
 
 from .checks import PATH_TYPES, check_document
@@ -247,20 +255,15 @@ def _key_values(
     return values
 
 
-def _unique_names(path: Path, names: list[str], order: list[int]) -> list[str]:
-    """Joint names made unique (``name~node``, then a free number), with a warning."""
-    if len(set(names)) == len(names):
-        return names
-    warn("duplicate joint names made unique with their node index", path)
-    taken: set[str] = set()
-    out = []
-    for name, node in zip(names, order):
-        candidate, n = name, 0
-        while candidate in taken:
-            n += 1
-            candidate = f"{name}~{node}" if n == 1 else f"{name}~{node}~{n}"
-        taken.add(candidate)
-        out.append(candidate)
+def _unique_names(path: Path, names: list[str]) -> list[str]:
+    """Joint names made unique (``name_2``), with a warning."""
+    out, renamed = unique_names(names)
+    if renamed:
+        warn(
+            f"{len(renamed)} duplicate joint name(s) made unique, e.g. "
+            f"{next(iter(renamed.values()))!r} -> {next(iter(renamed))!r}",
+            path,
+        )
     return out
 
 
@@ -357,7 +360,7 @@ def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
     rest_t = np.array([t for t, _, _ in trs])
     rest_q = np.array([q for _, q, _ in trs])
     names = _unique_names(
-        path, [str(gltf.nodes[n].name or f"joint_{i}") for i, n in enumerate(order)], order
+        path, [str(gltf.nodes[n].name or f"joint_{i}") for i, n in enumerate(order)]
     )
 
     extras = gltf.extras if isinstance(gltf.extras, dict) else {}

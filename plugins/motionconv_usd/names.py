@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import re
 
+from motionconv.plugin_api import unique_names
+
 _INVALID = re.compile(r"[^A-Za-z0-9_]")
 _ESCAPE = re.compile(r"_x([0-9A-F]{4})_")
 
@@ -29,16 +31,6 @@ def from_identifier(ident: str) -> str:
 
 
 def unique_identifiers(names: tuple[str, ...]) -> list[str]:
-    """Identifiers for joint names; siblings never collide because full names are unique,
-    but two names may map to one identifier, so later ones get a numeric suffix."""
-    seen: set[str] = set()
-    out = []
-    for name in names:
-        ident = to_identifier(name)
-        base, n = ident, 1
-        while ident in seen:
-            n += 1
-            ident = f"{base}_{n}"
-        seen.add(ident)
-        out.append(ident)
-    return out
+    """Identifiers for joint names; two names may map to one identifier, so later ones
+    are made unique as every format does."""
+    return unique_names(to_identifier(name) for name in names)[0]

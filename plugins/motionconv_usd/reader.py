@@ -9,15 +9,21 @@ from __future__ import annotations
 
 import contextlib
 import os
-import signal
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
-from motionconv.plugin_api import Motion, ReadError, Skeleton, ops, warn
+from motionconv.plugin_api import (
+    Motion,
+    ReadError,
+    Skeleton,
+    memory_cap,
+    ops,
+    read_isolated,
+    warn,
+)
 from motionconv.plugin_api import rotations as rot
 
 from .keys import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
@@ -97,20 +103,27 @@ def read_usd(path: Path, *, skeleton: str | None) -> Motion:
     usd-core's own diagnostics (printed straight to the process's stderr) are captured and
     become one warning, or the reason in the one-line error; its exceptions, and data of
     the wrong types that only show when used, become a ReadError naming the file. A crate
-    file is read in a child process (see ``_read_apart``)."""
+    file is read in a child process (``plugin_api.read_isolated``)."""
     path = Path(path)
     if _is_crate(path):
-        return _read_apart(path, skeleton)
-    return _read_here(path, skeleton)
+        # A damaged crate can make usd-core fault (found by the fuzz target), and not
+        # always: so usd-core never reads a crate in this process.
+        return read_isolated(
+            "motionconv_usd.reader:read_here",
+            path,
+            {"skeleton": skeleton},
+            crashed="usd-core crashes or hangs reading this file (a damaged crate?)",
+        )
+    return read_here(path, skeleton)
 
 
-def _read_here(path: Path, skeleton: str | None) -> Motion:
+def read_here(path: Path, skeleton: str | None) -> Motion:
     """The read, in this process, under the memory cap and with usd-core's diagnostics
     captured."""
     from pxr import Tf
 
     budget = max(2 << 30, 64 * path.stat().st_size)
-    with _usd_diagnostics() as said, np.errstate(all="ignore"), _memory_cap(budget):
+    with _usd_diagnostics() as said, np.errstate(all="ignore"), memory_cap(budget):
         try:
             motion = _read_usd(path, skeleton)
         except MemoryError:
@@ -129,34 +142,6 @@ def _read_here(path: Path, skeleton: str | None) -> Motion:
     if said:
         warn(f"usd-core reported {len(said)} problem(s), first: {said[0]}", path)
     return motion
-
-
-@contextlib.contextmanager
-def _memory_cap(extra: int):
-    """Cap this process's address space at its present size plus ``extra`` bytes while
-    usd-core reads: a damaged crate file can make it allocate per sizes it claims (15 GB for
-    an 8 kB file), and with the cap that is a bad_alloc it reports, not a machine out of
-    memory. Only on systems with RLIMIT_AS and /proc; never loosens an existing limit."""
-    try:
-        import resource
-
-        with open("/proc/self/status") as fh:
-            size = next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmSize:"))
-        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
-    except (ImportError, OSError, StopIteration, ValueError):
-        yield
-        return
-    cap = size + extra
-    if soft != resource.RLIM_INFINITY and soft < cap:
-        yield
-        return
-    if hard != resource.RLIM_INFINITY:
-        cap = min(cap, hard)
-    resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
-    try:
-        yield
-    finally:
-        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
 
 
 def _first_error(text: str) -> str:
@@ -249,110 +234,13 @@ def _check_animation_joints(path: Path, anim_query) -> None:
 
 
 def _is_crate(path: Path) -> bool:
-    """A crate (binary) file, or a package holding one, where fork exists to read it in."""
-    if not hasattr(os, "fork") or path.suffix.lower() not in (".usdc", ".usdz", ".usd"):
+    """A crate (binary) file, or a package holding one."""
+    if path.suffix.lower() not in (".usdc", ".usdz", ".usd"):
         return False
     if path.suffix.lower() != ".usd":
         return True
     with open(path, "rb") as fh:
         return fh.read(8) == b"PXR-USDC"  # else a text layer: its parser reports errors
-
-
-def _read_apart(path: Path, skeleton: str | None) -> Motion:
-    """Read a crate file in a child process and take its result back. A damaged crate can
-    make usd-core fault (a segmentation fault no exception catches, found by the fuzz
-    target), and not always: a trial read in a child followed by the real read here could
-    survive the one and crash on the other. So usd-core never reads a crate in this
-    process. The child is forked, or a fresh interpreter when this process has threads
-    (fork is unsafe then); it sends back the motion, or the error, and the warnings."""
-    import pickle
-    import warnings
-
-    fd, name = tempfile.mkstemp(prefix="motionconv-usd-", suffix=".pickle")
-    os.close(fd)
-    result = Path(name)
-    try:
-        threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else 2
-        ran = (_run_in_subprocess if threads > 1 else _run_in_fork)(path, skeleton, result)
-        payload = result.read_bytes() if ran else b""
-    finally:
-        result.unlink(missing_ok=True)
-    if not payload:
-        raise ReadError(path, "usd-core crashes or hangs reading this file (a damaged crate?)")
-    kind, value, said = pickle.loads(payload)
-    for message in said:
-        warnings.warn(message, stacklevel=2)
-    if kind == "read error":
-        where, detail, line, frame, field = value
-        raise ReadError(where, detail, line=line, frame=frame, field=field)
-    if kind == "error":
-        raise ReadError(path, value)
-    # Built again here, so the model checks (and freezes) what crossed the process border.
-    return value.replace(skeleton=value.skeleton.replace())
-
-
-def child_read(path: Path, skeleton: str | None, result: Path) -> None:
-    """In the child: read, and write (kind, motion or error, warnings) to ``result``."""
-    import pickle
-    import warnings
-
-    from motionconv.plugin_api import MotionConvWarning
-
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", MotionConvWarning)
-        try:
-            out: tuple = ("motion", _read_here(path, skeleton))
-        except ReadError as exc:
-            out = ("read error", (exc.path, exc.detail, exc.line, exc.frame, exc.field))
-        except Exception as exc:  # the model refusing what was read, and the like
-            out = ("error", f"{type(exc).__name__}: {str(exc)[:200]}")
-    said = [w.message for w in caught if isinstance(w.message, MotionConvWarning)]
-    result.write_bytes(pickle.dumps(out + (said,)))
-
-
-def _run_in_fork(path: Path, skeleton: str | None, result: Path) -> bool:
-    """``child_read`` in a forked child; whether it finished in time."""
-    pid = os.fork()
-    if pid == 0:
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
-            child_read(path, skeleton, result)
-        except BaseException:
-            os._exit(1)
-        os._exit(0)
-    deadline = time.monotonic() + _CHILD_SECONDS
-    while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
-        if time.monotonic() > deadline:
-            os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-            return False
-        time.sleep(0.005)
-
-
-_CHILD_SECONDS = 15  # a read this long is a hang: refused, well under 20 s
-
-
-def _run_in_subprocess(path: Path, skeleton: str | None, result: Path) -> bool:
-    """The same in a fresh interpreter (for a process that has threads)."""
-    import subprocess
-
-    code = (
-        "import sys\nfrom pathlib import Path\nfrom motionconv_usd.reader import child_read\n"
-        "child_read(Path(sys.argv[1]), sys.argv[2] or None, Path(sys.argv[3]))\n"
-    )
-    try:
-        run = subprocess.run(
-            [sys.executable, "-c", code, str(path), skeleton or "", str(result)],
-            capture_output=True,
-            timeout=_CHILD_SECONDS,
-        )
-    except subprocess.TimeoutExpired:
-        return False
-    return run.returncode == 0
 
 
 def _read_usd(path: Path, skeleton: str | None) -> Motion:

@@ -278,7 +278,7 @@ def test_duplicate_joint_names_are_made_unique_and_restored_on_write(tmp_path, c
     path.write_text(text)
     with pytest.warns(MotionConvWarning, match="duplicate joint name"):
         motion = motionconv.read(path)
-    assert "LeftHand~2" in motion.skeleton.names
+    assert "LeftHand_2" in motion.skeleton.names
     out = tmp_path / "out.bvh"
     motionconv.write(motion, out)
     assert out.read_text().count("JOINT LeftHand\n") == 2
