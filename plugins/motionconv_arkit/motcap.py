@@ -23,7 +23,8 @@ import numpy as np
 from motionconv.plugin_api import ReadError, solve_rotations, warn
 from motionconv.plugin_api import rotations as rot
 
-from .capture import Capture, _loads
+from .capture import Capture
+from .json_stream import loads as _loads
 from .skeleton import builtin
 
 RATE = 24.0  # the recorder's frame rate (its 1/24 s clock)

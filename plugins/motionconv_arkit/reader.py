@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from motionconv.plugin_api import Motion, read_head
 
@@ -13,32 +14,10 @@ from .motcap import sniff as is_motcap
 from .tmocap import MAGIC, read_tmocap
 
 
-def read_arkit(
-    path: Path,
-    *,
-    fps: float | None,
-    max_gap: float,
-    origin: str,
-    joints: str,
-    smooth: bool,
-    smooth_min_cutoff: float,
-    smooth_beta: float,
-    scale_factor: str,
-) -> Motion:
+def read_arkit(path: Path, **options: Any) -> Motion:
     """Read ``path``. The options arrive validated, with their defaults, from the plugin's
-    option table (see its help)."""
-    capture = _read_any(Path(path))
-    return capture_to_motion(
-        capture,
-        fps=fps,
-        max_gap=max_gap,
-        origin=origin,
-        joints=joints,
-        smooth=smooth,
-        smooth_min_cutoff=smooth_min_cutoff,
-        smooth_beta=smooth_beta,
-        scale_factor=scale_factor,
-    )
+    option table (``READ_OPTIONS``: their one definition) and go to the conversion."""
+    return capture_to_motion(_read_any(Path(path)), **options)
 
 
 def _read_any(path: Path):

@@ -229,6 +229,7 @@ def _read_open(
     rate = _frame_rate(path, fps, frame_time_text, frame_time_line)
     values = _finite(path, block, layout.labels, nan)
     names, renamed = _unique_names(path, [n.name for n in hierarchy.joints])
+    _check_model_size(path, values.shape[0], len(names), frame_time_line - 1)
     offsets = np.array([n.offset for n in hierarchy.joints], dtype=np.float64)
     rotations = _rotations(values, layout.rotation_groups, len(names))
     unit, why, scale = _units(path, _rest_height(hierarchy), names, units, scale)
@@ -299,6 +300,27 @@ def _frame_rate(path: Path, fps: float | None, frame_time_text: str, line: int) 
     if fps is not None:  # the option table checks it is positive
         return float(fps)
     return snap_frame_rate(parse_frame_time(path, frame_time_text, line), frame_time_text)
+
+
+# A joint-frame of the model: a rotation and a translation, float64.
+_BYTES_PER_JOINT_FRAME = 7 * 8
+_LEAST_BUDGET = 1 << 30
+
+
+def _check_model_size(path: Path, frames: int, joints: int, line: int) -> None:
+    """Refuse a motion whose arrays would dwarf the file: joints without channels cost no
+    bytes in the file but a rotation and a translation each in every frame, so a damaged
+    file can ask for terabytes (100,002 frames of 30,018 joints: 89.5 GiB)."""
+    size = path.stat().st_size
+    need = frames * joints * _BYTES_PER_JOINT_FRAME
+    if need > max(_LEAST_BUDGET, 64 * size):
+        raise ReadError(
+            path,
+            f"{frames} frames of {joints} joints would take {need / (1 << 30):.1f} GiB of "
+            f"memory for a file of {size / (1 << 20):.1f} MiB (most joints have no "
+            f"channels): refused as damaged",
+            line=line,
+        )
 
 
 def _finite(path: Path, block, labels: list[str], nan: str) -> np.ndarray:

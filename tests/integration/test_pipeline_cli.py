@@ -163,7 +163,7 @@ def test_an_unreachable_scheduler_fails_fast_and_says_what_it_tried(library, tmp
             "--dask-scheduler",
             "tcp://127.0.0.1:9",
             "--dask-timeout",
-            "2",
+            "1",
         ],
         capture_output=True,
         text=True,
@@ -171,8 +171,8 @@ def test_an_unreachable_scheduler_fails_fast_and_says_what_it_tried(library, tmp
     )
     elapsed = time.perf_counter() - start
     assert run.returncode == 1 and elapsed < 20
-    assert "connecting to the Dask scheduler at tcp://127.0.0.1:9 (up to 2 s)" in run.stderr
-    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9 within 2 s" in run.stderr
+    assert "connecting to the Dask scheduler at tcp://127.0.0.1:9 (up to 1 s)" in run.stderr
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9 within 1 s" in run.stderr
     assert "Traceback" not in run.stderr
 
 

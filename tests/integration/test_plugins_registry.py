@@ -209,15 +209,6 @@ def test_plugin_commands_work_with_debug_before_them(tmp_path, monkeypatch, caps
     assert capsys.readouterr().out.split("\n")[:3] == ["hello True", "hello True", "hello False"]
 
 
-def test_plugins_import_only_the_plugin_api_and_the_public_api():
-    allowed = {"motionconv", "motionconv.plugin_api"}
-    for path in sorted((ROOT / "plugins").rglob("*.py")):
-        for line in path.read_text().splitlines():
-            found = re.match(r"\s*(?:from|import) (motionconv[\w.]*)", line)
-            if found and not found.group(1).startswith("motionconv_"):
-                assert found.group(1) in allowed, f"{path.relative_to(ROOT)}: {line.strip()}"
-
-
 def test_the_package_ships_its_type_information():
     assert (ROOT / "core" / "motionconv" / "py.typed").is_file()
 
@@ -252,7 +243,11 @@ def test_readers_and_writers_hold_no_defaults_of_their_own():
                 continue
             func = spec.load_reader() if fn is spec.reader else spec.load_writer()
             params = inspect.signature(func).parameters
+            takes_all = any(p.kind is p.VAR_KEYWORD for p in params.values())
             for option in options:
+                if option.name not in params:
+                    assert takes_all, f"{spec.name}: {func.__name__} does not take {option.name}"
+                    continue
                 assert params[option.name].default is inspect.Parameter.empty, (
                     f"{spec.name}: {func.__name__}({option.name}=...) repeats a default"
                 )

@@ -305,24 +305,6 @@ def test_dask_cluster_gives_the_same_outputs(tmp_path, library):
         assert (local / name).read_bytes() == (remote / name).read_bytes()
 
 
-def test_unreachable_dask_scheduler_is_a_clear_error(tmp_path, library, capsys):
-    pytest.importorskip("distributed")
-    code = main(
-        [
-            "convert",
-            str(library / "walk01.bvh"),
-            "--to",
-            "bvh",
-            "--out-dir",
-            str(tmp_path),
-            "--dask-scheduler",
-            "tcp://127.0.0.1:9",
-            "-q",
-        ]
-    )
-    assert code == 1 and "cannot reach the Dask scheduler" in capsys.readouterr().err
-
-
 def test_info_for_many_files(library, capsys):
     files = [str(library / "walk01.bvh"), str(library / "example.bvh"), str(library / "broken.bvh")]
     assert main(["info", *files]) == 1

@@ -133,13 +133,13 @@ def test_the_example_capture_is_made_by_the_generator(tmp_path):
 def test_the_standard_library_json_fallback_reads_the_same(tmp_path, monkeypatch, lines):
     import json as stdlib_json
 
-    from motionconv_arkit import capture
+    from motionconv_arkit import json_stream
 
     path = tmp_path / "cap.jsonl"
     path.write_text("\n".join(lines) + "\n")
     fast = motionconv.read(path, origin="world")
-    monkeypatch.setattr(capture, "_loads", stdlib_json.loads)
-    monkeypatch.setattr(capture, "_DECODE_ERRORS", (stdlib_json.JSONDecodeError, ValueError))
+    monkeypatch.setattr(json_stream, "loads", stdlib_json.loads)
+    monkeypatch.setattr(json_stream, "DECODE_ERRORS", (stdlib_json.JSONDecodeError, ValueError))
     slow = motionconv.read(path, origin="world")
     assert slow.frame_count == fast.frame_count
     assert abs(slow.rotations - fast.rotations).max() == 0
