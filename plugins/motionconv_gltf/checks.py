@@ -10,10 +10,8 @@ from typing import Any
 
 from motionconv.plugin_api import ReadError
 
-COMPONENTS = {5120: 1, 5121: 1, 5122: 2, 5123: 2, 5125: 4, 5126: 4}  # componentType: bytes
-SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
-PATH_TYPES = {"translation": "VEC3", "rotation": "VEC4", "scale": "VEC3"}
-INTERPOLATIONS = (None, "LINEAR", "STEP", "CUBICSPLINE")
+from .constants import COMPONENT_BYTES, INTERPOLATIONS, TYPE_WIDTHS
+
 _MAX_COUNT = 1 << 31
 
 
@@ -125,18 +123,18 @@ def _check_nodes(c: _Checker, nodes: list) -> None:
 
 
 def _check_accessor(c: _Checker, acc: Any, i: int, views: list) -> None:
-    if acc.componentType not in COMPONENTS:
+    if acc.componentType not in COMPONENT_BYTES:
         raise c.fail(
             f"accessors[{i}].componentType",
             f"{str(acc.componentType)[:12]!r} is not a glTF component type",
         )
-    if acc.type not in SIZES:
+    if acc.type not in TYPE_WIDTHS:
         raise c.fail(f"accessors[{i}].type", f"{str(acc.type)[:12]!r} is not a glTF type")
     count = c.whole(acc.count, f"accessors[{i}].count", 1)
     if acc.bufferView is None:
         return  # all zeros, by the spec; the reader decides whether zeros can be used
     view = views[c.index(acc.bufferView, len(views), f"accessors[{i}].bufferView", "bufferViews")]
-    width = SIZES[acc.type] * COMPONENTS[acc.componentType]
+    width = TYPE_WIDTHS[acc.type] * COMPONENT_BYTES[acc.componentType]
     stride = view.byteStride or width
     offset = c.whole(acc.byteOffset or 0, f"accessors[{i}].byteOffset")
     needed = offset + (count - 1) * stride + width

@@ -26,18 +26,9 @@ from motionconv.plugin_api import (
 )
 from motionconv.plugin_api import rotations as rot
 
-from .checks import PATH_TYPES, check_document
-
-_COMPONENTS = {
-    5120: np.int8,
-    5121: np.uint8,
-    5122: np.int16,
-    5123: np.uint16,
-    5125: np.uint32,
-    5126: np.float32,
-}
-_SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
-_NORMALIZE = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}
+from .checks import check_document
+from .constants import COMPONENT_DTYPES, NORMALIZED_SCALE, PATH_TYPES, TYPE_WIDTHS
+from .vrm import humanoid_bones
 
 
 def _load(path: Path):
@@ -113,8 +104,8 @@ def _buffer_file(path: Path, uri: str, i: int) -> bytes:
 
 def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
     acc = gltf.accessors[index]
-    width = _SIZES[acc.type]
-    dtype = np.dtype(_COMPONENTS[acc.componentType])
+    width = TYPE_WIDTHS[acc.type]
+    dtype = np.dtype(COMPONENT_DTYPES[acc.componentType])
     if acc.bufferView is None:
         return np.zeros((acc.count, width))
     view = gltf.bufferViews[acc.bufferView]
@@ -137,8 +128,8 @@ def _accessor(gltf, buffers: list[bytes], index: int, path: Path) -> np.ndarray:
             path, f"accessor {index} reaches past its buffer", field=f"accessors[{index}]"
         ) from None
     values = np.ascontiguousarray(rows).view(dtype).reshape(acc.count, width).astype(np.float64)
-    if acc.normalized and acc.componentType in _NORMALIZE:
-        values = np.maximum(values / _NORMALIZE[acc.componentType], -1.0)
+    if acc.normalized and acc.componentType in NORMALIZED_SCALE:
+        values = np.maximum(values / NORMALIZED_SCALE[acc.componentType], -1.0)
     return values
 
 
@@ -381,7 +372,7 @@ def read_gltf(path: Path, *, skin: int | None, animation: int) -> Motion:
         names=tuple(names), parents=parents, rest_translations=rest_t, rest_rotations=rest_q
     )
     meta: dict[str, Any] = {"source_format": "gltf", "units": "m"}
-    humanoid = _humanoid_bones(gltf, {n: names[i] for i, n in enumerate(order)})
+    humanoid = humanoid_bones(gltf, {n: names[i] for i, n in enumerate(order)})
     if humanoid:
         meta[HUMANOID_KEY] = humanoid
     return Motion(
@@ -422,32 +413,3 @@ def _place_roots(gltf, path, parent_of, order, parents, rest_t, rest_q, frames_t
             below = (subtree_of == j) & (np.arange(len(order)) != j)
             rest_t[below] *= factor
             frames_t[:, below] *= factor
-
-
-# VRM 0.x names the top of the spine "upperChest" when it has one: our chest role.
-_VRM_ROLES = {"upperChest": "chest"}
-
-
-def _humanoid_bones(gltf, joint_names: dict[int, str]) -> dict[str, str]:
-    """The humanoid bones a VRM avatar (VRM 0.x, VRMC_vrm 1.0) or a VRM animation
-    (VRMC_vrm_animation) declares: role -> joint name, for the joints read."""
-    ext = gltf.extensions if isinstance(gltf.extensions, dict) else {}
-    bones: dict[str, Any] = {}
-    vrm0 = ext.get("VRM")
-    if isinstance(vrm0, dict) and isinstance(vrm0.get("humanoid"), dict):
-        for entry in vrm0["humanoid"].get("humanBones") or []:
-            if isinstance(entry, dict) and isinstance(entry.get("bone"), str):
-                bones[entry["bone"]] = entry.get("node")
-    for key in ("VRMC_vrm", "VRMC_vrm_animation"):
-        humanoid = ext.get(key, {}).get("humanoid") if isinstance(ext.get(key), dict) else None
-        found = humanoid.get("humanBones") if isinstance(humanoid, dict) else None
-        if isinstance(found, dict):
-            bones.update({k: v.get("node") for k, v in found.items() if isinstance(v, dict)})
-    roles: dict[str, str] = {}
-    for bone, node in bones.items():
-        if isinstance(node, int) and not isinstance(node, bool) and node in joint_names:
-            role = _VRM_ROLES.get(bone, bone)
-            if role == "chest" and "upperChest" in bones and bone == "chest":
-                continue  # the chest below an upper chest is a spine joint between
-            roles[role] = joint_names[node]
-    return roles

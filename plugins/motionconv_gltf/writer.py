@@ -24,12 +24,20 @@ import orjson
 from motionconv.plugin_api import Motion, ops, warn
 from motionconv.plugin_api import rotations as rot
 
-FLOAT, USHORT, UINT = 5126, 5123, 5125
-ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
-_TYPES = {1: "SCALAR", 3: "VEC3", 4: "VEC4", 16: "MAT4"}
+from .constants import (
+    ARRAY_BUFFER,
+    BIN_CHUNK,
+    ELEMENT_ARRAY_BUFFER,
+    FLOAT,
+    GLB_MAGIC,
+    GLB_VERSION,
+    JSON_CHUNK,
+    TYPE_OF_WIDTH,
+    UINT,
+    USHORT,
+)
+
 MOVE_TOLERANCE = 1e-7  # metres: translation channels only where a joint really moves
-_GLB_MAGIC, _GLB_VERSION = 0x46546C67, 2  # "glTF"
-_JSON_CHUNK, _BIN_CHUNK = 0x4E4F534A, 0x004E4942  # "JSON", "BIN\0"
 
 
 class _Buffer:
@@ -66,7 +74,7 @@ class _Buffer:
             "bufferView": len(views) - 1,
             "componentType": component,
             "count": len(data),
-            "type": _TYPES[flat.shape[1]],
+            "type": TYPE_OF_WIDTH[flat.shape[1]],
         }
         if minmax:
             cast = float if component == FLOAT else int
@@ -207,11 +215,11 @@ def glb_bytes(doc: dict[str, Any], blob: bytes) -> bytes:
     """The binary container: header, JSON chunk (space padded), BIN chunk (zero padded)."""
     text = orjson.dumps(doc)
     text += b" " * ((-len(text)) % 4)
-    parts = [struct.pack("<II", len(text), _JSON_CHUNK), text]
+    parts = [struct.pack("<II", len(text), JSON_CHUNK), text]
     if blob:
-        parts += [struct.pack("<II", len(blob), _BIN_CHUNK), blob]
+        parts += [struct.pack("<II", len(blob), BIN_CHUNK), blob]
     body = b"".join(parts)
-    return struct.pack("<III", _GLB_MAGIC, _GLB_VERSION, 12 + len(body)) + body
+    return struct.pack("<III", GLB_MAGIC, GLB_VERSION, 12 + len(body)) + body
 
 
 def write_gltf(motion: Motion, out, *, embed: bool, mesh: bool) -> None:
