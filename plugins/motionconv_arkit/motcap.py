@@ -40,6 +40,14 @@ _V13 = re.compile(rb"\A\s*\[\s*\[\s*\[\s*-?[\d.]")
 _V14 = re.compile(rb'\A\s*\{\s*"(moto|frame)"\s*:\s*\[\s*\[\s*\[\s*-?\d')
 
 
+_BACKWARDS = (
+    "frame index {index} is less than the one before ({before}); frame indices must not go back"
+)
+_JUMP = (
+    "frame index jumps from {before} to {index} (over an hour without a sample): a damaged index?"
+)
+
+
 def sniff(head: bytes) -> bool:
     """A motcap take by its layout: version 1.4's object whose first key is "moto" or
     "frame", or an array of arrays of number triplets (version 1.3)."""
@@ -186,24 +194,12 @@ def _frame_indices(path: Path, frame_index: Any, count: int) -> np.ndarray:
                 )
         raise ReadError(path, "frame indices must be whole numbers", field="frame")
     frames = frames[:, 0].astype(np.int64)
-    back = np.flatnonzero(np.diff(frames) < 0)
-    if back.size:
-        k = int(back[0]) + 1
-        raise ReadError(
-            path,
-            f"frame index {frames[k]} is less than the one before "
-            f"({frames[k - 1]}); frame indices must not go back",
-            field=f"frame, sample {k}",
-        )
-    jump = np.flatnonzero(np.diff(frames) > MAX_JUMP)
-    if jump.size:
-        k = int(jump[0]) + 1
-        raise ReadError(
-            path,
-            f"frame index jumps from {frames[k - 1]} to {frames[k]} (over an "
-            f"hour without a sample): a damaged index?",
-            field=f"frame, sample {k}",
-        )
+    steps = np.diff(frames)
+    for wrong, says in ((steps < 0, _BACKWARDS), (steps > MAX_JUMP, _JUMP)):
+        if wrong.any():
+            k = int(np.argmax(wrong)) + 1
+            message = says.format(index=frames[k], before=frames[k - 1])
+            raise ReadError(path, message, field=f"frame, sample {k}")
     if frames[0] < 0:
         raise ReadError(path, f"frame index {frames[0]} is negative", field="frame, sample 0")
     return frames

@@ -163,18 +163,8 @@ def read_values(
     start = fh.tell()
     fast = _parse_uniform_file(fh, channel_count)
     if fast is not None:
-        if fast.shape[0] != declared:
-            warn(
-                f"declares {declared} frames but the data holds {fast.shape[0]}; using the data",
-                path,
-                line=frames_line,
-            )
-        return MotionBlock(
-            declared_frames=declared,
-            values=fast,
-            first_data_line=first_data_line,
-            trailing_text_line=None,
-        )
+        _say_frame_count(path, declared, fast.shape[0], frames_line)
+        return MotionBlock(declared, fast, first_data_line, trailing_text_line=None)
     fh.seek(start)
     data = fh.read()
     return parse_values(path, data, first_data_line, channel_count, declared, frames_line)
@@ -241,12 +231,7 @@ def parse_values(
             )
         _check_line_lengths(path, data, first_data_line, channel_count, flat.size)
         values = flat.reshape(-1, channel_count)
-        if values.shape[0] != declared:
-            warn(
-                f"declares {declared} frames but the data holds {values.shape[0]}; using the data",
-                path,
-                line=frames_line,
-            )
+        _say_frame_count(path, declared, values.shape[0], frames_line)
     return MotionBlock(
         declared_frames=declared,
         values=values,
@@ -254,6 +239,16 @@ def parse_values(
         trailing_text_line=trailing_line,
         data_text=data,
     )
+
+
+def _say_frame_count(path: Path, declared: int, found: int, line: int) -> None:
+    """Warn when the Frames line and the data disagree: the data wins."""
+    if found != declared:
+        warn(
+            f"declares {declared} frames but the data holds {found}; using the data",
+            path,
+            line=line,
+        )
 
 
 def _parse_uniform_file(fh, channels: int) -> np.ndarray | None:
