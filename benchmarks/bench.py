@@ -362,7 +362,7 @@ def main() -> int:
 
     t_import = min(_time_cmd([sys.executable, "-c", "import motionconv"]) for _ in range(5))
     t_none = min(_time_cmd([sys.executable, "-c", "pass"]) for _ in range(5))
-    t_help = min(_time_cmd([sys.executable, "-m", "motionconv.cli", "--help"]) for _ in range(5))
+    t_help = min(_time_cmd([sys.executable, "-m", "motionconv", "--help"]) for _ in range(5))
     heavy = subprocess.run(
         [
             sys.executable,

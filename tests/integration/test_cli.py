@@ -7,8 +7,10 @@ import subprocess
 import sys
 
 import pytest
+from scipy.spatial.transform import Rotation
 
 import motionconv
+from motionconv import ops
 from motionconv.commands.main import main
 
 from ..support import ROOT, assert_same_positions
@@ -244,3 +246,22 @@ def test_the_version_has_one_source(capsys):
         main(["--version"])
     assert capsys.readouterr().out.strip() == f"motionconv {metadata.version('motionconv')}"
     assert motionconv.__version__ in (ROOT / "pyproject.toml").read_text()
+
+
+def test_info_measures_the_figure_as_it_stands_not_its_rest_pose(tmp_path, capsys):
+    # The example walk on a copy of its skeleton whose rest pose is folded up (every joint
+    # frame turned at random): the frames, and so the performer, are the same.
+    walk = motionconv.read(ROOT / "examples" / "walk_turn.jsonl")
+    folded = walk.skeleton.replace(
+        rest_rotations=Rotation.random(walk.skeleton.joint_count, random_state=4).as_quat()
+    )
+    standing = ops.standing_height(walk.skeleton)  # the T-pose rest stands: the true height
+    assert abs(ops.standing_height(folded) - standing) > 0.2  # the folded rest does not
+    heights = []
+    for name, skeleton in (("folded.glb", folded), ("standing.glb", walk.skeleton)):
+        motionconv.write(walk.replace(skeleton=skeleton), tmp_path / name, mesh=False)
+        assert main(["info", str(tmp_path / name), "--json"]) == 0
+        heights.append(json.loads(capsys.readouterr().out)["height_m"])
+    # the frames alone decide it, and a walking figure stands a little below its T-pose
+    assert abs(heights[0] - heights[1]) < 1e-3
+    assert 0.85 * standing < heights[0] <= standing

@@ -16,6 +16,7 @@ import pytest
 import motionconv
 from motionconv import MotionConvWarning
 from motionconv.commands.main import main
+from motionconv.io.plugins import registry
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
 from ..support import CORPUS
@@ -273,3 +274,35 @@ def test_no_sys_exit_from_the_library(tmp_path):
     bad.write_bytes(PNG)
     out = subprocess.run([sys.executable, "-c", code, str(bad)], capture_output=True, text=True)
     assert out.stdout.strip() == "caught ReadError"
+
+
+def test_a_bvh_declaring_more_than_memory_holds_is_one_line(tmp_path, capsys):
+    # 30,018 joints without channels over 100,002 frames: a 2.4 MB file whose motion would
+    # need about 150 GiB. It is refused before anything that size is asked for.
+    joints, frames = 30018, 100002
+    lines = ["HIERARCHY", "ROOT r", "{", "OFFSET 0 0 0"]
+    lines += ["CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    lines += [f"JOINT j{j}\n{{\nOFFSET 0 1 0\nCHANNELS 0\n}}" for j in range(joints - 1)]
+    lines += ["}", "MOTION", f"Frames: {frames}", "Frame Time: 0.01"]
+    src = tmp_path / "huge.bvh"
+    src.write_text("\n".join(lines) + "\n" + "0 0 0 0 0 0\n" * frames)
+    out = tmp_path / "out.glb"
+    assert main(["convert", str(src), str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(src) in err[0] and "GiB" in err[0]
+    assert "MemoryError" not in err[0] and not out.exists()
+
+
+def test_a_reader_running_out_of_memory_is_one_line_naming_the_file(tmp_path, capsys):
+    def greedy(path, **options):
+        raise MemoryError
+
+    spec = motionconv.FormatSpec(name="greedy", extensions=(".greedy",), reader=greedy)
+    registry().register(spec)
+    src = tmp_path / "take.greedy"
+    src.write_bytes(b"\0" * 64)
+    with pytest.raises(motionconv.ReadError, match="does not fit in memory"):
+        motionconv.read(src)
+    assert main(["info", str(src)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"motionconv: error: {src}: does not fit in memory (is the file damaged?)"]

@@ -410,3 +410,22 @@ def test_a_batch_puts_every_file_on_the_rig(tmp_path, capsys):
         got = read(out / f"{src.stem}.glb")
         assert set(got.skeleton.names) == set(names)
         assert got.frame_count == read(src).frame_count
+
+
+def test_the_output_keeps_the_rigs_layout_and_the_sources_timing(tmp_path, capsys):
+    # The rig's file says how it is laid out (channel orders, units); its frame time is
+    # its own take's. The result is laid out as the rig and timed as the source.
+    rig_file, out = tmp_path / "rig.bvh", tmp_path / "out.bvh"
+    rig = read(BVH_RIG)
+    assert rig.fps == 24
+    motionconv.write(rig, rig_file, rotation_order="YXZ", units="cm")
+    source = read(EXAMPLE)
+    assert source.fps == 60
+    on_rig = motionconv.retarget(source, rig_file)
+    assert "bvh:frame_time" not in on_rig.meta and on_rig.fps == 60
+    assert main(["retarget", str(EXAMPLE), str(rig_file), str(out)]) == 0
+    written = read(out)
+    assert written.fps == 60 and written.meta["units"] == "cm"
+    assert abs(float(written.meta["bvh:frame_time"]) - 1 / 60) < 1e-12
+    for joint, channels in written.meta["bvh:channels"].items():
+        assert channels[-3:] == ["Yrotation", "Xrotation", "Zrotation"], joint

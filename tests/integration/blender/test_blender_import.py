@@ -1,7 +1,7 @@
 """Opt-in: Blender's own BVH importer opens our files at the original joint positions.
 
 Needs a Python with Blender's module (``pip install bpy==5.0.1`` on Python 3.11); run
-with ``MOTIONCONV_BLENDER_PYTHON=/path/to/that/python pytest tests/blender``.
+with ``MOTIONCONV_BLENDER_PYTHON=/path/to/that/python pytest tests/integration/blender``.
 """
 
 from __future__ import annotations
