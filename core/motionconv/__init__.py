@@ -7,6 +7,8 @@
 
 from __future__ import annotations
 
+from importlib import metadata
+
 from .api import convert, formats, read, retarget, write
 from .errors import (
     ModelError,
@@ -24,8 +26,6 @@ from .model import Motion, Skeleton, ops, rotations, sampling
 
 def _version() -> str:
     """The installed distribution's version (pyproject.toml is its one source)."""
-    from importlib import metadata
-
     try:
         return metadata.version("motionconv")
     except metadata.PackageNotFoundError:  # run from a source tree that is not installed

@@ -9,6 +9,8 @@ import glob
 import os
 import warnings
 from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as futures_done
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -170,12 +172,10 @@ def run_local(jobs: list[Job], workers: int, on_done: Callable[[Result], None]) 
             results.append(convert_job(job))
             on_done(results[-1])
         return results
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     results: dict[int, Result] = {}
     with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
         futures = {pool.submit(convert_job, job): i for i, job in enumerate(jobs)}
-        for future in as_completed(futures):
+        for future in futures_done(futures):
             i = futures[future]
             try:
                 results[i] = future.result()
@@ -198,7 +198,7 @@ def run_dask(
     one output (the workers must see the same files, e.g. a shared file system). An
     unreachable scheduler fails after ``timeout`` seconds."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client, as_completed  # lazy: optional (the dask extra)
     except ImportError:
         raise MotionConvError(f"--dask-scheduler needs Dask: {pip_install('dask')}") from None
     say(f"connecting to the Dask scheduler at {address} (up to {timeout:g} s)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from motionconv.plugin_api import FormatSpec, Option, hookimpl
 
+from .motcap import sniff as is_motcap
 from .smoothing import SMOOTH_BETA, SMOOTH_MIN_CUTOFF_HZ
 
 READ_OPTIONS = (
@@ -70,8 +71,6 @@ READ_OPTIONS = (
 def sniff(head: bytes) -> bool:
     """Recognised by content, not by the extension: our capture's header format field,
     a tyraX take's magic number, or a motcap take's layout."""
-    from .motcap import sniff as is_motcap
-
     return b'"arkit-body-capture"' in head[:8192] or head.startswith(b"TMCP") or is_motcap(head)
 
 

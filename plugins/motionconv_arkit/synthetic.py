@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv.plugin_api import ops
+from motionconv.plugin_api import Skeleton, ops
 from motionconv.plugin_api import rotations as rot
 
 from .skeleton import builtin
@@ -140,8 +140,6 @@ class Walk(Performance):
         self.moving[0] = False
 
     def skeleton_rest(self):
-        from motionconv.plugin_api import Skeleton
-
         return Skeleton(
             names=self.names,
             parents=self.parents,

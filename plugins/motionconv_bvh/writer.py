@@ -11,6 +11,7 @@ rate reads back exactly.
 from __future__ import annotations
 
 import re
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -263,8 +264,6 @@ _MIN_FRAMES_PER_BLOCK = 16
 def _write_motion(fh, columns: _Columns, frames: int, precision: int) -> None:
     """Format block k on this thread while a worker computes block k + 1 (numpy releases
     the GIL in both, so the two overlap on a multi-core machine)."""
-    from concurrent.futures import ThreadPoolExecutor
-
     if frames == 0:
         return
     step = max(_MIN_FRAMES_PER_BLOCK, _VALUES_PER_BLOCK // max(columns.total, 1))

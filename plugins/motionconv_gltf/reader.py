@@ -32,7 +32,7 @@ from .vrm import humanoid_bones
 
 
 def _load(path: Path):
-    import pygltflib as g
+    import pygltflib as g  # lazy: optional (the gltf extra); a missing one is one line
 
     try:
         with open(path, "rb") as fh:  # binary by its magic: a .vrm avatar is a .glb

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import orjson
 
-from motionconv.plugin_api import Motion, ops, warn
+from motionconv.plugin_api import Motion, bone_mesh, ops, warn
 from motionconv.plugin_api import rotations as rot
 
 from .constants import (
@@ -156,8 +156,6 @@ def build_document(motion: Motion, *, mesh: bool) -> tuple[dict[str, Any], bytes
 
 
 def _add_skinned_mesh(doc: dict[str, Any], buf: _Buffer, motion: Motion) -> None:
-    from motionconv.plugin_api import bone_mesh
-
     sk = motion.skeleton
     rest_r, rest_p = ops.rest_world(sk)
     vertices, faces, owners = bone_mesh(sk, (rest_r, rest_p))

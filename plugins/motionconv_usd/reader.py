@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from pxr import Sdf, Tf, Usd, UsdGeom, UsdSkel  # usd-core: this module loads only when USD is used
 
 from motionconv.plugin_api import (
     Motion,
@@ -65,8 +66,6 @@ def _usable(skel, cache) -> tuple[object, str | None]:
 def _find_skeleton(stage, path: Path, wanted: str | None):
     """The Skeleton to read and its query: the one named, else the first usable one (with
     a warning when others are skipped or there are several)."""
-    from pxr import Sdf, UsdSkel
-
     cache = UsdSkel.Cache()
     if wanted:
         prim = stage.GetPrimAtPath(Sdf.Path(wanted))
@@ -120,8 +119,6 @@ def read_usd(path: Path, *, skeleton: str | None) -> Motion:
 def read_here(path: Path, skeleton: str | None) -> Motion:
     """The read, in this process, under the memory cap and with usd-core's diagnostics
     captured."""
-    from pxr import Tf
-
     budget = max(2 << 30, 64 * path.stat().st_size)
     with _usd_diagnostics() as said, np.errstate(all="ignore"), memory_cap(budget):
         try:
@@ -244,8 +241,6 @@ def _is_crate(path: Path) -> bool:
 
 
 def _read_usd(path: Path, skeleton: str | None) -> Motion:
-    from pxr import Tf, Usd, UsdGeom
-
     try:
         stage = Usd.Stage.Open(str(path))
     except Tf.ErrorException as exc:

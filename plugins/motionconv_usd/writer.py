@@ -13,11 +13,22 @@ import os
 import re
 import shutil
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
+from pxr import (  # usd-core: this module loads only when USD is used
+    Gf,
+    Sdf,
+    Tf,
+    Usd,
+    UsdGeom,
+    UsdSkel,
+    UsdUtils,
+    Vt,
+)
 
-from motionconv.plugin_api import Motion, WriteError, ops, warn
+from motionconv.plugin_api import Motion, WriteError, bone_mesh, ops, warn
 from motionconv.plugin_api import rotations as rot
 
 from .keys import FPS_KEY, NAMES_KEY, TIP_OFFSETS_KEY, TIP_PARENTS_KEY
@@ -44,8 +55,6 @@ ROOT_NAME = "Character"
 
 def build_stage(motion: Motion, *, units: str, mesh: bool, root_name: str = ROOT_NAME):
     """An in-memory stage holding the motion."""
-    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
-
     scale = 1.0 / ops.UNIT_METRES[units]
     sk = motion.skeleton
     frames = motion.frame_count
@@ -149,10 +158,6 @@ def _extent(motion: Motion, scale: float) -> np.ndarray:
 def _add_mesh(
     stage, root_name: str, skel, sk, scale: float, rest_world: tuple[np.ndarray, np.ndarray]
 ) -> None:
-    from pxr import Gf, UsdGeom, UsdSkel, Vt
-
-    from motionconv.plugin_api import bone_mesh
-
     vertices, faces, owners = bone_mesh(sk, rest_world)
     vertices = vertices * scale
     mesh = UsdGeom.Mesh.Define(stage, f"/{root_name}/Bones")
@@ -191,8 +196,6 @@ def write_usd(motion: Motion, out, *, units: str, mesh: str) -> None:
             args={"format": "usda" if suffix == ".usda" else "usdc"},
         )
         return
-    from pxr import UsdUtils
-
     tmpdir = Path(tempfile.mkdtemp(prefix="motionconv-usdz-"))
     try:
         inner = tmpdir / f"{ROOT_NAME}.usdc"
@@ -212,8 +215,6 @@ def write_usd(motion: Motion, out, *, units: str, mesh: str) -> None:
 def _check_package(path: Path, inner: Path) -> None:
     """usd-core reports success on a .usdz cut short by a full disk: check that the package
     is a whole zip holding the whole layer, else name the operating system's reason."""
-    import zipfile
-
     try:
         with zipfile.ZipFile(path) as package:
             sizes = [info.file_size for info in package.infolist()]
@@ -241,8 +242,6 @@ _OS_REASON = re.compile(r"Error occurred writing file: ([^'\n]+)")
 def _usd_write(path: Path, what: str, call, *args, **kwargs) -> None:
     """Run a usd-core write; a failure becomes one line naming the output and the
     operating system's reason (usd-core raises thousands of lines on a full disk)."""
-    from pxr import Tf
-
     try:
         ok = call(*args, **kwargs)
     except Tf.ErrorException as exc:

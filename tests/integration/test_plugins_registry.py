@@ -142,6 +142,8 @@ def test_a_missing_optional_library_is_a_clear_error(tmp_path, monkeypatch, corp
         return real_import(name, *args, **kwargs)
 
     monkeypatch.setattr(builtins, "__import__", no_pxr)
+    # as in a fresh process without usd-core: the writer module is imported anew
+    monkeypatch.delitem(sys.modules, "motionconv_usd.writer", raising=False)
     motion = motionconv.read(corpus / "bvh_anim-rust" / "test_simple.bvh")
     from motionconv.io.install import pip_install
 

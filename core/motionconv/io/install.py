@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import json
 from functools import lru_cache
+from importlib import metadata
 from urllib.parse import unquote, urlparse
 
 
 @lru_cache(maxsize=1)
 def _source() -> tuple[str | None, bool]:
     """The folder motionconv was installed from (None: an index) and whether editable."""
-    from importlib import metadata
-
     try:
         text = metadata.distribution("motionconv").read_text("direct_url.json")
     except metadata.PackageNotFoundError:

@@ -36,7 +36,7 @@ def bar(
         yield lambda n: None
         return
     try:
-        from tqdm import tqdm
+        from tqdm import tqdm  # lazy: only a bar on a terminal needs it
     except ImportError:
         yield lambda n: None
         return

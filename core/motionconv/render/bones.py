@@ -13,7 +13,7 @@ from ..model import rotations as rot
 
 def _template():
     """A six-sided solid of radius 1 from z = 0 to z = 1 (made by trimesh, once)."""
-    import trimesh
+    import trimesh  # lazy: optional (usd and gltf extras), and every plugin imports this
 
     solid = trimesh.creation.cylinder(radius=1.0, segment=[[0, 0, 0], [0, 0, 1]], sections=6)
     return np.asarray(solid.vertices, dtype=np.float64), np.asarray(solid.faces)

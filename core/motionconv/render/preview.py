@@ -22,7 +22,7 @@ MIN_SIZE = (256, 256)  # thumbnails and up
 
 
 def _pyplot():
-    try:
+    try:  # lazy: matplotlib is optional (the preview extra) and slow to import
         import matplotlib
     except ImportError:
         raise MotionConvError(f"previews need matplotlib: {pip_install('preview')}") from None
@@ -77,7 +77,7 @@ def _draw(
     floor: float,
     path: np.ndarray | None = None,
 ) -> list:
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection  # lazy: optional, see _pyplot
 
     xlim, ylim = _fit(ax, limits, horizontal)
     ax.set_xlim(*xlim)
@@ -178,7 +178,7 @@ def animation(
     if motion.frame_count == 0:
         raise WriteError(path, "the motion has no frames to show")
     plt = _pyplot()
-    from matplotlib import animation as mpl_animation
+    from matplotlib import animation as mpl_animation  # lazy: optional, see _pyplot
 
     rate = float(fps or motion.fps)
     if rate <= 0:
@@ -214,7 +214,7 @@ def animation(
         writer = mpl_animation.PillowWriter(fps=rate)
     elif suffix == ".mp4":
         try:
-            import imageio_ffmpeg
+            import imageio_ffmpeg  # lazy: optional (the preview extra), MP4 only
         except ImportError:
             raise MotionConvError(
                 f"MP4 previews need imageio-ffmpeg: {pip_install('preview')}"
