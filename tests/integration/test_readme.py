@@ -55,8 +55,7 @@ def test_the_capture_format_ships_with_every_field_the_reader_reads():
         "estimated_scale_factor",
     ]
     source = "".join(
-        (ROOT / "plugins" / "motionconv_arkit" / name).read_text()
-        for name in ("capture.py", "convert.py")
+        path.read_text() for path in (ROOT / "plugins" / "motionconv_arkit").glob("*.py")
     )
     for field in fields:
         assert f"`{field}`" in text, field
