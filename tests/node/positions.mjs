@@ -1,12 +1,13 @@
-// Play a BVH or glTF file in three.js (BVHLoader / GLTFLoader, AnimationMixer) and print
+// Play a BVH, glTF or FBX file in three.js (BVHLoader / GLTFLoader / FBXLoader, AnimationMixer) and print
 // every joint's world position at every frame, as JSON:
 //   {"names": [...], "fps": F, "positions": [[[x, y, z], ...joints], ...frames]}
-// Usage: node positions.mjs FILE [FPS]   (FPS: the frame rate to sample a glTF clip at)
+// Usage: node positions.mjs FILE [FPS]   (FPS: the frame rate to sample a glTF or FBX clip at)
 import { readFile } from "node:fs/promises";
 import path from "node:path";
 import * as THREE from "three";
 import { BVHLoader } from "three/examples/jsm/loaders/BVHLoader.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
+import { FBXLoader } from "three/examples/jsm/loaders/FBXLoader.js";
 
 const [file, fpsArg] = process.argv.slice(2);
 const data = await readFile(file);
@@ -20,6 +21,15 @@ if (file.toLowerCase().endsWith(".bvh")) {
   clip = result.clip;
   const frameTime = Number(/Frame Time:\s*([-+0-9.eE]+)/i.exec(data.toString("utf8"))[1]);
   fps = 1 / frameTime;
+} else if (file.toLowerCase().endsWith(".fbx")) {
+  // No DOM in Node: textures are stubbed (only bones and animation are compared).
+  THREE.TextureLoader.prototype.load = () => new THREE.Texture();
+  const buffer = data.buffer.slice(data.byteOffset, data.byteOffset + data.byteLength);
+  root = new FBXLoader().parse(buffer, path.dirname(path.resolve(file)) + "/");
+  bones = [];
+  root.traverse((o) => { if (o.isBone) bones.push(o); });
+  clip = root.animations[0];
+  fps = Number(fpsArg);
 } else {
   const buffer = data.buffer.slice(data.byteOffset, data.byteOffset + data.byteLength);
   const gltf = await new Promise((resolve, reject) =>

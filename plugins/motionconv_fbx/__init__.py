@@ -1,0 +1,56 @@
+"""FBX (Autodesk Filmbox) reader and writer for motionconv, on numpy and zlib alone."""
+
+from __future__ import annotations
+
+from motionconv.plugin_api import FormatSpec, Option, hookimpl
+
+READ_OPTIONS = (
+    Option(
+        "take",
+        str,
+        None,
+        "the take (AnimationStack) to read, by name or index (default: the first; "
+        "`motionconv info` lists them)",
+    ),
+)
+WRITE_OPTIONS = (
+    Option(
+        "units", str, "cm", "the file's unit (UnitScaleFactor): cm, FBX's own, or m", ("cm", "m")
+    ),
+    Option(
+        "mesh",
+        bool,
+        True,
+        "a skinned bone mesh (Geometry, Skin, Clusters, BindPose) so Unity and Unreal import "
+        "a skeletal mesh and viewers show a figure; off writes the skeleton alone",
+    ),
+)
+
+
+def sniff(head: bytes) -> bool:
+    """Binary FBX by its magic, ASCII FBX by its header comment or first node."""
+    text = head.lstrip(b"\xef\xbb\xbf \t\r\n")
+    return (
+        head.startswith(b"Kaydara FBX Binary")
+        or text.startswith(b"; FBX")
+        or text.startswith(b"FBXHeaderExtension:")
+    )
+
+
+@hookimpl
+def motionconv_register_formats(register) -> None:
+    register(
+        FormatSpec(
+            name="fbx",
+            extensions=(".fbx",),
+            description="Autodesk FBX: binary 6.1-7.7 and ASCII 7.x read, binary 7.4 written",
+            reader="motionconv_fbx.reader:read_fbx",
+            writer="motionconv_fbx.writer:write_fbx",
+            sniff=sniff,
+            claims=(".fbx",),
+            read_options=READ_OPTIONS,
+            write_options=WRITE_OPTIONS,
+            cannot_hold=("timestamps", "tracking flags", "scale"),
+            layout_meta=("fbx:rotation_orders",),
+        )
+    )

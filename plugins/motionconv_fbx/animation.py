@@ -1,0 +1,215 @@
+"""Takes: which AnimationStack to read, its frame rate and span, and the curves that
+animate the skeleton's Lcl Translation, Rotation and Scaling, sampled on the frame grid.
+
+A stack holds layers, a layer curve nodes (one per animated property of a model), a curve
+node one curve per component (``d|X``, ``d|Y``, ``d|Z``, with the node's own value for a
+component without a curve).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from motionconv.plugin_api import ReadError, warn
+
+from .curves import TICKS_PER_SECOND, Curve
+from .scene import FbxObject, Scene
+
+# GlobalSettings TimeMode -> frames per second (14, custom: CustomFrameRate)
+TIME_MODES = {
+    1: 120.0,
+    2: 100.0,
+    3: 60.0,
+    4: 50.0,
+    5: 48.0,
+    6: 30.0,
+    7: 30.0,
+    8: 30000 / 1001,
+    9: 30000 / 1001,
+    10: 25.0,
+    11: 24.0,
+    12: 1000.0,
+    13: 24000 / 1001,
+    15: 96.0,
+    16: 72.0,
+    17: 60000 / 1001,
+    18: 119.88,
+}
+CHANNELS = {"Lcl Translation": "translation", "Lcl Rotation": "rotation", "Lcl Scaling": "scaling"}
+COMPONENTS = ("d|X", "d|Y", "d|Z")
+
+
+@dataclass
+class Take:
+    name: str
+    stack: FbxObject | None
+    fps: float
+    start: float  # seconds
+    stop: float
+    # model id -> channel -> per component: a Curve or a constant
+    animated: dict[int, dict[str, list[Curve | float]]] = field(default_factory=dict)
+    elsewhere: list[str] = field(default_factory=list)  # what the take animates besides
+
+    def has_keys(self, model: int) -> bool:
+        """Whether a curve with keys drives ``model`` (not only constant values)."""
+        channels = self.animated.get(model, {})
+        return any(isinstance(c, Curve) for parts in channels.values() for c in parts)
+
+    @property
+    def frame_count(self) -> int:
+        return int(round((self.stop - self.start) * self.fps)) + 1
+
+    def times(self) -> np.ndarray:
+        return self.start + np.arange(self.frame_count) / self.fps
+
+
+def frame_rate(scene: Scene) -> float:
+    mode = scene.setting("TimeMode", 0)
+    custom = scene.setting("CustomFrameRate", -1.0)
+    if mode in TIME_MODES:
+        return TIME_MODES[mode]
+    if isinstance(custom, (int, float)) and np.isfinite(custom) and custom > 0:
+        return float(custom)
+    warn(f"TimeMode {mode} names no frame rate; reading at 30 fps", scene.path)
+    return 30.0
+
+
+def take_names(scene: Scene) -> list[str]:
+    return [_short(s.name) for s in scene.of_kind("AnimationStack")]
+
+
+def _short(name: str) -> str:
+    """``AnimStack::Take 001`` -> ``Take 001``."""
+    return name.split("::", 1)[-1]
+
+
+def choose_take(scene: Scene, wanted: str | None, models: set[int]) -> Take:
+    """The take ``wanted`` names (its name or index; None: the first), with its curves on
+    ``models`` (the skeleton's)."""
+    stacks = scene.of_kind("AnimationStack")
+    fps = frame_rate(scene)
+    if not stacks:
+        if wanted is not None:
+            raise ReadError(scene.path, "the file has no take to choose", field="take")
+        return Take("", None, fps, 0.0, 0.0)
+    stack = _pick(scene, stacks, wanted)
+    layers = [obj for obj, _ in scene.sources(stack.id, "AnimationLayer")]
+    take = Take(_short(stack.name), stack, fps, 0.0, 0.0)
+    if len(layers) > 1:
+        names = ", ".join(_short(layer.name) or "?" for layer in layers[1:])
+        warn(f"take {take.name!r}: reading its first layer only; not blended: {names}", scene.path)
+    if layers:
+        _read_layer(scene, layers[0], models, take)
+    _span(scene, stack, take)
+    return take
+
+
+def _pick(scene: Scene, stacks: list[FbxObject], wanted: str | None) -> FbxObject:
+    if wanted is None:
+        return stacks[0]
+    names = [_short(s.name) for s in stacks]
+    for i, name in enumerate(names):
+        if wanted in (name, name.split("|")[-1]):
+            return stacks[i]
+    if wanted.strip().isdigit() and int(wanted) < len(stacks):
+        return stacks[int(wanted)]
+    raise ReadError(
+        scene.path,
+        f"no take {wanted!r}; the takes are: "
+        + ", ".join(f"{i}: {n!r}" for i, n in enumerate(names)),
+        field="take",
+    )
+
+
+def _read_layer(scene: Scene, layer: FbxObject, models: set[int], take: Take) -> None:
+    for node, _ in scene.sources(layer.id, "AnimationCurveNode"):
+        curves = {prop: obj for obj, prop in scene.sources(node.id, "AnimationCurve")}
+        targets = [(obj, prop) for obj, prop in scene.targets(node.id) if prop is not None]
+        for obj, prop in targets:
+            if obj.id not in models or prop not in CHANNELS:
+                take.elsewhere.append(f"{obj.name}.{prop}")
+                continue
+            parts: list[Curve | float] = []
+            for comp in COMPONENTS:
+                if comp in curves:
+                    parts.append(read_curve(scene, curves[comp]))
+                else:
+                    default = node.props.get(comp, [None])[0]
+                    parts.append(float(default) if isinstance(default, (int, float)) else np.nan)
+            take.animated.setdefault(obj.id, {})[CHANNELS[prop]] = parts
+
+
+def _span(scene: Scene, stack: FbxObject, take: Take) -> None:
+    """The take's span: from the first to the last key of the curves on the skeleton
+    (what Blender and three.js play), else the stack's local time, else the scene's."""
+    keys = [
+        c.times
+        for channels in take.animated.values()
+        for parts in channels.values()
+        for c in parts
+        if isinstance(c, Curve)
+    ]
+    if keys:
+        start, stop = min(k[0] for k in keys), max(k[-1] for k in keys)
+    else:
+        start, stop = stack.prop("LocalStart", 0), stack.prop("LocalStop", 0)
+        if not stop:
+            start, stop = scene.setting("TimeSpanStart", 0), scene.setting("TimeSpanStop", 0)
+        start, stop = float(start or 0) / TICKS_PER_SECOND, float(stop or 0) / TICKS_PER_SECOND
+    take.start, take.stop = float(start), max(float(stop), float(start))
+    # A frame a hair short of the grid is still the take's last frame.
+    take.stop = take.start + round((take.stop - take.start) * take.fps) / take.fps
+
+
+def read_curve(scene: Scene, curve: FbxObject) -> Curve:
+    """One AnimationCurve, checked: times and values of one length, finite, in order."""
+    node = curve.node
+    where = f"AnimationCurve {curve.id}"
+    times = node.value("KeyTime")
+    values = node.value("KeyValueFloat")
+    if values is None:
+        values = node.value("KeyValueDouble")
+    if not isinstance(times, np.ndarray) or not isinstance(values, np.ndarray):
+        raise ReadError(scene.path, "a curve without KeyTime and KeyValueFloat arrays", field=where)
+    if times.size == 0 or times.size != values.size:
+        raise ReadError(scene.path, f"{times.size} key times for {values.size} values", field=where)
+    if not np.all(np.isfinite(values)):
+        raise ReadError(scene.path, "a key value is not a finite number", field=where)
+    seconds = times.astype(np.float64) / TICKS_PER_SECOND
+    if np.any(np.diff(seconds) < 0):
+        raise ReadError(scene.path, "key times go back", field=where)
+    flags, right, left = _attributes(node, times.size)
+    return Curve(seconds, values.astype(np.float64), flags, right, left)
+
+
+def _attributes(node, keys: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per key: interpolation flags, right slope and next left slope (linear where the
+    attribute arrays are missing or do not cover the keys)."""
+    flags = node.value("KeyAttrFlags")
+    data = node.value("KeyAttrDataFloat")
+    counts = node.value("KeyAttrRefCount")
+    linear = (np.full(keys, 0x4, dtype=np.int64), np.zeros(keys), np.zeros(keys))
+    if not all(isinstance(a, np.ndarray) for a in (flags, data, counts)):
+        return linear
+    counts = counts.astype(np.int64)
+    if flags.size != counts.size or data.size != 4 * counts.size or counts.sum() != keys:
+        return linear
+    if np.any(counts < 0) or not np.all(np.isfinite(data)):
+        return linear
+    per_key = np.repeat(np.arange(counts.size), counts)
+    slopes = data.reshape(-1, 4).astype(np.float64)
+    return flags.astype(np.int64)[per_key], slopes[per_key, 0], slopes[per_key, 1]
+
+
+def sample(channel: list[Curve | float], static: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """(F, 3) values of one animated channel; a component without a curve or value keeps
+    the static one."""
+    out = np.empty((len(times), 3))
+    for i, part in enumerate(channel):
+        if isinstance(part, Curve):
+            out[:, i] = part.at(times)
+        else:
+            out[:, i] = static[0, i] if not np.isfinite(part) else part
+    return out

@@ -1,0 +1,120 @@
+"""A node tree encoded as binary FBX 7.4, as Autodesk's SDK lays it out: the 27-byte
+header, node records with 32-bit end offsets, zlib-compressed arrays, a null record after
+every nested list (and after a node with neither properties nor children), and the footer.
+
+The FileId, the CreationTime and the footer's code belong together (the SDK derives the
+code from the other two): this is the one set other exporters write too, so importers
+that check it accept the file.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+
+from .binary import MAGIC
+from .tree import Node
+
+VERSION = 7400
+FILE_ID = bytes.fromhex("28b32aebb624ccc2bfc8b02aa92bfcf1")
+CREATION_TIME = "1970-01-01 10:00:00:000"
+FOOTER_CODE = bytes.fromhex("fabcab09d0c8d466b176fb831cf7267e")
+FOOTER_MAGIC = bytes.fromhex("f85a8c6adef5d97eece90ce3758f290b")
+_NULL = b"\0" * 13
+_COMPRESS_FROM = 128  # bytes: smaller arrays are stored as they are
+_ARRAY_CODES = {
+    np.dtype("float64"): b"d",
+    np.dtype("float32"): b"f",
+    np.dtype("int64"): b"l",
+    np.dtype("int32"): b"i",
+    np.dtype("bool"): b"b",
+}
+
+
+class Long(int):
+    """An integer written as a 64-bit property (ids, times), whatever its size."""
+
+
+def encode(top: list[Node]) -> bytes:
+    """The whole file. An array object that stands in many nodes (the key times every
+    curve of a take shares) is compressed once."""
+    _packed.clear()
+    parts = [MAGIC, b"\x1a\x00", struct.pack("<I", VERSION)]
+    pos = sum(len(p) for p in parts)
+    for node in top:
+        blob = _node(node, pos)
+        parts.append(blob)
+        pos += len(blob)
+    parts.append(_NULL)
+    pos += len(_NULL)
+    parts.append(FOOTER_CODE)
+    pos += len(FOOTER_CODE)
+    pad = (16 - pos % 16) or 16  # to a 16-byte boundary, never none
+    parts += [b"\0" * pad, struct.pack("<I", VERSION), b"\0" * 120, FOOTER_MAGIC]
+    _packed.clear()
+    return b"".join(parts)
+
+
+_packed: dict[int, tuple[np.ndarray, bytes]] = {}  # id of an array -> (it, its encoding)
+
+
+def _node(node: Node, pos: int) -> bytes:
+    name = node.name.encode("ascii")
+    props = b"".join(_prop(p) for p in node.props)
+    start = pos + 13 + len(name) + len(props)
+    inner = []
+    at = start
+    for child in node.children:
+        blob = _node(child, at)
+        inner.append(blob)
+        at += len(blob)
+    if node.children or not node.props:
+        inner.append(_NULL)
+        at += len(_NULL)
+    header = struct.pack("<IIIB", at, len(node.props), len(props), len(name))
+    return header + name + props + b"".join(inner)
+
+
+def _prop(value) -> bytes:
+    if isinstance(value, np.ndarray):
+        return _array(value)
+    if isinstance(value, bool):
+        return b"C" + struct.pack("<B", value)
+    if isinstance(value, Long):
+        return b"L" + struct.pack("<q", value)
+    if isinstance(value, (int, np.integer)):
+        value = int(value)
+        return (
+            b"I" + struct.pack("<i", value)
+            if -(2**31) <= value < 2**31
+            else b"L" + struct.pack("<q", value)
+        )
+    if isinstance(value, (float, np.floating)):
+        return b"D" + struct.pack("<d", float(value))
+    if isinstance(value, str):
+        raw = value.encode("utf-8")
+        return b"S" + struct.pack("<I", len(raw)) + raw
+    if isinstance(value, bytes):
+        return b"R" + struct.pack("<I", len(value)) + value
+    raise TypeError(f"cannot encode {type(value).__name__} in FBX")
+
+
+def _array(values: np.ndarray) -> bytes:
+    known = _packed.get(id(values))
+    if known is not None and known[0] is values:
+        return known[1]
+    blob = _array_bytes(values)
+    _packed[id(values)] = (values, blob)
+    return blob
+
+
+def _array_bytes(values: np.ndarray) -> bytes:
+    values = np.ascontiguousarray(values).reshape(-1)
+    code = _ARRAY_CODES[values.dtype]
+    raw = values.astype(values.dtype.newbyteorder("<"), copy=False).tobytes()
+    if len(raw) >= _COMPRESS_FROM:
+        packed = zlib.compress(raw, 1)
+        return code + struct.pack("<III", values.size, 1, len(packed)) + packed
+    return code + struct.pack("<III", values.size, 0, len(raw)) + raw

@@ -1,0 +1,181 @@
+"""Read an FBX file (binary 6.1 to 7.7, ASCII 7.x) into the neutral model.
+
+The skeleton's world transforms are composed by the whole FBX chain (``transforms``) for
+every frame of the chosen take, then converted from the file's axes and unit
+(GlobalSettings UpAxis, FrontAxis, CoordAxis with their signs, UnitScaleFactor) to the
+model's +Y up metres, and made joint-local again. The rest pose is the bind pose where
+the file has one, else the models' own transforms.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from motionconv.plugin_api import Motion, ReadError, Skeleton, ops, unique_names, warn
+from motionconv.plugin_api import rotations as rot
+
+from . import animation, ascii, binary
+from .scene import Scene, read_scene
+from .skeleton import bind_pose, skeleton_models, static_channels
+from .transforms import ORDERS, evenly_scaled, world_quaternions, world_transforms
+from .tree import Document
+
+
+def load(path: Path) -> Document:
+    """The file's node tree, binary or ASCII by its first bytes."""
+    data = path.read_bytes()
+    if binary.is_binary(data[:32]):
+        return binary.parse(path, data)
+    if ascii.is_ascii(data[:256]):
+        return ascii.parse(path, data)
+    raise ReadError(path, "not an FBX file (neither the binary header nor an ASCII FBX one)")
+
+
+def read_fbx(path: Path, *, take: str | None) -> Motion:
+    """Read ``path``; options arrive validated from the plugin's option table."""
+    path = Path(path)
+    scene = read_scene(path, load(path))
+    models, parents = skeleton_models(scene)
+    chosen = animation.choose_take(scene, take, {m.id for m in models})
+    statics = [static_channels(m) for m in models]
+    animated = [chosen.animated.get(m.id) for m in models]
+    keyed = any(chosen.has_keys(m.id) for m in models)
+    if (chosen.elsewhere or chosen.animated) and not keyed:
+        elsewhere = sorted(set(chosen.elsewhere))
+        shown = ", ".join(elsewhere[:4]) + (
+            f" and {len(elsewhere) - 4} more" if len(elsewhere) > 4 else ""
+        )
+        warn(
+            f"take {chosen.name!r} keys no joint of the skeleton"
+            + (f"; it animates {shown} (a control rig?), which is not read" if shown else "")
+            + "; read as the skeleton's pose, one frame",
+            path,
+        )
+    frames = chosen.frame_count if keyed else 1
+    times = chosen.times()[:frames]
+    for channels, channel_set in zip(statics, animated):
+        for name, parts in (channel_set or {}).items():
+            setattr(channels, name, animation.sample(parts, getattr(channels, name), times))
+    axes, metres = _conversion(scene)
+    world_rot, world_pos = _world(parents, statics, frames, axes, metres)
+    rest = [static_channels(m) for m in models]
+    rest_rot, rest_pos = _rest(scene, models, parents, rest, axes, metres)
+    names, renamed = unique_names(m.name for m in models)
+    if renamed:
+        warn(
+            f"{len(renamed)} duplicate joint name(s) made unique, e.g. {next(iter(renamed))!r}",
+            path,
+        )
+    local_rot, local_t = ops.local_from_world(parents, world_rot, world_pos)
+    rest_local_rot, rest_local_t = ops.local_from_world(parents, rest_rot[None], rest_pos[None])
+    skeleton = Skeleton(
+        names=tuple(names),
+        parents=parents,
+        rest_translations=rest_local_t[0],
+        rest_rotations=rot.normalize(rest_local_rot[0]),
+    )
+    meta = {
+        "source_format": "fbx",
+        "units": "m",
+        "fbx:version": scene.document.version,
+        "fbx:encoding": "binary" if scene.document.binary else "ascii",
+        "fbx:takes": animation.take_names(scene),
+        "fbx:take": chosen.name,
+        "fbx:unit_scale_factor": scene.setting("UnitScaleFactor", 1.0),
+        "fbx:rotation_orders": {n: ORDERS[min(c.order, 5)] for n, c in zip(names, statics)},
+        "time_offset": float(times[0]) if len(times) else 0.0,
+    }
+    return Motion(
+        skeleton=skeleton,
+        fps=chosen.fps,
+        rotations=rot.normalize(local_rot),
+        translations=local_t,
+        meta=meta,
+    )
+
+
+def _conversion(scene: Scene) -> tuple[np.ndarray, float]:
+    """The matrix taking the file's axes to +Y up, +Z front, +X across, and metres per
+    file unit."""
+    rows = []
+    for axis, sign, default in (
+        ("Coord", "CoordAxisSign", 0),
+        ("Up", "UpAxisSign", 1),
+        ("Front", "FrontAxisSign", 2),
+    ):
+        index = scene.setting(f"{axis}Axis", default)
+        direction = scene.setting(sign, 1)
+        if index not in (0, 1, 2) or direction not in (1, -1):
+            warn(
+                f"GlobalSettings {axis}Axis is {index!r} (sign {direction!r}); taking Y up",
+                scene.path,
+            )
+            rows = []
+            break
+        rows.append(np.eye(3)[index] * direction)
+    axes = np.array(rows) if rows else np.eye(3)
+    if abs(abs(np.linalg.det(axes)) - 1) > 1e-9:
+        warn("GlobalSettings names one axis twice; taking Y up", scene.path)
+        axes = np.eye(3)
+    unit = scene.setting("UnitScaleFactor", 1.0)
+    if not isinstance(unit, (int, float)) or not np.isfinite(unit) or unit <= 0:
+        warn(f"UnitScaleFactor {unit!r} is no length; taking centimetres", scene.path)
+        unit = 1.0
+    return axes, float(unit) / 100.0
+
+
+def _world(parents, nodes, frames, axes, metres) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations and positions in the model's axes and metres: by quaternions
+    where every node scales evenly and the file's axes are a rotation, else by
+    matrices."""
+    if evenly_scaled(nodes) and np.linalg.det(axes) > 0:
+        world_q, _, position = world_quaternions(parents, nodes, frames)
+        if not np.array_equal(axes, np.eye(3)):
+            turn = rot.matrix_to_quat(axes)
+            world_q = rot.quat_multiply(turn, world_q)
+            position = np.einsum("ij,...j->...i", axes, position)
+        return rot.normalize(world_q), metres * position
+    linear, position = world_transforms(parents, nodes, frames)
+    return _to_model(linear, position, axes, metres)
+
+
+def _to_model(
+    linear: np.ndarray, position: np.ndarray, axes: np.ndarray, metres: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations (quaternions, scale taken out) and positions in metres, in the
+    model's axes."""
+    if not np.array_equal(axes, np.eye(3)):
+        linear = axes @ linear @ axes.T
+        position = np.einsum("ij,...j->...i", axes, position)
+    norms = np.linalg.norm(linear, axis=-2, keepdims=True)
+    rotation = linear / np.where(norms > 1e-300, norms, 1.0)
+    # Sheared or mirrored nodes (rare): the nearest proper rotation, found only for them.
+    gram = np.einsum("...ki,...kj->...ij", rotation, rotation)
+    det = np.einsum(
+        "...i,...i->...", rotation[..., 0], np.cross(rotation[..., 1], rotation[..., 2])
+    )
+    odd = (np.abs(gram - np.eye(3)).max(axis=(-2, -1)) > 1e-6) | (det < 0)
+    if odd.any():
+        u, _, vt = np.linalg.svd(rotation[odd])
+        flip = np.linalg.det(u @ vt) < 0
+        u[flip, :, -1] *= -1
+        rotation[odd] = u @ vt
+    return rot.matrix_to_quat(rotation), metres * position
+
+
+def _rest(scene, models, parents, statics, axes, metres) -> tuple[np.ndarray, np.ndarray]:
+    """Rest world rotations and positions: the bind pose's where it has a model, else the
+    chain of the models' own transforms."""
+    bound = bind_pose(scene)
+    if not bound:
+        world_rot, world_pos = _world(parents, statics, 1, axes, metres)
+        return world_rot[0], world_pos[0]
+    linear, position = world_transforms(parents, statics, 1)
+    for j, m in enumerate(models):
+        if m.id in bound:
+            linear[0, j] = bound[m.id][:3, :3]
+            position[0, j] = bound[m.id][:3, 3]
+    world_rot, world_pos = _to_model(linear, position, axes, metres)
+    return world_rot[0], world_pos[0]

@@ -1,0 +1,246 @@
+"""Write a motion as binary FBX 7.4: LimbNode models in the source's hierarchy and names,
+their rest pose in the Lcl transforms (no pre-rotations: Unity, Unreal and Maya import it
+as a clean bind pose), one AnimationStack and layer named after the take with a curve per
+animated channel and one key per frame at the exact frame times, and by default a skinned
+bone mesh (Geometry, Skin, Clusters, BindPose) so engines import a skeletal mesh.
+
+The file is Y up, right-handed, in centimetres (FBX's own unit, UnitScaleFactor 1) or
+metres (``units=m``, UnitScaleFactor 100).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from motionconv.plugin_api import Motion, WriteError, bone_mesh, ops
+from motionconv.plugin_api import rotations as rot
+
+from .animation import TIME_MODES
+from .curves import TICKS_PER_SECOND
+from .document import Builder, global_settings, properties
+from .encode import Long, encode
+from .transforms import AXIS, ORDERS
+from .tree import Node
+
+MOVE_TOLERANCE = 1e-7  # metres: translation curves only where a joint really moves
+TURN_TOLERANCE = 1e-9  # quaternion distance: rotation curves only where a joint turns
+# KeyAttrFlags: linear interpolation; the tangent weights' default (1/3, as two int16).
+LINEAR_KEYS = np.array([0x4], dtype=np.int32)
+KEY_DATA = np.array(
+    [0.0, 0.0, np.frombuffer(bytes.fromhex("050d050d"), "<f4")[0], 0.0], dtype=np.float32
+)
+
+
+def write_fbx(motion: Motion, out, *, units: str, mesh: bool) -> None:
+    """Write ``motion`` to ``out.path`` (options validated by the option table)."""
+    scale = 100.0 if units == "cm" else 1.0  # file units per metre
+    names = motion.skeleton.names
+    for n in names:
+        if "\x00" in n:
+            raise WriteError(out.target, f"joint name {n!r} cannot be written to FBX")
+    orders = _orders(motion)
+    take = Path(out.target).stem or "Take 001"
+    ticks = _key_times(motion)
+    span = (0, int(ticks[-1]) if len(ticks) else 0)
+    doc = Builder()
+    layer = _animation_stack(doc, take, span)
+    models = _skeleton(doc, motion, orders, scale)
+    _animation(doc, layer, motion, models, orders, scale, ticks)
+    if mesh:
+        _figure(doc, motion, models, scale)
+    settings = global_settings(1.0 if units == "cm" else 100.0, *_time_mode(motion.fps), span)
+    Path(out.path).write_bytes(encode(doc.nodes(settings, take, span)))
+
+
+def _orders(motion: Motion) -> list[int]:
+    """Each joint's FBX RotationOrder: the source's Euler order where it has one (meta
+    ``rotation_orders``, axes as in the product R = R_a R_b R_c), else XYZ."""
+    given = motion.meta.get("rotation_orders")
+    given = given if isinstance(given, dict) else {}
+    out = []
+    for name in motion.skeleton.names:
+        product = str(given.get(name, "ZYX")).upper()
+        applied = product[::-1]  # FBX names the axis applied first first
+        out.append(ORDERS.index(applied) if applied in ORDERS else 0)
+    return out
+
+
+def _euler_degrees(q: np.ndarray, order: int) -> np.ndarray:
+    """FBX Euler angles (degrees, by axis X, Y, Z) of quaternions in ``order``."""
+    product = ORDERS[order][::-1]
+    angles = rot.quat_to_euler(q, product)
+    by_axis = np.empty_like(angles)
+    for k, axis in enumerate(product):
+        by_axis[..., AXIS[axis]] = angles[..., k]
+    return np.degrees(by_axis)
+
+
+def _skeleton(doc: Builder, motion: Motion, orders: list[int], scale: float) -> list[int]:
+    sk = motion.skeleton
+    models = []
+    height = max(ops.skeleton_height(sk), 1e-6) * scale
+    for j, name in enumerate(sk.names):
+        attr, attr_node = doc.add("NodeAttribute", name, "NodeAttribute", "LimbNode")
+        properties(attr_node, ("Size", "double", "Number", "", 0.01 * height))
+        attr_node.add("TypeFlags", "Skeleton")
+        model, node = doc.add("Model", name, "Model", "LimbNode")
+        node.add("Version", 232)
+        rest_r = _euler_degrees(sk.rest_rotations[j : j + 1], orders[j])[0]
+        rest_t = sk.rest_translations[j] * scale
+        entries = [
+            ("RotationActive", "bool", "", "", 1),
+            ("InheritType", "enum", "", "", 1),
+            ("ScalingMax", "Vector3D", "Vector", "", 0.0, 0.0, 0.0),
+            ("DefaultAttributeIndex", "int", "Integer", "", 0),
+            ("Lcl Translation", "Lcl Translation", "", "A", *map(float, rest_t)),
+            ("Lcl Rotation", "Lcl Rotation", "", "A", *map(float, rest_r)),
+            ("Lcl Scaling", "Lcl Scaling", "", "A", 1.0, 1.0, 1.0),
+        ]
+        if orders[j]:
+            entries.insert(0, ("RotationOrder", "enum", "", "", orders[j]))
+        properties(node, *entries)
+        node.add("Shading", True)
+        node.add("Culling", "CullingOff")
+        doc.connect(attr, model)
+        parent = int(sk.parents[j])
+        doc.connect(model, models[parent] if parent >= 0 else 0)
+        models.append(model)
+    return models
+
+
+def _key_times(motion: Motion) -> np.ndarray:
+    """Ticks of every frame: k / fps, exact for the common rates."""
+    k = np.arange(motion.frame_count, dtype=np.int64)
+    per_frame = TICKS_PER_SECOND / motion.fps
+    if abs(per_frame - round(per_frame)) < 1e-6:
+        return k * int(round(per_frame))
+    return np.round(k * per_frame).astype(np.int64)
+
+
+def _time_mode(fps: float) -> tuple[int, float]:
+    for mode, rate in TIME_MODES.items():
+        if mode not in (7, 8) and abs(rate - fps) < 1e-9 * fps:
+            return mode, fps
+    return 14, fps  # custom: CustomFrameRate says it
+
+
+def _animation_stack(doc: Builder, take: str, span: tuple[int, int]) -> int:
+    stack, node = doc.add("AnimationStack", take, "AnimStack", "")
+    properties(
+        node,
+        ("LocalStart", "KTime", "Time", "", Long(span[0])),
+        ("LocalStop", "KTime", "Time", "", Long(span[1])),
+        ("ReferenceStart", "KTime", "Time", "", Long(span[0])),
+        ("ReferenceStop", "KTime", "Time", "", Long(span[1])),
+    )
+    layer, _ = doc.add("AnimationLayer", "BaseLayer", "AnimLayer", "")
+    doc.connect(layer, stack)
+    return layer
+
+
+def _animation(doc, layer, motion, models, orders, scale, ticks) -> None:
+    """A curve node, and a curve per component, for every channel that differs from the
+    rest pose in some frame: one key per frame where it moves, one key where it holds."""
+    if motion.frame_count == 0:
+        return
+    sk = motion.skeleton
+    moves = ops.translation_deviation(motion) > MOVE_TOLERANCE
+    rest_q = sk.rest_rotations[None]
+    turns = 1.0 - np.abs(np.sum(motion.rotations * rest_q, axis=-1))  # (F, J)
+    for j, model in enumerate(models):
+        channels = []
+        if turns[:, j].max() > TURN_TOLERANCE:
+            q = rot.make_quaternions_continuous(motion.rotations[:, j])
+            euler = rot.make_euler_continuous(_euler_degrees(q, orders[j]) * (np.pi / 180))
+            channels.append(("R", "Lcl Rotation", np.degrees(euler)))
+        offset = motion.translations[:, j] - sk.rest_translations[j]
+        if moves[j] or np.abs(offset).max() > MOVE_TOLERANCE:
+            channels.append(("T", "Lcl Translation", motion.translations[:, j] * scale))
+        for short, prop, values in channels:
+            _curve_node(doc, layer, model, short, prop, values, ticks)
+
+
+def _curve_node(doc, layer, model, short, prop, values, ticks) -> None:
+    node_id, node = doc.add("AnimationCurveNode", short, "AnimCurveNode", "")
+    properties(
+        node, *[(f"d|{a}", "Number", "", "A", float(values[0, i])) for i, a in enumerate("XYZ")]
+    )
+    doc.connect(node_id, layer)
+    doc.connect(node_id, model, prop)
+    for i, axis in enumerate("XYZ"):
+        component = values[:, i]
+        held = np.ptp(component) <= 1e-12 * max(1.0, float(np.abs(component).max()))
+        keys = ticks[:1] if held else ticks
+        data = component[:1] if held else component
+        curve, c = doc.add("AnimationCurve", "", "AnimCurve", "")
+        c.add("Default", float(component[0]))
+        c.add("KeyVer", 4008)
+        c.add("KeyTime", np.ascontiguousarray(keys, dtype=np.int64))
+        c.add("KeyValueFloat", np.ascontiguousarray(data, dtype=np.float32))
+        c.add("KeyAttrFlags", LINEAR_KEYS)
+        c.add("KeyAttrDataFloat", KEY_DATA)
+        c.add("KeyAttrRefCount", np.array([len(keys)], dtype=np.int32))
+        doc.connect(curve, node_id, f"d|{axis}")
+
+
+def _figure(doc: Builder, motion: Motion, models: list[int], scale: float) -> None:
+    """A bone mesh bound rigidly to the joints in the rest pose."""
+    sk = motion.skeleton
+    rest_rot, rest_pos = ops.rest_world(sk)
+    vertices, faces, owners = bone_mesh(sk, (rest_rot, rest_pos))
+    mesh_model, mesh_node = doc.add("Model", "figure", "Model", "Mesh")
+    mesh_node.add("Version", 232)
+    properties(
+        mesh_node,
+        ("Lcl Translation", "Lcl Translation", "", "A", 0.0, 0.0, 0.0),
+        ("Lcl Rotation", "Lcl Rotation", "", "A", 0.0, 0.0, 0.0),
+        ("Lcl Scaling", "Lcl Scaling", "", "A", 1.0, 1.0, 1.0),
+    )
+    mesh_node.add("Shading", True)
+    mesh_node.add("Culling", "CullingOff")
+    doc.connect(mesh_model, 0)
+    geometry, geo = doc.add("Geometry", "figure", "Geometry", "Mesh")
+    geo.add("Vertices", np.ascontiguousarray(vertices * scale, dtype=np.float64).reshape(-1))
+    polygons = faces.astype(np.int32).copy()
+    polygons[:, -1] = -polygons[:, -1] - 1  # a polygon's last index is written as -(i + 1)
+    geo.add("PolygonVertexIndex", polygons.reshape(-1))
+    geo.add("GeometryVersion", 124)
+    doc.connect(geometry, mesh_model)
+    skin, skin_node = doc.add("Deformer", "figure", "Deformer", "Skin")
+    skin_node.add("Version", 101)
+    skin_node.add("Link_DeformAcuracy", 50.0)
+    doc.connect(skin, geometry)
+    pose, pose_node = doc.add("Pose", "figure", "Pose", "BindPose")
+    pose_node.add("Type", "BindPose")
+    pose_node.add("Version", 100)
+    pose_node.add("NbPoseNodes", len(models) + 1)
+    _pose_node(pose_node, mesh_model, np.eye(4))
+    for j, model in enumerate(models):
+        world = np.eye(4)
+        world[:3, :3] = rot.quat_to_matrix(rest_rot[j])
+        world[:3, 3] = rest_pos[j] * scale
+        _pose_node(pose_node, model, world)
+        bound = np.flatnonzero(owners == j)
+        if not bound.size:
+            continue
+        cluster, node = doc.add("Deformer", sk.names[j], "SubDeformer", "Cluster")
+        node.add("Version", 100)
+        node.add("UserData", "", "")
+        node.add("Indexes", bound.astype(np.int32))
+        node.add("Weights", np.ones(bound.size))
+        node.add("Transform", _column_major(np.linalg.inv(world)))
+        node.add("TransformLink", _column_major(world))
+        doc.connect(cluster, skin)
+        doc.connect(model, cluster)
+
+
+def _pose_node(pose: Node, model: int, world: np.ndarray) -> None:
+    entry = pose.add("PoseNode")
+    entry.add("Node", Long(model))
+    entry.add("Matrix", _column_major(world))
+
+
+def _column_major(m: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(m.T, dtype=np.float64).reshape(-1)
