@@ -127,6 +127,12 @@ def motionconv_register_formats(register) -> None:
             cannot_hold=("scale", "tracking flags", "timestamps"),
             # What a motion retargeted onto a BVH rig keeps of the rig's file, so that it is
             # written as the rig was: channel orders, units, up axis, original names.
-            layout_meta=("units", "bvh:channels", "bvh:up_axis", "bvh:original_names"),
+            layout_meta=(
+                "units",
+                "rotation_orders",
+                "bvh:channels",
+                "bvh:up_axis",
+                "bvh:original_names",
+            ),
         )
     )

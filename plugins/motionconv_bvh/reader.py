@@ -256,6 +256,9 @@ def _read_open(
         "bvh:position_channels": mode if layout.positions else f"{mode} (no position channels)",
         "bvh:frame_time": frame_time_text,
         "bvh:channels": dict(zip(names, layout.layouts)),
+        # Each joint's Euler order, axes as in the product R = R_a R_b R_c: a neutral
+        # key other writers (FBX) keep.
+        "rotation_orders": _rotation_orders(names, layout.layouts),
     }
     if renamed:
         meta["bvh:original_names"] = renamed
@@ -300,6 +303,16 @@ def _frame_rate(path: Path, fps: float | None, frame_time_text: str, line: int) 
     if fps is not None:  # the option table checks it is positive
         return float(fps)
     return snap_frame_rate(parse_frame_time(path, frame_time_text, line), frame_time_text)
+
+
+def _rotation_orders(names: list[str], layouts: list[list[str]]) -> dict[str, str]:
+    """Joint -> the order of its three rotation channels (``ZXY``), where it has three."""
+    out = {}
+    for name, channels in zip(names, layouts):
+        axes = "".join(c[0].upper() for c in channels if c.lower().endswith("rotation"))
+        if len(axes) == 3 and len(set(axes)) == 3:
+            out[name] = axes
+    return out
 
 
 # A joint-frame of the model: a rotation and a translation, float64.

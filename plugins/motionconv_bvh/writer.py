@@ -69,6 +69,10 @@ def plan_channels(
     moves = ops.translation_deviation(motion) > 1e-9 * height + 1e-12
     layouts = _source_layouts(motion) if positions == "auto" and rotation_order is None else None
     order = (rotation_order or "XYZ").upper()
+    # Each joint's Euler order from any source that has one (an FBX file's), unless one
+    # order is asked for.
+    given = motion.meta.get("rotation_orders") if rotation_order is None else None
+    given = given if isinstance(given, dict) else {}
     plans: list[list[str]] = []
     lost: list[str] = []
     for j, name in enumerate(sk.names):
@@ -86,7 +90,9 @@ def plan_channels(
         wants_position = is_root or (positions in ("auto", "moving") and moves[j])
         if not wants_position and moves[j]:
             lost.append(name)
-        plans.append((_FULL_POSITION if wants_position else []) + _rotation_channels(order))
+        own = str(given.get(name, order)).upper()
+        own = own if sorted(own) == ["X", "Y", "Z"] else order
+        plans.append((_FULL_POSITION if wants_position else []) + _rotation_channels(own))
     if lost:
         warn(
             f"positions=root: the translation of {len(lost)} non-root joint(s) moves and "

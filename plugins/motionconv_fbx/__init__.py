@@ -51,6 +51,7 @@ def motionconv_register_formats(register) -> None:
             read_options=READ_OPTIONS,
             write_options=WRITE_OPTIONS,
             cannot_hold=("timestamps", "tracking flags", "scale"),
-            layout_meta=("fbx:rotation_orders",),
+            layout_meta=("rotation_orders",),
+            extra="fbx",
         )
     )

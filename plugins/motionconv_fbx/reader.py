@@ -84,7 +84,8 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
         "fbx:takes": animation.take_names(scene),
         "fbx:take": chosen.name,
         "fbx:unit_scale_factor": scene.setting("UnitScaleFactor", 1.0),
-        "fbx:rotation_orders": {n: ORDERS[min(c.order, 5)] for n, c in zip(names, statics)},
+        # each joint's Euler order, axes as in the product (FBX names them the other way)
+        "rotation_orders": {n: ORDERS[min(c.order, 5)][::-1] for n, c in zip(names, statics)},
         "time_offset": float(times[0]) if len(times) else 0.0,
     }
     return Motion(
