@@ -66,6 +66,13 @@ def skeleton_models(scene: Scene) -> tuple[list[FbxObject], np.ndarray]:
         ordered.append(m)
         parents.append(index[up.id] if up is not None else -1)
         stack.extend(reversed(children.get(m.id, [])))
+    if len(ordered) < len(kept):  # models no chain leads down to from the scene's root
+        lost = next(m for m in kept if m.id not in index)
+        raise ReadError(
+            scene.path,
+            f"the models' connections form a cycle through {lost.name!r}",
+            field="Connections",
+        )
     return ordered, np.array(parents, dtype=np.int64)
 
 

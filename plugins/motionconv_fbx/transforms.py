@@ -105,7 +105,8 @@ def euler_quaternions(degrees: np.ndarray, order: int) -> np.ndarray:
     axes = ORDERS[order if 0 <= order < len(ORDERS) else 0]
     radians = np.radians(np.asarray(degrees, dtype=np.float64))
     reordered = np.stack([radians[..., AXIS[a]] for a in axes[::-1]], axis=-1)
-    return rot.euler_to_quat(reordered, axes[::-1])
+    flat = np.ascontiguousarray(reordered.reshape(-1, 3))
+    return rot.euler_to_quat(flat, axes[::-1]).reshape(*reordered.shape[:-1], 4)
 
 
 def evenly_scaled(nodes: list[NodeChannels]) -> bool:

@@ -1,5 +1,5 @@
-"""Coverage-guided fuzz targets (atheris) for the BVH, ARKit, glTF (.glb) and USD (.usdc,
-.usda) readers.
+"""Coverage-guided fuzz targets (atheris) for the BVH, ARKit, glTF (.glb), USD (.usdc,
+.usda) and FBX readers.
 
     .venv/bin/pip install atheris
     .venv/bin/python tests/fuzz/fuzz_readers.py bvh tests/fuzz/corpus/bvh -max_total_time=600
@@ -7,6 +7,7 @@
     .venv/bin/python tests/fuzz/fuzz_readers.py glb tests/fuzz/corpus/glb -max_total_time=600
     .venv/bin/python tests/fuzz/fuzz_readers.py usdc tests/fuzz/corpus/usdc -max_total_time=600
     .venv/bin/python tests/fuzz/fuzz_readers.py usda tests/fuzz/corpus/usda -max_total_time=600
+    .venv/bin/python tests/fuzz/fuzz_readers.py fbx tests/fuzz/corpus/fbx -max_total_time=600
 
 Any exception other than MotionConvError, or a read slower than a few seconds, is a
 finding: libFuzzer stops and writes the input as crash-*/timeout-* in the current folder.
@@ -29,11 +30,21 @@ with atheris.instrument_imports():
     import motionconv_bvh.hierarchy  # noqa: F401
     import motionconv_bvh.motion_data  # noqa: F401
     import motionconv_bvh.reader  # noqa: F401
+    import motionconv_fbx.ascii  # noqa: F401
+    import motionconv_fbx.binary  # noqa: F401
+    import motionconv_fbx.reader  # noqa: F401
     import motionconv_gltf.checks  # noqa: F401
     import motionconv_gltf.reader  # noqa: F401
     import motionconv_usd.reader  # noqa: F401
 
-SUFFIXES = {"bvh": ".bvh", "arkit": ".jsonl", "glb": ".glb", "usdc": ".usdc", "usda": ".usda"}
+SUFFIXES = {
+    "bvh": ".bvh",
+    "arkit": ".jsonl",
+    "glb": ".glb",
+    "usdc": ".usdc",
+    "usda": ".usda",
+    "fbx": ".fbx",
+}
 TARGET = sys.argv.pop(1) if len(sys.argv) > 1 and sys.argv[1] in SUFFIXES else "bvh"
 SUFFIX = SUFFIXES[TARGET]
 FORMAT = {"glb": "gltf", "usdc": "usd", "usda": "usd"}.get(TARGET, TARGET)

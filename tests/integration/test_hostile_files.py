@@ -22,7 +22,7 @@ def cases() -> list[tuple[str, str]]:
     for line in (HOSTILE / "README.md").read_text().splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
         if len(cells) == 5 and cells[1].endswith(
-            tuple(".glb .gltf .usda .usdc .usdz .bvh + .bin".split())
+            tuple(".glb .gltf .usda .usdc .usdz .bvh .fbx + .bin".split())
         ):
             rows.append((cells[1].split(" + ")[0], cells[3]))
     return rows
