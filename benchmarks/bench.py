@@ -300,6 +300,36 @@ def main() -> int:
         t_retarget <= 2 * t_fk,
     )
 
+    # FBX: the 10-minute take (the 60-s capture with --quick), all 91 joints, beside its BVH.
+    take_file = files["capture"] if args.quick else files["long"]
+    take = motionconv.read(take_file, joints="all")
+    label = "60 s" if args.quick else "10-minute take"
+    t_tbvh, t_tfbx = best_side_by_side(
+        lambda: motionconv.write(take, out / "t.bvh", force=True),
+        lambda: motionconv.write(take, out / "t.fbx", force=True),
+        repeat=min(args.repeat, 3),
+    )
+    row(
+        f"FBX write of the {label} vs its BVH write",
+        t_tfbx,
+        t_tbvh,
+        "<= 0.5x",
+        t_tfbx <= 0.5 * t_tbvh,
+    )
+    t_rbvh, t_rfbx = best_side_by_side(
+        lambda: motionconv.read(out / "t.bvh"),
+        lambda: motionconv.read(out / "t.fbx"),
+        repeat=min(args.repeat, 3),
+    )
+    row(
+        f"FBX read of the {label} vs its BVH read",
+        t_rfbx,
+        t_rbvh,
+        "<= 1.5x",
+        t_rfbx <= 1.5 * t_rbvh,
+    )
+    take = None  # free the long take before the memory rows
+
     if not args.quick:
         import orjson
 

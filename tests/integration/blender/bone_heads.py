@@ -1,6 +1,6 @@
-"""Run inside Blender's Python (bpy): import a BVH, dump every bone head per frame.
+"""Run inside Blender's Python (bpy): import a file, dump every bone head per frame.
 
-Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf) OUT.npz [SCENE_FPS] [UP]
+Usage: python bone_heads.py IN.(bvh|usd*|glb|gltf|fbx) OUT.npz [SCENE_FPS] [UP]
 Positions are in the file's units with the importer's default axis conversion
 (Y-up file -> Blender Z-up: x, y, z -> x, -z, y); UP=Z imports a Z-up BVH as it is (the
 importer's up-axis setting for such files).
@@ -28,6 +28,14 @@ def main(src: str, dst: str, fps: str | None = None, up: str | None = None) -> N
             update_scene_duration=True,
             **axes,
         )
+    elif ext == "fbx":  # Blender's own FBX importer, its defaults (metres: UnitScaleFactor)
+        bpy.ops.import_scene.fbx(filepath=src)
+        action = bpy.data.actions[0] if bpy.data.actions else None
+        if action is not None:
+            start, end = action.frame_range
+            bpy.context.scene.frame_start, bpy.context.scene.frame_end = int(start), int(end)
+        else:
+            bpy.context.scene.frame_start = bpy.context.scene.frame_end = 0
     elif ext.startswith("usd"):
         bpy.ops.wm.usd_import(filepath=src, set_frame_range=True)
     else:
