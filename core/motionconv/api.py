@@ -50,7 +50,9 @@ def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> 
 
 # Write options every format takes: the motion is put on another skeleton first.
 RIG_OPTIONS = (
-    Option("rig", str, help="retarget onto the skeleton in this file (BVH, glTF or USD) first"),
+    Option(
+        "rig", str, help="retarget onto the skeleton in this file (FBX, BVH, glTF or USD) first"
+    ),
     Option("rig_map", str, help="with rig: a mapping file (ROLE_OR_JOINT = TARGET_JOINT lines)"),
 )
 _RIG_NAMES = tuple(o.name for o in RIG_OPTIONS)

@@ -17,8 +17,8 @@ def add_command(sub: Any, common: argparse.ArgumentParser) -> None:
         "retarget",
         help="put a motion on another skeleton (a Mixamo, VRM, Unreal or your own rig)",
         description=(
-            "Read SOURCE, put its motion on the skeleton of TARGET_RIG (any BVH, glTF or "
-            "USD file holding one: only its joints, names and rest pose are used) and "
+            "Read SOURCE, put its motion on the skeleton of TARGET_RIG (any FBX, BVH, glTF "
+            "or USD file holding one: only its joints, names and rest pose are used) and "
             "write OUTPUT in the format its extension names. One line reports which "
             "humanoid roles were mapped."
         ),
