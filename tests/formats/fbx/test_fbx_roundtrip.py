@@ -136,3 +136,22 @@ def test_the_file_ends_as_autodesks_sdk_lays_it_out(tmp_path):
     at = data.rindex(code)
     assert (at + 16 + (16 - (at + 16) % 16 or 16)) % 16 == 0  # padded to 16 bytes
     assert b"1970-01-01 10:00:00:000" in data and bytes.fromhex("28b32aebb624ccc2") in data
+
+
+def test_fbx_in_batches_previews_and_as_a_rig(tmp_path, capsys):
+    from motionconv.commands.main import main
+
+    src = tmp_path / "in"
+    src.mkdir()
+    for name in ("cmu (ZXY, cmu units)", "blender export (XYZ)"):
+        motionconv.write(source(name), src / (name.split()[0] + ".bvh"))
+    assert main(["convert", str(src), "--to", "fbx", "--out-dir", str(tmp_path / "out")]) == 0
+    outs = sorted((tmp_path / "out").glob("*.fbx"))
+    assert [p.stem for p in outs] == ["blender", "cmu"]
+    assert main(["preview", str(outs[1]), "-o", str(tmp_path / "cmu.png")]) == 0
+    assert (tmp_path / "cmu.png").stat().st_size > 1000
+    rig = tmp_path / "rig.fbx"
+    motionconv.write(read(CORPUS / "bvh-toolbox" / "walk01.bvh"), rig)
+    on_rig = tmp_path / "on_rig.bvh"
+    assert main(["convert", str(SOURCES["arkit capture"]), str(on_rig), "-w", f"rig={rig}"]) == 0
+    assert read(on_rig).skeleton.names == read(rig).skeleton.names
