@@ -19,7 +19,7 @@ from motionconv.plugin_api import rotations as rot
 from . import animation, ascii, binary
 from .scene import Scene, read_scene
 from .skeleton import bind_pose, skeleton_models, static_channels
-from .transforms import ORDERS, evenly_scaled, world_quaternions, world_transforms
+from .transforms import ORDERS, evenly_scaled, local_quaternions, world_transforms
 from .tree import Document
 
 
@@ -59,7 +59,6 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
         for name, parts in (channel_set or {}).items():
             setattr(channels, name, animation.sample(parts, getattr(channels, name), times))
     axes, metres = _conversion(scene)
-    world_rot, world_pos = _world(parents, statics, frames, axes, metres)
     rest = [static_channels(m) for m in models]
     rest_rot, rest_pos = _rest(scene, models, parents, rest, axes, metres)
     names, renamed = unique_names(m.name for m in models)
@@ -68,7 +67,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
             f"{len(renamed)} duplicate joint name(s) made unique, e.g. {next(iter(renamed))!r}",
             path,
         )
-    local_rot, local_t = ops.local_from_world(parents, world_rot, world_pos)
+    local_rot, local_t = _locals(parents, statics, frames, axes, metres)
     rest_local_rot, rest_local_t = ops.local_from_world(parents, rest_rot[None], rest_pos[None])
     skeleton = Skeleton(
         names=tuple(names),
@@ -127,19 +126,21 @@ def _conversion(scene: Scene) -> tuple[np.ndarray, float]:
     return axes, float(unit) / 100.0
 
 
-def _world(parents, nodes, frames, axes, metres) -> tuple[np.ndarray, np.ndarray]:
-    """World rotations and positions in the model's axes and metres: by quaternions
-    where every node scales evenly and the file's axes are a rotation, else by
-    matrices."""
+def _locals(parents, nodes, frames, axes, metres) -> tuple[np.ndarray, np.ndarray]:
+    """The model's joint-local rotations and translations, in its axes and metres: from
+    the chain directly where every node scales evenly and the file's axes are a rotation
+    (only the roots turn), else from world matrices."""
     if evenly_scaled(nodes) and np.linalg.det(axes) > 0:
-        world_q, _, position = world_quaternions(parents, nodes, frames)
+        local_q, local_t = local_quaternions(parents, nodes, frames)
+        local_t = local_t * metres
         if not np.array_equal(axes, np.eye(3)):
+            roots = parents < 0
             turn = rot.matrix_to_quat(axes)
-            world_q = rot.quat_multiply(turn, world_q)
-            position = np.einsum("ij,...j->...i", axes, position)
-        return rot.normalize(world_q), metres * position
+            local_q[:, roots] = rot.quat_multiply(turn, local_q[:, roots])
+            local_t[:, roots] = np.einsum("ij,...j->...i", axes, local_t[:, roots])
+        return rot.normalize(local_q), local_t
     linear, position = world_transforms(parents, nodes, frames)
-    return _to_model(linear, position, axes, metres)
+    return ops.local_from_world(parents, *_to_model(linear, position, axes, metres))
 
 
 def _to_model(
@@ -170,9 +171,6 @@ def _rest(scene, models, parents, statics, axes, metres) -> tuple[np.ndarray, np
     """Rest world rotations and positions: the bind pose's where it has a model, else the
     chain of the models' own transforms."""
     bound = bind_pose(scene)
-    if not bound:
-        world_rot, world_pos = _world(parents, statics, 1, axes, metres)
-        return world_rot[0], world_pos[0]
     linear, position = world_transforms(parents, statics, 1)
     for j, m in enumerate(models):
         if m.id in bound:

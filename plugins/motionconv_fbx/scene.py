@@ -57,21 +57,15 @@ class Scene:
     def sources(self, target: int, kind: str | None = None) -> list[tuple[FbxObject, str | None]]:
         """The objects connected into ``target`` (its children), with the property each
         connects to."""
-        out = []
-        for child, prop in self.children.get(target, ()):
-            obj = self.objects.get(child)
-            if obj is not None and (kind is None or obj.kind == kind):
-                out.append((obj, prop))
-        return out
+        return self._linked(self.children, target, kind)
 
     def targets(self, source: int, kind: str | None = None) -> list[tuple[FbxObject, str | None]]:
         """The objects ``source`` connects to (its parents), with the property."""
-        out = []
-        for parent, prop in self.parents.get(source, ()):
-            obj = self.objects.get(parent)
-            if obj is not None and (kind is None or obj.kind == kind):
-                out.append((obj, prop))
-        return out
+        return self._linked(self.parents, source, kind)
+
+    def _linked(self, table, key: int, kind: str | None) -> list[tuple[FbxObject, str | None]]:
+        found = ((self.objects.get(other), prop) for other, prop in table.get(key, ()))
+        return [(o, p) for o, p in found if o is not None and (kind is None or o.kind == kind)]
 
 
 def properties(node: Node | None) -> dict[str, list[Any]]:
@@ -137,12 +131,16 @@ def read_scene(path: Path, document: Document) -> Scene:
     connections = document.section("Connections")
     for c in connections.all("C") if connections is not None else ():
         if len(c.props) < 3 or not all(isinstance(v, int) for v in c.props[1:3]):
-            raise ReadError(path, "a connection without two object ids", field=_where(c))
+            raise ReadError(
+                path, "a connection without two object ids", field=_where(c, document.binary)
+            )
         child, parent = c.props[1], c.props[2]
         for end in (child, parent):
             if end != ROOT_ID and end not in objects:
                 raise ReadError(
-                    path, f"a connection names object {end}, which does not exist", field=_where(c)
+                    path,
+                    f"a connection names object {end}, which does not exist",
+                    field=_where(c, document.binary),
                 )
         prop = str(c.props[3]) if c.props[0] == "OP" and len(c.props) > 3 else None
         parents.setdefault(child, []).append((parent, prop))
@@ -151,8 +149,11 @@ def read_scene(path: Path, document: Document) -> Scene:
     return Scene(path, document, objects, parents, children, settings)
 
 
-def _where(node: Node) -> str:
-    return f"Connections (byte {node.offset})" if node.offset else "Connections"
+def _where(node: Node, binary: bool) -> str:
+    """Where a connection is: its byte in a binary file, its line in an ASCII one."""
+    if not node.offset:
+        return "Connections"
+    return f"Connections ({'byte' if binary else 'line'} {node.offset})"
 
 
 def as_vector(value: Any, default: tuple[float, float, float]) -> np.ndarray:

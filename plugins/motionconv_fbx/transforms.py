@@ -119,38 +119,35 @@ def evenly_scaled(nodes: list[NodeChannels]) -> bool:
     )
 
 
-def world_quaternions(
+def local_quaternions(
     parents: np.ndarray, nodes: list[NodeChannels], frames: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """For evenly scaled nodes: world rotations (F, J, 4), scales (F, J) and positions
-    (F, J, 3), by the same chain as ``world_transforms``."""
+) -> tuple[np.ndarray, np.ndarray]:
+    """For evenly scaled nodes, the model's joint-local rotations (F, J, 4) and
+    translations (F, J, 3) straight from the chain: each node's pre-rotation, rotation and
+    inverse post-rotation, its translation with pivots and offsets, times the scale its
+    parent passes down (FBX's scale is baked into the offsets; the model has none). No
+    world transform is composed: the same world results as ``world_transforms``."""
     count = len(nodes)
-    world_q = np.empty((frames, count, 4))
-    world_s = np.empty((frames, count))
-    position = np.empty((frames, count, 3))
+    passed = [np.ones(1)] * count  # the scale each node passes to its children (F,) or (1,)
+    rotations, translations = [], []
     for j, n in enumerate(nodes):
         q = euler_quaternions(n.rotation, n.order)
         if np.any(n.pre_rotation):
             q = rot.quat_multiply(euler_quaternions(n.pre_rotation, 0), q)
         if np.any(n.post_rotation):
             q = rot.quat_multiply(q, rot.quat_conjugate(euler_quaternions(n.post_rotation, 0)))
-        q = np.broadcast_to(q, (frames, 4))
-        scale = np.broadcast_to(n.scaling[:, 0], (frames,))
+        scale = n.scaling[:, 0]
+        t = n.translation + n.rotation_offset + n.rotation_pivot
         inner = n.scaling_offset + n.scaling_pivot - scale[:, None] * n.scaling_pivot
         inner = inner - n.rotation_pivot
-        local_t = n.translation + n.rotation_offset + n.rotation_pivot + rot.quat_apply(q, inner)
+        if np.any(inner):
+            t = t + rot.quat_apply(q, np.broadcast_to(inner, (len(q), 3)))
         p = int(parents[j])
-        if p < 0:
-            world_q[:, j], world_s[:, j] = q, scale
-            position[:, j] = np.broadcast_to(local_t, (frames, 3))
-            continue
-        parent_s = world_s[:, p]
-        world_q[:, j] = rot.quat_multiply(world_q[:, p], q)
-        inherited = parent_s
-        if n.inherit == 2:  # the parent's own local scale is not inherited
-            own = np.broadcast_to(nodes[p].scaling[:, 0], (frames,))
-            inherited = parent_s / np.where(np.abs(own) > 1e-300, own, 1.0)
-        world_s[:, j] = inherited * scale
-        moved = rot.quat_apply(world_q[:, p], local_t) * parent_s[:, None]
-        position[:, j] = position[:, p] + moved
-    return world_q, world_s, position
+        above = passed[p] if p >= 0 else np.ones(1)
+        if p >= 0 and n.inherit == 2:  # the parent's own local scale is not inherited
+            own = nodes[p].scaling[:, 0]
+            above = above / np.where(np.abs(own) > 1e-300, own, 1.0)
+        passed[j] = above * scale
+        rotations.append(np.broadcast_to(q, (frames, 4)))
+        translations.append(np.broadcast_to(t * above[:, None], (frames, 3)))
+    return np.stack(rotations, axis=1), np.stack(translations, axis=1)
