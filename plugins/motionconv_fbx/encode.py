@@ -24,6 +24,9 @@ FOOTER_CODE = bytes.fromhex("fabcab09d0c8d466b176fb831cf7267e")
 FOOTER_MAGIC = bytes.fromhex("f85a8c6adef5d97eece90ce3758f290b")
 _NULL = b"\0" * 13
 _COMPRESS_FROM = 128  # bytes: smaller arrays are stored as they are
+# Float arrays longer than this are stored as they are too: a take's key values barely
+# compress (noise in the low bits), and deflating them was a third of a long write.
+_FLOATS_STORED_FROM = 1 << 16
 _ARRAY_CODES = {
     np.dtype("float64"): b"d",
     np.dtype("float32"): b"f",
@@ -114,7 +117,8 @@ def _array_bytes(values: np.ndarray) -> bytes:
     values = np.ascontiguousarray(values).reshape(-1)
     code = _ARRAY_CODES[values.dtype]
     raw = values.astype(values.dtype.newbyteorder("<"), copy=False).tobytes()
-    if len(raw) >= _COMPRESS_FROM:
+    stored = values.dtype.kind == "f" and len(raw) >= _FLOATS_STORED_FROM
+    if len(raw) >= _COMPRESS_FROM and not stored:
         packed = zlib.compress(raw, 1)
         return code + struct.pack("<III", values.size, 1, len(packed)) + packed
     return code + struct.pack("<III", values.size, 0, len(raw)) + raw
