@@ -43,7 +43,7 @@ def motionconv_register_formats(register) -> None:
         FormatSpec(
             name="fbx",
             extensions=(".fbx",),
-            description="Autodesk FBX: binary 6.1-7.7 and ASCII 7.x read, binary 7.4 written",
+            description="Autodesk FBX: binary and ASCII 7.x read, binary 7.4 written",
             reader="motionconv_fbx.reader:read_fbx",
             writer="motionconv_fbx.writer:write_fbx",
             sniff=sniff,

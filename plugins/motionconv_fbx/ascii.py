@@ -87,7 +87,7 @@ def parse(path: Path, data: bytes) -> Document:
     if version < 7000:
         raise ReadError(
             path,
-            f"ASCII FBX {version / 1000:g} is not read (ASCII FBX 7.x, binary 6.1 to 7.7); "
+            f"ASCII FBX {version / 1000:g} is not read (FBX 7.0 to 7.7, binary or ASCII); "
             f"re-export it as FBX 7.4",
             field="FBXVersion",
         )

@@ -22,7 +22,7 @@ from .tree import Document, Node
 
 MAGIC = b"Kaydara FBX Binary  \x00"
 HEADER_BYTES = 27
-OLDEST, NEWEST = 6100, 7700  # the binary versions read
+OLDEST, NEWEST = 7000, 7700  # the binary versions read (FBX 6 names its objects: not read)
 MAX_DEPTH = 64
 ZLIB_MOST_RATIO = 1100  # deflate never expands more than 1032:1
 _SCALARS = {"Y": "<i2", "C": "<u1", "I": "<i4", "F": "<f4", "D": "<f8", "L": "<i8"}
@@ -41,7 +41,7 @@ def parse(path: Path, data: bytes) -> Document:
     if not OLDEST <= version <= NEWEST:
         raise ReadError(
             path,
-            f"FBX version {version / 1000:g} is not read (binary FBX {OLDEST / 1000:g} to "
+            f"FBX version {version / 1000:g} is not read (FBX {OLDEST / 1000:g} to "
             f"{NEWEST / 1000:g}); re-export it as FBX 7.4",
             field="header",
         )

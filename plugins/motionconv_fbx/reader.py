@@ -1,4 +1,4 @@
-"""Read an FBX file (binary 6.1 to 7.7, ASCII 7.x) into the neutral model.
+"""Read an FBX file (FBX 7.0 to 7.7, binary or ASCII) into the neutral model.
 
 The skeleton's world transforms are composed by the whole FBX chain (``transforms``) for
 every frame of the chosen take, then converted from the file's axes and unit

@@ -89,7 +89,7 @@ DAMAGE = {
     "truncated": (lambda d: d[: len(d) // 2], "truncated"),
     "no magic": (lambda d: b"Kaydara FBX Text" + d[16:], "not an FBX file"),
     "too new": (lambda d: at_version(d, 8100), "version 8.1 is not read"),
-    "too old": (lambda d: at_version(d, 5800), "version 5.8 is not read"),
+    "FBX 6": (lambda d: at_version(d, 6100), "version 6.1 is not read"),
     "node end outside": (node_end_past_the_file, "outside its parent"),
     "array past the file": (array_longer_than_the_file, "array"),
     "NaN key": (lambda d: rebuilt(d, with_nan_key), "AnimationCurve .*: a key value is not"),
