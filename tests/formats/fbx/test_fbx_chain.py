@@ -5,7 +5,6 @@ independent reader, is the judge where it reads the same thing."""
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -17,13 +16,7 @@ from motionconv_fbx import binary, encode
 from motionconv_fbx.curves import CONSTANT, CUBIC, LINEAR, Curve
 from motionconv_fbx.tree import Node
 
-from ...support import CORPUS, threejs_positions, world_positions
-
-
-def read(path, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", motionconv.MotionConvWarning)
-        return motionconv.read(path, **options)
+from ...support import CORPUS, read, threejs_positions, world_positions
 
 
 @pytest.fixture(scope="module")

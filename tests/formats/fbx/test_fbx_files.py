@@ -5,7 +5,6 @@ same motion as three.js's FBXLoader plays and as the BVH Blender exported from."
 from __future__ import annotations
 
 import json
-import warnings
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ import motionconv
 from motionconv import ops
 from motionconv.commands.main import main
 
-from ...support import CORPUS, ROOT, threejs_positions, world_positions
+from ...support import CORPUS, ROOT, read, threejs_positions, world_positions
 
 FBX = ROOT / "tests" / "data" / "fbx"
 KENNEY = FBX / "maya_kenney_character_7700_binary.fbx"
@@ -22,12 +21,6 @@ MAYA = FBX / "maya_character_7500_binary.fbx"
 HUMAN_IK = FBX / "maya_human_ik_7400_ascii.fbx"
 BLENDER_279 = FBX / "blender_279_bone_radius_7400_binary.fbx"
 WALK = FBX / "walk01_blender500.fbx"
-
-
-def read(path, **options):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", motionconv.MotionConvWarning)
-        return motionconv.read(path, **options)
 
 
 # file, LimbNode bones in it (counted in the file by hand), frames, height in metres

@@ -4,8 +4,6 @@ position channels), ARKit and glTF sources, in centimetres and metres, at 24 to 
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 
@@ -13,25 +11,15 @@ import motionconv
 from motionconv import ops
 from motionconv_fbx.cli import main as motion2fbx
 
-from ...support import CORPUS, EXAMPLE, assert_same_positions, threejs_positions, world_positions
-
-
-def read(path, **options) -> motionconv.Motion:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", motionconv.MotionConvWarning)
-        return motionconv.read(path, **options)
-
-
-def first(motion: motionconv.Motion, count: int) -> motionconv.Motion:
-    count = min(count, motion.frame_count)
-    return motion.replace(
-        rotations=motion.rotations[:count],
-        translations=motion.translations[:count],
-        times=None,
-        valid=None,
-        scales=None,
-    )
-
+from ...support import (
+    CORPUS,
+    EXAMPLE,
+    assert_same_positions,
+    first_frames,
+    read,
+    threejs_positions,
+    world_positions,
+)
 
 SOURCES = {
     "cmu (ZXY, cmu units)": CORPUS / "cmu-cgspeed" / "01_01.bvh",
@@ -47,7 +35,7 @@ SOURCES = {
 
 
 def source(name: str) -> motionconv.Motion:
-    motion = first(read(SOURCES[name]), 240)
+    motion = first_frames(read(SOURCES[name]), 240)
     if name == "stretching joints":  # every joint's translation moves: channels of its own
         wave = 1 + 0.2 * np.sin(np.arange(motion.frame_count) / 7.0)[:, None, None]
         motion = motion.replace(translations=motion.translations * wave)
@@ -68,7 +56,7 @@ def test_our_reader_gives_every_position_back(tmp_path, name, units):
 
 @pytest.mark.parametrize("fps", [24.0, 25.0, 30.0, 50.0, 60.0, 120.0, 29.97002997002997, 37.5])
 def test_frame_rates_and_times_are_exact(tmp_path, fps):
-    motion = ops.resample(first(read(SOURCES["cmu (ZXY, cmu units)"]), 120), fps)
+    motion = ops.resample(first_frames(read(SOURCES["cmu (ZXY, cmu units)"]), 120), fps)
     out = tmp_path / "rate.fbx"
     motionconv.write(motion, out, mesh=False)
     back = read(out)

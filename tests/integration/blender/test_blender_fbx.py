@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +16,7 @@ import pytest
 import motionconv
 from motionconv import ops
 
-from ...support import CMU, EXAMPLE, ROOT, corpus_file
+from ...support import CMU, EXAMPLE, ROOT, corpus_file, read
 
 BLENDER_PYTHON = os.environ.get("MOTIONCONV_BLENDER_PYTHON")
 pytestmark = [
@@ -26,12 +25,6 @@ pytestmark = [
 ]
 SCRIPT = Path(__file__).with_name("bone_heads.py")
 FBX = ROOT / "tests" / "data" / "fbx"
-
-
-def read(path, **options) -> motionconv.Motion:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", motionconv.MotionConvWarning)
-        return motionconv.read(path, **options)
 
 
 def blender_heads(path: Path, tmp_path: Path, fps: float) -> tuple[list[str], np.ndarray]:
