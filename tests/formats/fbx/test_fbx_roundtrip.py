@@ -15,6 +15,7 @@ from ...support import (
     CORPUS,
     EXAMPLE,
     assert_same_positions,
+    corpus_file,
     first_frames,
     read,
     threejs_positions,
@@ -143,3 +144,16 @@ def test_fbx_in_batches_previews_and_as_a_rig(tmp_path, capsys):
     on_rig = tmp_path / "on_rig.bvh"
     assert main(["convert", str(SOURCES["arkit capture"]), str(on_rig), "-w", f"rig={rig}"]) == 0
     assert read(on_rig).skeleton.names == read(rig).skeleton.names
+
+
+def test_a_mixamo_bvh_with_its_namespace_plays_in_threejs(tmp_path):
+    motion = read(corpus_file("mixamo/test_freebvh.bvh"))  # the shared corpus only
+    out = tmp_path / "mixamo.fbx"
+    motionconv.write(motion, out)
+    assert_same_positions(motion, read(out), rel=1e-6)
+    names, played, _ = threejs_positions(out, motion.fps)
+    # three.js drops the namespace's colon from node names; the tracks still bind
+    by_plain = {n.replace(":", ""): n for n in motion.skeleton.names}
+    ours = world_positions(motion)[:, [motion.skeleton.index(by_plain[n]) for n in names]]
+    height = ops.skeleton_height(motion.skeleton)
+    assert np.abs(played / 100 - ours).max() <= 1e-4 * height  # centimetres in the file
