@@ -136,7 +136,7 @@ class _Parser:
         want = length * dtype.itemsize
         if pos + stored > end:
             raise self.fail(pos, name, f"an array of {stored} bytes runs past its node")
-        raw = self.data[pos : pos + stored]
+        raw = memoryview(self.data)[pos : pos + stored]  # no copy of a long array
         if encoding == 0:
             if stored != want:
                 raise self.fail(pos, name, f"an array of {length} values stored in {stored} bytes")
@@ -156,5 +156,5 @@ class _Parser:
                 )
         else:
             raise self.fail(pos, name, f"unknown array encoding {encoding}")
-        values = np.frombuffer(raw, dtype, length).astype(dtype.newbyteorder("="))
+        values = np.frombuffer(raw, dtype, length).astype(dtype.newbyteorder("="), copy=False)
         return (values.astype(bool) if code == "b" else values), pos + stored

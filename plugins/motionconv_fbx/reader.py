@@ -9,6 +9,7 @@ the file has one, else the models' own transforms.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -39,7 +40,8 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
     scene = read_scene(path, load(path))
     models, parents = skeleton_models(scene)
     chosen = animation.choose_take(scene, take, {m.id for m in models})
-    statics = [static_channels(m) for m in models]
+    rest = [static_channels(m) for m in models]
+    statics = [dataclasses.replace(r) for r in rest]  # the take's copies, animated below
     animated = [chosen.animated.get(m.id) for m in models]
     keyed = any(chosen.has_keys(m.id) for m in models)
     if (chosen.elsewhere or chosen.animated) and not keyed:
@@ -59,7 +61,6 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
         for name, parts in (channel_set or {}).items():
             setattr(channels, name, animation.sample(parts, getattr(channels, name), times))
     axes, metres = _conversion(scene)
-    rest = [static_channels(m) for m in models]
     rest_rot, rest_pos = _rest(scene, models, parents, rest, axes, metres)
     names, renamed = unique_names(m.name for m in models)
     if renamed:
@@ -90,7 +91,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
     return Motion(
         skeleton=skeleton,
         fps=chosen.fps,
-        rotations=rot.normalize(local_rot),
+        rotations=local_rot,
         translations=local_t,
         meta=meta,
     )
