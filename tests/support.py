@@ -323,3 +323,137 @@ def recorded_world(path) -> np.ndarray:
 
 def first_of_each_frame(frames: np.ndarray, count: int) -> np.ndarray:
     return np.searchsorted(frames, np.arange(count))
+
+
+# ---- feet on the floor: what a character artist sees of a retarget ---------------------
+
+# The role chords a retarget matches exactly, parent role to child role.
+CHORDS = [("hips", "spine"), ("spine", "chest"), ("chest", "neck")] + [
+    (f"{side}{a}", f"{side}{b}")
+    for side in ("left", "right")
+    for a, b in (
+        ("UpperArm", "LowerArm"),
+        ("LowerArm", "Hand"),
+        ("UpperLeg", "LowerLeg"),
+        ("LowerLeg", "Foot"),
+    )
+]
+
+LEG_CHORDS = {f"{side}{part}" for side in ("left", "right") for part in ("UpperLeg", "LowerLeg")}
+
+
+def chord_angles(source: Motion, out: Motion) -> dict[str, np.ndarray]:
+    """Per role chord, the angle (degrees, per frame) between the target's chord and the
+    source's, in world space. Chords of no length in either rig are left out."""
+    roles_s, roles_t = match_roles(source.skeleton).roles, match_roles(out.skeleton).roles
+    ps, pt = world_positions(source), world_positions(out)
+    angles = {}
+    for a, b in CHORDS:
+        if not all(r in roles_s and r in roles_t for r in (a, b)):
+            continue
+        ds = ps[:, roles_s[b]] - ps[:, roles_s[a]]
+        dt = pt[:, roles_t[b]] - pt[:, roles_t[a]]
+        ns, nt = np.linalg.norm(ds, axis=-1), np.linalg.norm(dt, axis=-1)
+        if min(ns.min(), nt.min()) < 1e-3:
+            continue
+        cos = np.sum(ds * dt, -1) / ns / nt
+        angles[f"{a}->{b}"] = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    return angles
+
+
+def feet(motion: Motion) -> dict[str, dict[str, np.ndarray]]:
+    """Per side: world positions (F, 3) of the ankle (the foot joint) and of the ball of
+    the foot (the toes joint; without one, the foot's end site), and the height (F,) of
+    the foot's lowest point (joints and end sites)."""
+    roles = match_roles(motion.skeleton).roles
+    sk = motion.skeleton
+    pos, rots = ops.forward_kinematics(motion)
+    out = {}
+    for side in ("left", "right"):
+        foot = roles[f"{side}Foot"]
+        toes = roles.get(f"{side}Toes")
+        if toes is not None:
+            ball = pos[:, toes]
+        else:
+            tip = int(np.flatnonzero(sk.tip_parents == foot)[0])
+            ball = pos[:, foot] + rot.quat_apply(rots[:, foot], sk.tip_offsets[tip])
+        out[side] = {
+            "ankle": pos[:, foot],
+            "ball": ball,
+            "lowest": ops.lowest_under(motion, [foot]),
+        }
+    return out
+
+
+def floor_of(motion: Motion) -> float:
+    """The floor a take stands on: a low percentile of its feet's lowest points."""
+    both = np.minimum(*(f["lowest"] for f in feet(motion).values()))
+    return float(np.percentile(both, 10))
+
+
+def _pitch(ankle: np.ndarray, ball: np.ndarray) -> np.ndarray:
+    d = ball - ankle
+    return np.degrees(np.arctan2(d[..., 1], np.linalg.norm(d[..., [0, 2]], axis=-1)))
+
+
+def flat_frames(motion: Motion, side: str) -> np.ndarray:
+    """(F,) where the foot stands flat: its ball within 2 cm of the floor and the foot's
+    pitch within 5 degrees of its pitch standing in the rest pose."""
+    foot = feet(motion)[side]
+    rest = motion.replace(
+        rotations=motion.skeleton.rest_rotations[None],
+        translations=motion.skeleton.rest_translations[None],
+        times=None,
+        valid=None,
+        scales=None,
+    )
+    rest_foot = feet(rest)[side]
+    pitch0 = _pitch(rest_foot["ankle"], rest_foot["ball"])[0]
+    on_floor = foot["ball"][:, 1] - floor_of(motion) < 0.02
+    return on_floor & (np.abs(_pitch(foot["ankle"], foot["ball"]) - pitch0) < 5.0)
+
+
+def plants(motion: Motion, side: str) -> list[slice]:
+    """The frame runs (at least 0.1 s) where the ball of the foot is on the floor (within
+    2.5 cm) and still (slower than 0.25 m/s over 0.1 s)."""
+    ball = feet(motion)[side]["ball"]
+    k = max(1, round(0.05 * motion.fps))
+    speed = np.full(len(ball), np.inf)
+    speed[k:-k] = np.linalg.norm(ball[2 * k :] - ball[: -2 * k], axis=-1) * motion.fps / (2 * k)
+    still = (ball[:, 1] - floor_of(motion) < 0.025) & (speed < 0.25)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(int), [0]])))
+    runs = [slice(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+    return [r for r in runs if r.stop - r.start >= 0.1 * motion.fps]
+
+
+def plant_slides(source: Motion, out: Motion) -> np.ndarray:
+    """Per source plant, how far (m) the target's ball of the foot strays on the floor
+    from where it stands in the plant's middle."""
+    slides = []
+    target = feet(out)
+    for side in ("left", "right"):
+        ball = target[side]["ball"][:, [0, 2]]
+        for run in plants(source, side):
+            middle = ball[(run.start + run.stop) // 2]
+            slides.append(np.linalg.norm(ball[run] - middle, axis=-1).max())
+    return np.asarray(slides)
+
+
+def ball_heights_where_flat(source: Motion, out: Motion) -> np.ndarray:
+    """The target's ball of the foot above the target's floor (m), on the frames where
+    the source's foot stands flat."""
+    floor = floor_of(out)
+    target = feet(out)
+    return np.concatenate(
+        [target[s]["ball"][flat_frames(source, s), 1] - floor for s in ("left", "right")]
+    )
+
+
+def near_plants(source: Motion, seconds: float = 0.2) -> np.ndarray:
+    """(F,) frames within ``seconds`` of a source plant of either foot."""
+    near = np.zeros(source.frame_count, dtype=bool)
+    pad = int(np.ceil(seconds * source.fps))
+    for side in ("left", "right"):
+        for run in plants(source, side):
+            near[max(0, run.start - pad) : run.stop + pad] = True
+    return near

@@ -53,6 +53,13 @@ class RetargetPlan:
                 uses[j] = uses.get(j, 0) + 1
         self.shared = {j for j, n in uses.items() if n > 1}
         self.primary = {t: self._find_primary(t) for t in self.s_of}
+        self.pivots = {b: self._find_pivot(b) for b in self.parent_pair if self.bends(b)}
+        # forks that turn as a whole so their primary chord points where the source's does
+        self.swings = {
+            a: b
+            for a, b in self.primary.items()
+            if b is not None and len(self.children[a]) > 1 and self.pivots.get(b) is None
+        }
         self.align = self._alignments()
         self.scale = self._scale()
 
@@ -83,7 +90,29 @@ class RetargetPlan:
         a = self.parent_pair[b]
         return len(self.children[a]) == 1 or self.primary[a] == b
 
+    def sits_on_parent(self, j: int) -> bool:
+        """Whether target joint ``j`` has no length from its parent (CMU's LowerBack on its
+        Hips): such a joint sets no bone's direction."""
+        return bool(np.linalg.norm(self.target.rest_translations[j]) <= self.eps_t)
+
     # ---- structure -------------------------------------------------------------------
+
+    def _find_pivot(self, b: int) -> int | None:
+        """Where the chain from ``b``'s parent pair turns to point at ``b``: the parent
+        pair itself, or, on a fork (the hips toward the chest), the chain's first joint of
+        its own that has a length; None when the chain has no such joint."""
+        a = self.parent_pair[b]
+        if len(self.children[a]) == 1:
+            return a
+        rest_a = self.p0t[a]
+        return next(
+            (
+                j
+                for j in self.interior[b]
+                if j not in self.shared and np.linalg.norm(self.p0t[j] - rest_a) > self.eps_t
+            ),
+            None,
+        )
 
     def _descendant_pairs(self, t: int) -> int:
         return sum(1 + self._descendant_pairs(c) for c in self.children[t])

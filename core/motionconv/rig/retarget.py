@@ -99,12 +99,14 @@ def solve(plan: RetargetPlan, motion: Motion) -> Motion:
             base = rot.quat_multiply(plan.align[j], plan.r0t[j])
             world_rot[j] = rot.quat_multiply(source.delta(plan.s_of[j]), base)
         else:
-            world_rot[j] = _interior_rotation(plan, source, j, owner[j])
+            world_rot[j] = _interior_rotation(plan, source, j, owner[j], world_rot)
         if j == plan.hips:
             world_pos[j] = plan.scale * source.position(plan.s_of[j])
         else:
             p = int(target.parents[j])
             world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], target.rest_translations[j])
+        if j in plan.swings:
+            _swing(plan, source, j, world_rot)
         if j in plan.parent_pair:
             _straighten(plan, source, j, world_rot, world_pos)
     _seat(plan, source, world_pos)
@@ -124,11 +126,30 @@ def _seat(plan: RetargetPlan, source: SourceWorld, world_pos: dict) -> None:
     world_pos[plan.hips] = world_pos[plan.hips] + (plan.scale * mid_s - mid_t)
 
 
-def _interior_rotation(plan: RetargetPlan, source: SourceWorld, j: int, b: int) -> np.ndarray:
+def _swing(plan: RetargetPlan, source: SourceWorld, a: int, world_rot: dict) -> None:
+    """Turn fork ``a`` (the hips, the chest) so that its chord to its primary child pair
+    points where the source's does. The chord is rigid with ``a`` (nothing of a length
+    between), but the source's need not be: CMU's LowerBack turns on its Hips."""
+    b = plan.swings[a]
+    want = source.position(plan.s_of[b]) - source.position(plan.s_of[a])
+    if np.linalg.norm(want, axis=-1).min() <= plan.eps_s:
+        return
+    rest_chord = rot.quat_apply(rot.quat_conjugate(plan.r0t[a]), plan.p0t[b] - plan.p0t[a])
+    chord = rot.quat_apply(world_rot[a], rest_chord)
+    world_rot[a] = rot.quat_multiply(rot.shortest_arc(chord, want), world_rot[a])
+
+
+def _interior_rotation(
+    plan: RetargetPlan, source: SourceWorld, j: int, b: int, world_rot: dict
+) -> np.ndarray:
     """A joint between pairs ``a`` and ``b``: the source chain's rotation at the same
     fraction of the chain's length; rigid with ``a`` on a fork's side branch or where
-    two chains share it."""
+    two chains share it, rigid with its parent where it has no length."""
     a = plan.parent_pair[b]
+    if plan.sits_on_parent(j):
+        p = int(plan.target.parents[j])
+        rest = rot.quat_multiply(rot.quat_conjugate(plan.r0t[p]), plan.r0t[j])
+        return rot.quat_multiply(world_rot[p], rest)
     base = rot.quat_multiply(plan.align[a], plan.r0t[j])
     if j in plan.shared or not plan.bends(b):
         return rot.quat_multiply(source.delta(plan.s_of[a]), base)
@@ -139,6 +160,10 @@ def _interior_rotation(plan: RetargetPlan, source: SourceWorld, j: int, b: int) 
     u = _midpoints(plan.target, t_path)[t_path.index(j)]
     mids = _midpoints(plan.source, s_path)[:-1]
     governing = s_path[:-1]
+    lengths = np.linalg.norm(plan.source.rest_translations[s_path[1:]], axis=1)
+    spans = lengths > plan.eps_s  # a source joint of no length governs no bone
+    if spans.any() and not spans.all():
+        mids, governing = mids[spans], [g for g, keep in zip(governing, spans) if keep]
     k = int(np.searchsorted(mids, u, side="right")) - 1
     if k < 0:
         d = source.delta(governing[0])
@@ -159,12 +184,7 @@ def _straighten(
     bones stay."""
     a = plan.parent_pair[b]
     path = plan.interior[b]
-    if not plan.bends(b):
-        return
-    if len(plan.children[a]) == 1:
-        pivot = a
-    else:
-        pivot = next((j for j in path if j not in plan.shared), None)
+    pivot = plan.pivots.get(b)
     if pivot is None or plan.chords(a, b) is None:
         return
     turned = [pivot] + path[path.index(pivot) + 1 :] if pivot != a else [a] + path

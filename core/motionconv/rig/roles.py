@@ -12,7 +12,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..model import Skeleton
+import numpy as np
+
+from ..model import Skeleton, ops
 from .schemes import ROLE_PARENT, ROLES, SCHEMES, name_key, scheme_names
 
 
@@ -105,6 +107,7 @@ def settle(skeleton: Skeleton, match: RoleMatch) -> RoleMatch:
                 roles["spine"] = path[path.index(roles["hips"]) - 1]
             else:
                 roles.pop("spine", None)
+    _off_their_parents(skeleton, roles, match.fixed)
     for role in ROLES:  # parents first: a dropped role's children look further up
         if role not in roles:
             continue
@@ -121,6 +124,33 @@ def settle(skeleton: Skeleton, match: RoleMatch) -> RoleMatch:
             else:
                 seen[roles[role]] = role
     return RoleMatch(roles, match.scheme, match.fixed)
+
+
+# Trunk roles with one role below them along their chain.
+_CHAIN_NEXT = {"spine": "chest", "neck": "head"}
+
+
+def _off_their_parents(skeleton: Skeleton, roles: dict[str, int], fixed: set[str]) -> None:
+    """Move a trunk role that sits on its parent role's joint (CMU's LowerBack on the
+    Hips, its Neck on Spine1, ARKit's spine_1 on hips_joint) down its chain to the first
+    joint that does not: a chord of no length points nowhere, and the joint's rotation
+    is the next bone's, so the next bone's start is where the role is seen."""
+    rest = ops.rest_world(skeleton)[1]
+    eps = 1e-4 * max(ops.skeleton_height(skeleton), 1e-9)
+    for role, below in _CHAIN_NEXT.items():
+        up = ROLE_PARENT[role]
+        if role in fixed or role not in roles or up not in roles or below not in roles:
+            continue
+        chain = skeleton.ancestors(roles[below])[::-1]  # root ... below
+        if roles[role] not in chain:
+            continue
+        start = rest[roles[up]]
+        later = chain[chain.index(roles[role]) : chain.index(roles[below])]
+        if np.linalg.norm(rest[later[0]] - start) > eps:
+            continue
+        moved = next((j for j in later if np.linalg.norm(rest[j] - start) > eps), None)
+        if moved is not None and moved not in roles.values():
+            roles[role] = moved
 
 
 def _mapped_parent_role(role: str, roles: dict[str, int]) -> str | None:
