@@ -166,9 +166,10 @@ BONES = [("spine", "chest"), ("chest", "neck"), ("neck", "head")] + [
         ("LowerArm", "Hand"),
         ("UpperLeg", "LowerLeg"),
         ("LowerLeg", "Foot"),
-        ("Foot", "Toes"),
     )
 ]
+# (A foot and its toes keep their tilt from standing flat, not their bone's direction:
+# docs/retarget.md.)
 
 
 def read(path, **options) -> motionconv.Motion:

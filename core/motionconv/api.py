@@ -54,8 +54,16 @@ RIG_OPTIONS = (
         "rig", str, help="retarget onto the skeleton in this file (FBX, BVH, glTF or USD) first"
     ),
     Option("rig_map", str, help="with rig: a mapping file (ROLE_OR_JOINT = TARGET_JOINT lines)"),
+    Option(
+        "ik",
+        bool,
+        True,
+        "with rig: keep planted feet planted (leg IK, the hips' height); off: bone "
+        "directions alone",
+    ),
 )
 _RIG_NAMES = tuple(o.name for o in RIG_OPTIONS)
+_IK = RIG_OPTIONS[-1]
 
 
 def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -63,9 +71,14 @@ def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str
     a typo fails before a long input is read."""
     rig = {k: v for k, v in options.items() if k in _RIG_NAMES and v is not None}
     own = {k: v for k, v in options.items() if k not in _RIG_NAMES}
-    if "rig_map" in rig and "rig" not in rig:
-        raise OptionError("rig_map needs rig (the file holding the target skeleton)")
+    for needs in ("rig_map", "ik"):
+        if needs in rig and "rig" not in rig:
+            raise OptionError(f"{needs} needs rig (the file holding the target skeleton)")
+    if "ik" in rig:
+        rig["ik"] = _IK.coerce(rig["ik"], "rig")
     for name, value in rig.items():
+        if name == "ik":
+            continue
         if not isinstance(value, (str, os.PathLike)):
             continue
         if Path(value).is_dir():
@@ -77,7 +90,8 @@ def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str
 
 def _rig_inputs(rig_options: dict[str, Any]) -> tuple[Path, ...]:
     """The rig's files: inputs too, never to be overwritten by the output."""
-    return tuple(Path(v) for v in rig_options.values() if isinstance(v, (str, os.PathLike)))
+    files = (v for k, v in rig_options.items() if k != "ik")
+    return tuple(Path(v) for v in files if isinstance(v, (str, os.PathLike)))
 
 
 def load_rig_options(
@@ -107,20 +121,21 @@ Rig = Skeleton | Motion | str | os.PathLike
 MappingLike = Mapping | dict | str | os.PathLike | None
 
 
-def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None) -> Motion:
+def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None, ik: bool = True) -> Motion:
     """``motion`` on the rig's skeleton (a Skeleton, a Motion, or a file holding one).
 
     The result has the rig's joints, names, hierarchy, rest pose and bone lengths, the
     layout its file's format keeps (BVH channel orders and units), and the source's
     motion; ``result.meta["retarget:report"]`` says which roles were mapped. ``mapping``:
-    a mapping file, or a dict of ``ROLE_OR_JOINT: TARGET_JOINT``.
+    a mapping file, or a dict of ``ROLE_OR_JOINT: TARGET_JOINT``. ``ik``: keep the
+    source's planted feet planted (docs/retarget.md); False gives bone directions alone.
     """
     name = None
     if isinstance(rig, (str, os.PathLike)):
         name, rig = str(rig), read(rig)
     if isinstance(mapping, (str, os.PathLike)):
         mapping = read_mapping(mapping)
-    out = rig_retarget.retarget(motion, rig, mapping, target_name=name)
+    out = rig_retarget.retarget(motion, rig, mapping, target_name=name, ik=ik)
     if not isinstance(rig, Motion):
         return out
     # What the rig's format says describes its file's layout, not its timing, is kept.
@@ -132,7 +147,9 @@ def retarget(motion: Motion, rig: Rig, mapping: MappingLike = None) -> Motion:
 def _retargeted(motion: Motion, rig_options: dict[str, Any]) -> Motion:
     if not rig_options:
         return motion
-    return retarget(motion, rig_options["rig"], rig_options.get("rig_map"))
+    return retarget(
+        motion, rig_options["rig"], rig_options.get("rig_map"), rig_options.get("ik", True)
+    )
 
 
 def write(

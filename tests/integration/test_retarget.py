@@ -79,7 +79,7 @@ def test_copy_with_other_joint_frames_and_an_a_pose_gives_back_the_positions(nam
     target = reshaped(motion.skeleton, seed=1, arms_down=40.0)
     arm = match_roles(target).roles["leftLowerArm"]
     assert ops.rest_world(target)[1][arm, 1] < ops.rest_world(motion.skeleton)[1][arm, 1] - 0.05
-    out = retarget(motion, target)
+    out = retarget(motion, target, ik=False)
     assert out.skeleton is target
     keep = below_hips(motion.skeleton)
     want = ops.forward_kinematics(motion)[0][:, keep]
@@ -95,7 +95,7 @@ def test_an_a_pose_source_onto_a_t_pose_copy(name, motion):
     (its motion unchanged in the world), the target in the original T-pose."""
     a_pose, turns = reshaped_with_turns(motion.skeleton, seed=2, arms_down=35.0)
     source = on_skeleton(motion, a_pose, turns)
-    out = retarget(source, motion.skeleton)
+    out = retarget(source, motion.skeleton, ik=False)
     keep = below_hips(motion.skeleton)
     want = ops.forward_kinematics(motion)[0][:, keep]
     assert np.abs(ops.forward_kinematics(out)[0][:, keep] - want).max() < 1e-9
@@ -107,7 +107,7 @@ def test_a_rig_resting_the_other_way_round_moves_the_sources_way(facing):
     walk goes where the source's goes."""
     motion = read(EXAMPLE, joints="all")
     target = reshaped(motion.skeleton, seed=6, arms_down=20.0, facing=facing)
-    out = retarget(motion, target)
+    out = retarget(motion, target, ik=False)
     keep = below_hips(motion.skeleton)
     want = ops.forward_kinematics(motion)[0][:, keep]
     assert np.abs(ops.forward_kinematics(out)[0][:, keep] - want).max() < 1e-9
@@ -117,7 +117,7 @@ def test_a_rig_resting_the_other_way_round_moves_the_sources_way(facing):
 def test_a_scaled_copy_gives_the_positions_scaled(factor):
     motion = read(EXAMPLE, joints="all")
     target = reshaped(motion.skeleton, seed=3, scale=factor)
-    out = retarget(motion, target)
+    out = retarget(motion, target, ik=False)
     keep = below_hips(motion.skeleton)
     want = factor * ops.forward_kinematics(motion)[0][:, keep]
     assert np.abs(ops.forward_kinematics(out)[0][:, keep] - want).max() < 1e-9
@@ -248,7 +248,7 @@ def leg_ratio(source: motionconv.Skeleton, target: motionconv.Skeleton) -> float
 )
 def test_real_rigs(src_name, src, rig_name, rig):
     source, target = src(), rig()
-    out = retarget(source, target)
+    out = retarget(source, target, ik=False)
     assert out.skeleton is target and out.frame_count == source.frame_count
     # every bone of the role chains points where the source's does, every frame
     angles = bone_angles(source, out)
@@ -262,15 +262,10 @@ def test_real_rigs(src_name, src, rig_name, rig):
     lengths = np.linalg.norm(pos[:, child] - pos[:, target.parents[child]], axis=-1)
     rest = np.linalg.norm(target.rest_translations[child], axis=-1)
     assert np.abs(lengths - rest).max() < 1e-9
-    # the lowest foot over the take is the source's, scaled by the legs' ratio
+    # without IK, the lowest foot over the take is the source's, scaled by the legs' ratio
     scale = leg_ratio(source.skeleton, target)
     low_s, low_t = lowest_foot_point(source), lowest_foot_point(out)
     assert abs(low_t.min() - scale * low_s.min()) < 0.01
-    # and where the source's foot is on its floor, the target's is near its own: 2 cm, or
-    # 4 cm for a target whose feet have no toes to bend at the ball of the foot
-    planted = low_s < low_s.min() + 0.01
-    has_toes = "leftToes" in match_roles(target).roles
-    assert np.abs(low_t[planted] - scale * low_s[planted]).max() < (0.02 if has_toes else 0.04)
 
 
 def test_any_reshaped_copy_gives_back_the_positions_scaled():
@@ -289,7 +284,7 @@ def test_any_reshaped_copy_gives_back_the_positions_scaled():
     )
     def check(seed, arms, facing, scale):
         target = reshaped(motion.skeleton, seed, arms_down=arms, scale=scale, facing=facing)
-        got = ops.forward_kinematics(retarget(motion, target))[0][:, keep]
+        got = ops.forward_kinematics(retarget(motion, target, ik=False))[0][:, keep]
         assert np.abs(got - scale * want).max() < 1e-8 * max(scale, 1.0)
 
     check()

@@ -85,9 +85,9 @@ def test_the_rig_may_be_a_gltf_or_usd_file_without_animation(tmp_path):
     for path in (gltf, usda):
         skeleton = read(path).skeleton  # glTF keeps no End Sites: compare like with like
         assert read(path).frame_count == 1
-        out = retarget(motion, path)
+        out = retarget(motion, path, ik=False)
         assert set(out.skeleton.names) == set(rig.skeleton.names)
-        want = ops.forward_kinematics(retarget(motion, skeleton))[0]
+        want = ops.forward_kinematics(retarget(motion, skeleton, ik=False))[0]
         assert np.abs(ops.forward_kinematics(out)[0] - want).max() < 1e-9
         angles = bone_angles(motion, out)
         assert len(angles) >= 11 and max(angles.values()) < 2.0, angles
@@ -214,7 +214,7 @@ def test_three_js_plays_the_retargeted_file_in_the_sources_directions(tmp_path, 
     where the source's bone points, every frame."""
     source = first_frames(read(CMU), 240)
     out = tmp_path / f"on_rig{suffix}"
-    motionconv.write(source, out, rig=str(BVH_RIG))
+    motionconv.write(source, out, rig=str(BVH_RIG), ik=False)  # bone directions alone
     names, got, _ = threejs_positions(out, fps=source.fps)
     assert len(got) >= source.frame_count
     angles = played_bone_angles(source, read(BVH_RIG).skeleton, names, got)

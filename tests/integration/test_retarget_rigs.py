@@ -316,7 +316,7 @@ def test_every_scheme_is_recognised_and_driven(scheme):
     assert set(match.roles) == wanted, sorted(wanted - set(match.roles))
     if scheme not in ("Perception Neuron", "VRM humanoid names"):  # same names as others
         assert match.scheme == scheme
-    out = retarget(BASE, rig)
+    out = retarget(BASE, rig, ik=False)  # bone directions alone (planted legs: test_feet)
     angles = bone_angles(BASE, out)
     assert len(angles) >= 13 and max(angles.values()) < 2.0, angles
 

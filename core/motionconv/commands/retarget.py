@@ -7,7 +7,6 @@ from pathlib import Path
 from typing import Any
 
 from .. import batch
-from ..api import split_rig_options
 from ..errors import OptionError, ReadError
 from .common import add_reading_flags, add_writing_flags, parse_pairs, refuse_folder, say_done
 
@@ -32,6 +31,11 @@ def add_command(sub: Any, common: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="mapping file for rigs the name table does not know: ROLE_OR_JOINT = TARGET_JOINT",
     )
+    cmd.add_argument(
+        "--no-ik",
+        action="store_true",
+        help="leave planted feet to the bone directions (no leg IK; the same as -w ik=off)",
+    )
     add_reading_flags(cmd)
     cmd.add_argument(
         "-R",
@@ -49,9 +53,10 @@ def run_retarget(args: argparse.Namespace) -> int:
     # argument it came from.
     refuse_folder(args.output)
     write_options = parse_pairs(args.write_option, "-w")
-    given, _ = split_rig_options(write_options)
-    if given:
+    if {"rig", "rig_map"} & set(write_options):
         raise OptionError("retarget takes its rig as TARGET_RIG and its mapping as --map, not -w")
+    if args.no_ik:
+        write_options["ik"] = "off"
     for path, name in ((args.source, "SOURCE"), (args.rig, "TARGET_RIG"), (args.map, "--map")):
         if path is not None and not Path(path).is_file():
             why = "is a folder, not a file" if Path(path).is_dir() else "no such file"

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
+from . import feet
 from .pairing import Pairing
 
 # From the hips the alignment follows the spine; from the chest, the neck.
@@ -155,7 +156,23 @@ class RetargetPlan:
             if others:
                 b = rot.quat_multiply(_twist_fit(cs, b, others), b)
             out[t] = b
+        for t, label in self.label.items():  # parents first: a foot before its toes
+            if label.endswith("Foot"):
+                out[t] = self._standing(t, out[t])
+            elif label.endswith("Toes"):
+                up = self.parent_pair.get(t)
+                out[t] = out[up] if up is not None and self.label[up].endswith("Foot") else out[t]
         return out
+
+    def _standing(self, t: int, fallback: np.ndarray) -> np.ndarray:
+        """A foot's alignment: the turn about the vertical from the target's rest foot
+        onto the source's (both stand flat), so a flat foot stays flat; the bone rule for
+        a foot that points nowhere ahead."""
+        ahead_t = feet.forward(self.target, t)
+        ahead_s = feet.forward(self.source, self.s_of[t])
+        if ahead_t is None or ahead_s is None:
+            return fallback
+        return feet.yaw_between(ahead_t, ahead_s)
 
     def _scale(self) -> float:
         """Target leg length over source leg length (1 for a copy). Without paired legs

@@ -23,9 +23,11 @@ import numpy as np
 
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
+from . import legs
 from .pairing import MappingLike, pair_skeletons
 from .plan import RetargetPlan
 from .schemes import HUMANOID_KEY
+from .source_world import SourceWorld
 
 
 def retarget(
@@ -34,6 +36,7 @@ def retarget(
     mapping: MappingLike = None,
     *,
     target_name: str | None = None,
+    ik: bool = True,
 ) -> Motion:
     """``motion`` on the target's skeleton: a Skeleton, or a Motion (a rig file's) whose
     skeleton and declared humanoid roles are used.
@@ -48,47 +51,23 @@ def retarget(
     source_name = str(motion.meta.get("source_path", "the source"))
     declared = (motion.meta.get(HUMANOID_KEY), rig_meta.get(HUMANOID_KEY))
     pairing = pair_skeletons(motion.skeleton, skeleton, mapping, name, source_name, declared)
-    out = solve(RetargetPlan(motion.skeleton, skeleton, pairing), motion)
+    out = solve(RetargetPlan(motion.skeleton, skeleton, pairing), motion, ik)
     names = set(motion.skeleton.names)
     meta = {k: v for k, v in motion.meta.items() if not ops.is_per_joint(v, names)}
     meta.pop("joint_set", None)
     meta.pop(HUMANOID_KEY, None)
     if HUMANOID_KEY in rig_meta:  # the target's declared roles name its joints: still true
         meta[HUMANOID_KEY] = rig_meta[HUMANOID_KEY]
-    meta["retarget:report"] = pairing.report()
+    if "retarget:feet" in out.meta:
+        meta["retarget:feet"] = out.meta["retarget:feet"]
+    meta["retarget:report"] = pairing.report() + _feet_report(out.meta.get("retarget:feet"), ik)
     return out.replace(meta=meta)
 
 
-class SourceWorld:
-    """The source motion's world transforms along the paired chains (not every finger and
-    face joint a capture carries), and each source joint's turn from its rest."""
-
-    def __init__(self, motion: Motion, plan: RetargetPlan) -> None:
-        chain, sub_parents, self._at = ops.joint_chain(
-            motion.skeleton.parents, sorted(plan.s_of.values())
-        )
-        self._rot, self._pos = ops.compose_world(
-            sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
-        )
-        self._rest = plan.r0s
-        self._deltas: dict[int, np.ndarray] = {}  # each source joint's, once: chains share them
-
-    def position(self, s: int) -> np.ndarray:
-        """(F, 3) world positions of source joint ``s``."""
-        return self._pos[:, self._at[s]]
-
-    def delta(self, s: int) -> np.ndarray:
-        """(F, 4) world rotation of source joint ``s`` relative to its rest."""
-        if s not in self._deltas:
-            self._deltas[s] = rot.quat_multiply(
-                self._rot[:, self._at[s]], rot.quat_conjugate(self._rest[s])
-            )
-        return self._deltas[s]
-
-
-def solve(plan: RetargetPlan, motion: Motion) -> Motion:
+def solve(plan: RetargetPlan, motion: Motion, ik: bool = True) -> Motion:
     """Every frame of ``motion`` on the plan's target: world rotations of the pairs and
-    the joints between them, then joint-local transforms, then the floor."""
+    the joints between them, the floor and the planted feet (``ik``), then joint-local
+    transforms."""
     source = SourceWorld(motion, plan)
     target = plan.target
     world_rot: dict[int, np.ndarray] = {}
@@ -110,8 +89,30 @@ def solve(plan: RetargetPlan, motion: Motion) -> Motion:
         if j in plan.parent_pair:
             _straighten(plan, source, j, world_rot, world_pos)
     _seat(plan, source, world_pos)
+    planting = legs.plant_feet(plan, motion, source, world_rot, world_pos) if ik else None
     out = _locals(plan, motion, world_rot, world_pos)
-    return _meet_floor(plan, motion, out)
+    if planting is None or not planting.plants:
+        out = _meet_floor(plan, motion, out)
+    if planting is not None:
+        out.meta["retarget:feet"] = {
+            "plants": planting.plants,
+            "largest_leg_correction_deg": round(planting.degrees, 2),
+        }
+    return out
+
+
+def _feet_report(feet: dict | None, ik: bool) -> str:
+    """The report's words on the feet."""
+    if not ik:
+        return "; feet: IK off"
+    if feet is None:
+        return ""
+    if not feet["plants"]:
+        return "; feet: no plants found"
+    return (
+        f"; feet: {feet['plants']} plant(s) kept, legs turned up to "
+        f"{feet['largest_leg_correction_deg']:.1f} degrees"
+    )
 
 
 def _seat(plan: RetargetPlan, source: SourceWorld, world_pos: dict) -> None:

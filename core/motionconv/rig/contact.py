@@ -1,0 +1,138 @@
+"""Where a source foot is planted: on the floor and still.
+
+Thresholds adapt to the take: a real iPhone take jitters by a centimetre, a studio take
+by a millimetre, so the height and speed a still foot may show grow with the jitter
+measured in the take itself (how far the ball of the foot strays from its own smoothed
+path). Arrays over all frames; the only loops run over filter taps and plants.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+# A still foot: within this height of the floor and slower than this (before the take's
+# own jitter is added), for at least MIN_PLANT seconds; gaps shorter than MIN_GAP close.
+HEIGHT = 0.03  # m
+SPEED = 0.15  # m/s
+DRIFT = 0.02  # m: a plant holds the frames within this of its middle (plus the jitter)
+MIN_PLANT = 0.08  # s
+MIN_GAP = 0.06  # s
+BLEND = 0.15  # s: how long a foot takes to blend into and out of its plant
+
+
+def smooth(values: np.ndarray, sigma_frames: float) -> np.ndarray:
+    """A Gaussian filter along the first axis (edges held)."""
+    if sigma_frames <= 0 or len(values) < 2:
+        return values.copy()
+    radius = max(1, int(np.ceil(3 * sigma_frames)))
+    taps = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
+    taps /= taps.sum()
+    padded = np.concatenate(
+        [np.repeat(values[:1], radius, 0), values, np.repeat(values[-1:], radius, 0)]
+    )
+    out = np.zeros_like(values, dtype=np.float64)
+    for k, w in enumerate(taps):
+        out += w * padded[k : k + len(values)]
+    return out
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each run of True."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _clean(mask: np.ndarray, fps: float) -> np.ndarray:
+    """Close short gaps, then drop short plants."""
+    out = mask.copy()
+    found = runs(~out)
+    for start, stop in found:
+        if 0 < start and stop < len(out) and stop - start < MIN_GAP * fps:
+            out[start:stop] = True
+    for start, stop in runs(out):
+        if stop - start < MIN_PLANT * fps:
+            out[start:stop] = False
+    return out
+
+
+def _near_middle(mask: np.ndarray, path: np.ndarray, radius: float) -> np.ndarray:
+    """Each plant cut to the frames whose ball stays within ``radius`` (on the floor) of
+    where it stands in the plant's middle: a foot that creeps is not planted."""
+    out = mask.copy()
+    for start, stop in runs(mask):
+        ground = path[start:stop][:, [0, 2]]
+        middle = np.median(ground, axis=0)
+        out[start:stop] = np.linalg.norm(ground - middle, axis=1) <= radius
+    return out
+
+
+@dataclass
+class Plants:
+    """One foot's plants: ``mask`` (F,) planted frames, ``runs`` [(start, stop)], and
+    ``weight`` (F,): 1 on a plant, easing to 0 over BLEND seconds either side."""
+
+    mask: np.ndarray
+    runs: list[tuple[int, int]]
+    weight: np.ndarray
+    nearest: np.ndarray  # (F,) which run each frame blends toward (-1: none)
+
+
+def jitter(ball: np.ndarray, fps: float) -> float:
+    """How far (m) the ball of the foot strays from its smoothed path: the take's noise."""
+    if len(ball) < 3:
+        return 0.0
+    wobble = np.linalg.norm(ball - smooth(ball, 0.05 * fps), axis=-1)
+    return float(np.median(wobble))
+
+
+def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) -> Plants:
+    """Plants of one foot from the height (F,) of its lowest point above the floor and
+    its ball's path (F, 3), for a take whose jitter is ``noise`` metres."""
+    frames = len(height)
+    path = smooth(ball, max(1.0, 0.03 * fps))
+    speed = np.zeros(frames)
+    if frames > 2:
+        speed[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
+        speed[0], speed[-1] = speed[1], speed[-2]
+    low = height < HEIGHT + 3 * noise
+    still = speed < SPEED + 10 * noise
+    mask = _clean(low & still, fps)
+    mask = _clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)
+    found = runs(mask)
+    weight, nearest = _blend(mask, found, fps)
+    return Plants(mask, found, weight, nearest)
+
+
+def _blend(
+    mask: np.ndarray, found: list[tuple[int, int]], fps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Weights easing (smoothstep) from 0 to 1 over BLEND seconds before each plant and
+    back after it, and the plant each frame eases toward."""
+    frames = len(mask)
+    if not found:
+        return np.zeros(frames), np.full(frames, -1)
+    index = np.arange(frames)
+    planted = np.flatnonzero(mask)
+    run_of = np.cumsum(np.diff(np.concatenate([[0], mask.astype(np.int8)])) == 1) - 1
+    i = np.searchsorted(planted, index)  # the first planted frame at or after each
+    ahead = planted[np.minimum(i, len(planted) - 1)]
+    behind = planted[np.maximum(i - 1, 0)]
+    gap_ahead = np.where(i < len(planted), ahead - index, np.inf)
+    gap_behind = np.where(i > 0, index - behind, np.inf)
+    toward = np.where(gap_ahead <= gap_behind, ahead, behind)
+    t = np.clip(1.0 - np.minimum(gap_ahead, gap_behind) / max(1.0, BLEND * fps), 0.0, 1.0)
+    weight = t * t * (3 - 2 * t)
+    return weight, np.where(weight > 0, run_of[toward], -1)
+
+
+def floor_height(lowest: np.ndarray, balls: list[np.ndarray], fps: float) -> tuple[float, float]:
+    """The floor a take stands on, and the take's jitter: where its feet's lowest points
+    rest while they are still (a low percentile of them, if they never are)."""
+    noise = float(np.median([jitter(b, fps) for b in balls])) if balls else 0.0
+    both = lowest.min(axis=1)
+    guess = float(np.percentile(both, 5))
+    still = [find_plants(lowest[:, k] - guess, b, fps, noise).mask for k, b in enumerate(balls)]
+    resting = np.concatenate([lowest[m, k] for k, m in enumerate(still)])
+    return (float(np.median(resting)) if resting.size else guess), noise

@@ -1,0 +1,102 @@
+"""The feet of a rig, as the retarget sees them: which way each foot points when it
+stands, the points it stands on, and its ball.
+
+A foot carries the source foot's turn from standing flat, not its bone's direction: rigs
+put the ankle at different heights in the foot (Mixamo's 10 cm above the sole, CMU's 2.5),
+so a flat source foot whose bone direction a target copied would stand on its toes. The
+alignment of a foot (and the toes under it) is therefore a turn about the vertical only,
+from the target's rest foot onto the source's; both rest poses stand on the floor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import Skeleton, ops
+from ..model import rotations as rot
+
+UP = np.array([0.0, 1.0, 0.0])
+
+
+def under(skeleton: Skeleton, joint: int) -> np.ndarray:
+    """(J,) the joint and every joint below it."""
+    inside = np.zeros(skeleton.joint_count, dtype=bool)
+    inside[joint] = True
+    for j, p in enumerate(skeleton.parents):  # parents first
+        if p >= 0 and inside[p]:
+            inside[j] = True
+    return inside
+
+
+def rest_points(skeleton: Skeleton, joint: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rest world positions (P, 3) of ``joint``, every joint under it and their end
+    sites, and for each the joint it hangs from (itself, for a joint)."""
+    r0, p0 = ops.rest_world(skeleton)
+    inside = under(skeleton, joint)
+    joints = np.flatnonzero(inside)
+    tips = np.flatnonzero(inside[skeleton.tip_parents])
+    owners = skeleton.tip_parents[tips]
+    ends = p0[owners] + rot.quat_apply(r0[owners], skeleton.tip_offsets[tips])
+    return np.concatenate([p0[joints], ends]), np.concatenate([joints, owners])
+
+
+def forward(skeleton: Skeleton, foot: int) -> np.ndarray | None:
+    """The horizontal way the foot points in the rest pose (toward its farthest point),
+    or None for a foot with nothing ahead of its ankle."""
+    points, _ = rest_points(skeleton, foot)
+    ahead = points - ops.rest_world(skeleton)[1][foot]
+    ahead[:, 1] = 0.0
+    lengths = np.linalg.norm(ahead, axis=1)
+    far = int(np.argmax(lengths))
+    if lengths[far] <= 1e-4 * max(ops.skeleton_height(skeleton), 1e-9):
+        return None
+    return ahead[far] / lengths[far]
+
+
+def yaw_between(target_forward: np.ndarray, source_forward: np.ndarray) -> np.ndarray:
+    """The turn about +Y taking one horizontal direction onto the other."""
+    angle = np.arctan2(
+        np.dot(UP, np.cross(target_forward, source_forward)), np.dot(target_forward, source_forward)
+    )
+    return rot.axis_angle_to_quat(UP, np.asarray(angle))
+
+
+@dataclass
+class FootPoints:
+    """A foot's points in the frames of the driven joints they move with: ``anchors``
+    (P,) target joints (the foot, or a driven toe joint), ``offsets`` (P, 3) in each
+    anchor's frame; ``ball``: the index of the ball of the foot among them."""
+
+    foot: int
+    anchors: np.ndarray
+    offsets: np.ndarray
+    ball: int
+
+
+def foot_points(skeleton: Skeleton, foot: int, toes: int | None, driven: set[int]) -> FootPoints:
+    """The foot's joints and end sites, each carried by its nearest driven joint at or
+    above it (joints nobody drives keep their rest under it). The ball is the toes joint,
+    else the point farthest ahead of the ankle."""
+    r0, p0 = ops.rest_world(skeleton)
+    points, owners = rest_points(skeleton, foot)
+    anchors = np.array(
+        [next(a for a in skeleton.ancestors(int(o)) if a in driven or a == foot) for o in owners]
+    )
+    offsets = rot.quat_apply(rot.quat_conjugate(r0[anchors]), points - p0[anchors])
+    if toes is not None:
+        ball = int(np.argmin(np.linalg.norm(points - p0[toes], axis=1)))
+    else:
+        ahead = points - p0[foot]
+        ahead[:, 1] = 0.0
+        ball = int(np.argmax(np.linalg.norm(ahead, axis=1)))
+    return FootPoints(foot, anchors, offsets, ball)
+
+
+def place(points: FootPoints, world_rot: dict, world_pos: dict) -> np.ndarray:
+    """(F, P, 3) the foot's points, from the anchors' world transforms."""
+    out = []
+    for anchor, offset in zip(points.anchors, points.offsets, strict=True):
+        out.append(world_pos[int(anchor)] + rot.quat_apply(world_rot[int(anchor)], offset))
+    return np.stack(out, axis=1)

@@ -1,0 +1,273 @@
+"""Planted feet stay planted: the floor, the plants and two-bone leg IK.
+
+Where a source foot is planted (``contact``), the target's ball of the foot is held in one
+place on the floor (where its own legs put it, on average over the plant) with the foot's
+orientation kept, and the leg reaches it with analytic two-bone IK: the knee stays in the
+plane the leg bends in, and each plant blends in and out over ``contact.BLEND`` seconds.
+The hips come down where a planted foot would otherwise need a straight knee. Away from
+plants the legs are untouched. Arrays over all frames; loops run over the two legs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import Motion, ops
+from ..model import rotations as rot
+from . import contact, feet
+from .plan import RetargetPlan
+from .source_world import SourceWorld
+
+REACH = 0.995  # the farthest a planted leg stretches, of thigh plus shin
+
+
+@dataclass
+class Leg:
+    """One leg's target pairs, the joints between them and the foot's points."""
+
+    upper: int
+    lower: int
+    foot: int
+    thigh: list[int]  # target joints between the upper and the lower leg (twist bones)
+    shin: list[int]
+    points: feet.FootPoints
+    source_foot: int
+
+
+@dataclass
+class Planting:
+    """What planting did: plants kept (both feet) and the largest leg correction."""
+
+    plants: int
+    degrees: float
+
+
+def legs_of(plan: RetargetPlan) -> list[Leg]:
+    """Both legs, when the upper legs, lower legs and feet are paired one below the other."""
+    out = []
+    driven = set(plan.s_of) | {j for path in plan.interior.values() for j in path}
+    for side in ("left", "right"):
+        upper, lower, foot = (plan.joint_of(f"{side}{p}") for p in ("UpperLeg", "LowerLeg", "Foot"))
+        if None in (upper, lower, foot):
+            return []
+        if plan.parent_pair.get(lower) != upper or plan.parent_pair.get(foot) != lower:
+            return []
+        toes = plan.joint_of(f"{side}Toes")
+        points = feet.foot_points(plan.target, foot, toes, driven)
+        out.append(
+            Leg(
+                upper,
+                lower,
+                foot,
+                plan.interior[lower],
+                plan.interior[foot],
+                points,
+                plan.s_of[foot],
+            )
+        )
+    return out
+
+
+def place_all(plan: RetargetPlan, world_rot: dict, world_pos: dict) -> None:
+    """World positions of every driven joint from the hips down (parents first)."""
+    parents, offsets = plan.target.parents, plan.target.rest_translations
+    for j in sorted(world_rot):
+        if j != plan.hips:
+            p = int(parents[j])
+            world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], offsets[j])
+
+
+def _source_ball(motion: Motion, source: SourceWorld, foot: int) -> np.ndarray:
+    """(F, 3) the source's ball of the foot: its foot's farthest point ahead (its toes
+    joint or an end site), carried by the joint it hangs from."""
+    sk = motion.skeleton
+    everything = set(range(sk.joint_count))
+    points = feet.foot_points(sk, foot, None, everything)
+    anchor = int(points.anchors[points.ball])
+    if anchor == foot:
+        return source.position(foot) + rot.quat_apply(
+            source.rotation(foot), points.offsets[points.ball]
+        )
+    chain, sub_parents, at = ops.joint_chain(sk.parents, [anchor])
+    wr, wp = ops.compose_world(
+        sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
+    )
+    return wp[:, at[anchor]] + rot.quat_apply(wr[:, at[anchor]], points.offsets[points.ball])
+
+
+def plant_feet(
+    plan: RetargetPlan, motion: Motion, source: SourceWorld, world_rot: dict, world_pos: dict
+) -> Planting | None:
+    """Put the target on the floor (the source's, scaled) and keep its planted feet
+    planted; None when the target has no pair of legs to stand on."""
+    legs = legs_of(plan)
+    if not legs or motion.frame_count < 2:
+        return None
+    fps = motion.fps
+    lowest_s = np.stack([ops.lowest_under(motion, [leg.source_foot]) for leg in legs], axis=1)
+    balls_s = [_source_ball(motion, source, leg.source_foot) for leg in legs]
+    floor_s, noise = contact.floor_height(lowest_s, balls_s, fps)
+    found = [
+        contact.find_plants(lowest_s[:, k] - floor_s, balls_s[k], fps, noise)
+        for k in range(len(legs))
+    ]
+    if not any(p.runs for p in found):
+        return Planting(0, 0.0)
+    # every plant stands on the source's floor, scaled
+    levels = [np.full(len(p.runs), plan.scale * floor_s) for p in found]
+    place_all(plan, world_rot, world_pos)
+    points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
+    apart = np.concatenate(
+        [
+            lv[p.nearest[p.mask]] - pts[p.mask, :, 1].min(axis=1)
+            for lv, pts, p in zip(levels, points, found)
+            if p.runs
+        ]
+    )
+    _shift(world_pos, float(np.median(apart)))
+    points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
+    goals = [
+        _goal(leg, pts, p, lv, world_pos) for leg, pts, p, lv in zip(legs, points, found, levels)
+    ]
+    _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
+    _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
+    degrees = 0.0
+    for leg, goal, p in zip(legs, goals, found, strict=True):
+        degrees = max(degrees, _reach(leg, goal, p.weight, world_rot, world_pos))
+    place_all(plan, world_rot, world_pos)
+    return Planting(sum(len(p.runs) for p in found), degrees)
+
+
+def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
+    """Move the whole figure up by ``dy`` (a number, or one per frame)."""
+    lift = np.zeros(3) + np.asarray(dy)[..., None] * np.array([0.0, 1.0, 0.0])
+    for j in world_pos:
+        world_pos[j] = world_pos[j] + lift
+
+
+def _goal(
+    leg: Leg, points: np.ndarray, plants: contact.Plants, levels: np.ndarray, world_pos: dict
+) -> np.ndarray:
+    """(F, 3) where the ankle goes when the foot is fully planted: the foot moved, its
+    orientation kept, so its ball stands where it stands on average over the plant and
+    its lowest point at the plant's level (``levels``, one per plant)."""
+    ball = points[:, leg.points.ball]
+    move = np.zeros_like(ball)
+    if plants.runs:
+        anchors = np.array([np.median(ball[a:b][:, [0, 2]], axis=0) for a, b in plants.runs])
+        near = plants.nearest >= 0
+        move[np.ix_(near, [0, 2])] = anchors[plants.nearest[near]] - ball[near][:, [0, 2]]
+        lowest = points[near, :, 1].min(axis=1)
+        move[near, 1] = levels[plants.nearest[near]] - lowest
+    return world_pos[leg.foot] + move
+
+
+def _hips_follow(
+    legs: list[Leg],
+    goals: list[np.ndarray],
+    found: list[contact.Plants],
+    world_pos: dict,
+    fps: float,
+) -> np.ndarray:
+    """(F,) how far the hips move up or down so the planted legs keep the length the
+    source's pose gives them (a straight leg stays straight): the figure moves, not the
+    knees. Weighted by the plants' blends; a tenth of a second of smoothing."""
+    total = np.zeros(len(goals[0]))
+    weights = np.zeros(len(goals[0]))
+    for leg, goal, plants in zip(legs, goals, found, strict=True):
+        hip, ankle = world_pos[leg.upper], world_pos[leg.foot]
+        length = np.linalg.norm(ankle - hip, axis=-1)
+        across = np.sum((goal - hip)[:, [0, 2]] ** 2, axis=-1)
+        height = np.sqrt(np.maximum(length**2 - across, 0.0))
+        total += plants.weight * (goal[:, 1] + height - hip[:, 1])
+        weights += plants.weight
+    follow = np.where(weights > 0, total / np.maximum(weights, 1e-12), 0.0) * np.minimum(weights, 1)
+    return contact.smooth(follow, max(1.0, 0.05 * fps))
+
+
+def _hips_drop(
+    legs: list[Leg],
+    goals: list[np.ndarray],
+    found: list[contact.Plants],
+    world_pos: dict,
+    fps: float,
+) -> np.ndarray:
+    """(F,) how far the hips come down so no planted leg stretches past REACH: the most
+    either leg needs, spread over a tenth of a second either side so nothing pops."""
+    need = np.zeros(len(goals[0]))
+    for leg, goal, plants in zip(legs, goals, found, strict=True):
+        hip, knee, ankle = (world_pos[j] for j in (leg.upper, leg.lower, leg.foot))
+        reach = REACH * (
+            np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
+        )
+        target = ankle + plants.weight[:, None] * (goal - ankle)
+        across = np.sum((target - hip)[:, [0, 2]] ** 2, axis=-1)
+        down = hip[:, 1] - target[:, 1]
+        lower = down - np.sqrt(np.maximum(reach**2 - across, 0.0))
+        need = np.maximum(need, np.where(plants.weight > 0, np.maximum(lower, 0.0), 0.0))
+    if not need.any():
+        return need
+    radius = max(1, round(0.1 * fps))
+    padded = np.pad(need, radius, mode="edge")
+    widest = np.lib.stride_tricks.sliding_window_view(padded, 2 * radius + 1).max(axis=1)
+    return contact.smooth(widest, radius / 2)
+
+
+def _reach(
+    leg: Leg, goal: np.ndarray, weight: np.ndarray, world_rot: dict, world_pos: dict
+) -> float:
+    """Two-bone IK toward ``goal`` blended by ``weight``: the thigh and shin (and the
+    joints between) turn, the foot keeps its world orientation. Returns the largest turn
+    of the thigh's or the shin's chord, in degrees."""
+    hip, knee, ankle = (world_pos[j] for j in (leg.upper, leg.lower, leg.foot))
+    target = ankle + weight[:, None] * (goal - ankle)
+    thigh, shin = knee - hip, ankle - knee
+    l1 = np.linalg.norm(thigh, axis=-1)
+    l2 = np.linalg.norm(shin, axis=-1)
+    to_goal = target - hip
+    d = np.linalg.norm(to_goal, axis=-1)
+    g = to_goal / np.maximum(d, 1e-12)[:, None]
+    d = np.clip(d, np.abs(l1 - l2) + 1e-9, (l1 + l2) * (1 - 1e-9))
+    # the plane the leg bends in: the knee's own; for a straight leg, the one holding the
+    # foot's forward direction (the knee bends forward over the foot)
+    forward = _foot_forward(leg, world_rot, world_pos)
+    normal = np.cross(thigh, shin) + 1e-3 * (l1 * l2)[:, None] * _unit(np.cross(forward, thigh))
+    normal = _unit(normal - np.sum(normal * g, -1, keepdims=True) * g)
+    side = np.cross(g, normal)
+    cos_a = np.clip((l1**2 + d**2 - l2**2) / (2 * l1 * d), -1.0, 1.0)
+    new_knee = hip + l1[:, None] * (cos_a[:, None] * g + np.sqrt(1 - cos_a**2)[:, None] * side)
+    active = weight > 0
+    swing_thigh = rot.shortest_arc(thigh, new_knee - hip)
+    turned_shin = rot.quat_apply(swing_thigh, shin)
+    swing_shin = rot.quat_multiply(rot.shortest_arc(turned_shin, target - new_knee), swing_thigh)
+    identity = rot.identity_quaternions((len(weight),))
+    swing_thigh = np.where(active[:, None], swing_thigh, identity)
+    swing_shin = np.where(active[:, None], swing_shin, identity)
+    for j in [leg.upper, *leg.thigh]:
+        world_rot[j] = rot.quat_multiply(swing_thigh, world_rot[j])
+    for j in [leg.lower, *leg.shin]:
+        world_rot[j] = rot.quat_multiply(swing_shin, world_rot[j])
+    turned = [
+        _angle(thigh, new_knee - hip),
+        _angle(shin, target - new_knee),
+    ]
+    return float(max(np.where(active, t, 0.0).max() for t in turned))
+
+
+def _foot_forward(leg: Leg, world_rot: dict, world_pos: dict) -> np.ndarray:
+    """(F, 3) the horizontal way the foot points (ankle toward its ball)."""
+    ball = feet.place(leg.points, world_rot, world_pos)[:, leg.points.ball]
+    ahead = ball - world_pos[leg.foot]
+    ahead[:, 1] = 0.0
+    return _unit(ahead)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    cos = np.sum(_unit(a) * _unit(b), axis=-1)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
