@@ -103,6 +103,8 @@ class RetargetPlan:
         pair itself, or, on a fork (the hips toward the chest), the chain's first joint of
         its own that has a length; None when the chain has no such joint."""
         a = self.parent_pair[b]
+        if self.label[a].endswith("Foot"):
+            return None  # a foot keeps its tilt, not its bone's direction (feet.py)
         if len(self.children[a]) == 1:
             return a
         rest_a = self.p0t[a]
