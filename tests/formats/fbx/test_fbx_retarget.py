@@ -36,7 +36,7 @@ def character(tmp_path):
 
 def test_retarget_a_capture_onto_an_fbx_character(tmp_path, capsys):
     rig_file, out = character(tmp_path), tmp_path / "take.fbx"
-    assert main(["retarget", str(EXAMPLE), str(rig_file), str(out)]) == 0
+    assert main(["retarget", str(EXAMPLE), str(rig_file), str(out), "--no-ik"]) == 0  # bones alone
     assert "retarget: 19 of 21 roles mapped" in capsys.readouterr().err
     take, rig, source = read(out), read(rig_file), read(EXAMPLE)
     assert take.skeleton.names == rig.skeleton.names
