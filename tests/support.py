@@ -156,20 +156,28 @@ MIXAMO_NAMED = CORPUS / "bvh-toolbox" / "walk01.bvh"  # Mixamo's names, MIT lice
 CMU = CORPUS / "cmu-cgspeed" / "01_01.bvh"
 
 
-# The bones of the role chains, parent role to child role.
-BONES = [("spine", "chest"), ("chest", "neck"), ("neck", "head")] + [
-    (f"{side}{a}", f"{side}{b}")
-    for side in ("left", "right")
-    for a, b in (
-        ("Shoulder", "UpperArm"),
-        ("UpperArm", "LowerArm"),
-        ("LowerArm", "Hand"),
-        ("UpperLeg", "LowerLeg"),
-        ("LowerLeg", "Foot"),
+_LIMBS = (("UpperArm", "LowerArm"), ("LowerArm", "Hand"), ("UpperLeg", "LowerLeg"))
+_LIMBS += (("LowerLeg", "Foot"),)
+
+
+def _sided(parts) -> list[tuple[str, str]]:
+    return [(f"{side}{a}", f"{side}{b}") for side in ("left", "right") for a, b in parts]
+
+
+# The bones of the role chains, parent role to child role. (A foot and its toes keep their
+# tilt from standing flat, not their bone's direction: docs/retarget.md.)
+BONES = [("spine", "chest"), ("chest", "neck"), ("neck", "head")]
+BONES += _sided((("Shoulder", "UpperArm"),) + _LIMBS)
+
+
+def rest_pose(skeleton: motionconv.Skeleton, fps: float = 30.0) -> motionconv.Motion:
+    """One frame of the rest pose: a character as its file holds it."""
+    return motionconv.Motion(
+        skeleton=skeleton,
+        fps=fps,
+        rotations=skeleton.rest_rotations[None],
+        translations=skeleton.rest_translations[None],
     )
-]
-# (A foot and its toes keep their tilt from standing flat, not their bone's direction:
-# docs/retarget.md.)
 
 
 def read(path, **options) -> motionconv.Motion:
@@ -328,17 +336,8 @@ def first_of_each_frame(frames: np.ndarray, count: int) -> np.ndarray:
 
 # ---- feet on the floor: what a character artist sees of a retarget ---------------------
 
-# The role chords a retarget matches exactly, parent role to child role.
-CHORDS = [("hips", "spine"), ("spine", "chest"), ("chest", "neck")] + [
-    (f"{side}{a}", f"{side}{b}")
-    for side in ("left", "right")
-    for a, b in (
-        ("UpperArm", "LowerArm"),
-        ("LowerArm", "Hand"),
-        ("UpperLeg", "LowerLeg"),
-        ("LowerLeg", "Foot"),
-    )
-]
+# The role chords the issue names: thighs, shins, upper arms, forearms, and the trunk.
+CHORDS = [("hips", "spine"), ("spine", "chest"), ("chest", "neck")] + _sided(_LIMBS)
 
 LEG_CHORDS = {f"{side}{part}" for side in ("left", "right") for part in ("UpperLeg", "LowerLeg")}
 
@@ -401,14 +400,7 @@ def flat_frames(motion: Motion, side: str) -> np.ndarray:
     """(F,) where the foot stands flat: its ball within 2 cm of the floor and the foot's
     pitch within 5 degrees of its pitch standing in the rest pose."""
     foot = feet(motion)[side]
-    rest = motion.replace(
-        rotations=motion.skeleton.rest_rotations[None],
-        translations=motion.skeleton.rest_translations[None],
-        times=None,
-        valid=None,
-        scales=None,
-    )
-    rest_foot = feet(rest)[side]
+    rest_foot = feet(rest_pose(motion.skeleton))[side]
     pitch0 = _pitch(rest_foot["ankle"], rest_foot["ball"])[0]
     on_floor = foot["ball"][:, 1] - floor_of(motion) < 0.02
     return on_floor & (np.abs(_pitch(foot["ankle"], foot["ball"]) - pitch0) < 5.0)

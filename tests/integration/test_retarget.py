@@ -33,6 +33,7 @@ from ..support import (
     read,
     reshaped,
     reshaped_with_turns,
+    rest_pose,
     subtree,
 )
 
@@ -217,12 +218,7 @@ def leg_ratio(source: motionconv.Skeleton, target: motionconv.Skeleton) -> float
         total = []
         for side in ("left", "right"):
             up, low, foot = (roles[f"{side}{r}"] for r in ("UpperLeg", "LowerLeg", "Foot"))
-            m = motionconv.Motion(
-                skeleton=sk,
-                fps=1,
-                rotations=sk.rest_rotations[None],
-                translations=sk.rest_translations[None],
-            )
+            m = rest_pose(sk)
             under = subtree(sk, foot)
             pos, wrot = ops.forward_kinematics(m)
             tips = ops.tip_world_positions(m, pos, wrot)[0, under[sk.tip_parents], 1]

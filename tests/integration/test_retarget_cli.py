@@ -23,6 +23,7 @@ from ..support import (
     first_frames,
     played_bone_angles,
     read,
+    rest_pose,
     threejs_positions,
 )
 
@@ -224,16 +225,6 @@ def test_three_js_plays_the_retargeted_file_in_the_sources_directions(tmp_path, 
 # ---- VRM avatars: the roles their files declare ---------------------------------------
 
 
-def standing(skeleton: motionconv.Skeleton) -> motionconv.Motion:
-    """One frame of the rest pose: a character as its file holds it."""
-    return motionconv.Motion(
-        skeleton=skeleton,
-        fps=30,
-        rotations=skeleton.rest_rotations[None],
-        translations=skeleton.rest_translations[None],
-    )
-
-
 def glb_json(path) -> tuple[dict, bytes]:
     """A .glb's JSON document and its binary chunk."""
     import struct
@@ -267,7 +258,7 @@ def avatar(tmp_path, version: int):
     turned = reshaped(rig, seed=7, facing=180.0 if version == 0 else 0.0)
     plain = turned.replace(names=tuple(f"bn_{i:02d}" for i in range(rig.joint_count)))
     glb = tmp_path / "plain.glb"
-    motionconv.write(standing(plain), glb)
+    motionconv.write(rest_pose(plain), glb)
     doc, blob = glb_json(glb)
     doc.pop("animations", None)
     node = {n["name"]: i for i, n in enumerate(doc["nodes"]) if "name" in n}
@@ -314,7 +305,7 @@ def test_an_armature_node_scale_and_turn_are_part_of_the_rig(tmp_path):
     rig = read(BVH_RIG).skeleton
     in_cm = rig.replace(rest_translations=rig.rest_translations * 100)
     glb = tmp_path / "cm.glb"
-    motionconv.write(standing(in_cm), glb)
+    motionconv.write(rest_pose(in_cm), glb)
     doc, blob = glb_json(glb)
     roots = [n for n in doc["scenes"][0]["nodes"] if doc["nodes"][n].get("name") in rig.names]
     half = np.sqrt(0.5)

@@ -30,6 +30,7 @@ from ..support import (
     plant_slides,
     plants,
     read,
+    rest_pose,
     threejs_positions,
     world_positions,
 )
@@ -54,13 +55,7 @@ def foot_pitch(motion: motionconv.Motion, side: str) -> np.ndarray:
 
 
 def rest_pitch(skeleton: motionconv.Skeleton, side: str) -> float:
-    rest = motionconv.Motion(
-        skeleton=skeleton,
-        fps=1.0,
-        rotations=skeleton.rest_rotations[None],
-        translations=skeleton.rest_translations[None],
-    )
-    return float(foot_pitch(rest, side)[0])
+    return float(foot_pitch(rest_pose(skeleton), side)[0])
 
 
 @pytest.mark.parametrize("ik", [True, False])

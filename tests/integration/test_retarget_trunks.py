@@ -19,6 +19,7 @@ from ..support import (
     corpus_file,
     first_frames,
     read,
+    rest_pose,
     world_positions,
 )
 
@@ -110,15 +111,6 @@ def random_turn(seed: int) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def rest_motion(skeleton: motionconv.Skeleton) -> motionconv.Motion:
-    return motionconv.Motion(
-        skeleton=skeleton,
-        fps=30.0,
-        rotations=skeleton.rest_rotations[None],
-        translations=skeleton.rest_translations[None],
-    )
-
-
 @pytest.mark.parametrize(
     "make",
     [lambda: first_frames(read(CMU), 300), lambda: read(EXAMPLE, joints="all")],
@@ -129,7 +121,7 @@ def test_zero_length_joints_in_the_target_trunk_change_nothing(make):
     (chest to Neck), each resting turned its own way, moves every joint it shares with
     the rig without them exactly as that rig does."""
     source = make()
-    rig = rest_motion(read(MIXAMO_NAMED).skeleton)
+    rig = rest_pose(read(MIXAMO_NAMED).skeleton)
     padded = with_joint_between(rig, "Hips", "Spine", "Pelvis", random_turn(1))
     padded = with_joint_between(padded, "Spine1", "Neck", "NeckBase", random_turn(2))
     plain = retarget(source, rig.skeleton)

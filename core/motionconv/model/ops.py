@@ -165,15 +165,21 @@ def figure_height(motion: Motion, most_frames: int = 512) -> float:
     return float(np.median(np.ptp(heights, axis=1)))
 
 
+def subtree_mask(skeleton: Skeleton, joints) -> np.ndarray:
+    """(J,) True for ``joints`` and every joint below them."""
+    below = np.zeros(skeleton.joint_count, dtype=bool)
+    below[joints] = True
+    for j, p in enumerate(skeleton.parents):  # parents first: one pass marks the subtrees
+        if p >= 0 and below[p]:
+            below[j] = True
+    return below
+
+
 def lowest_under(motion: Motion, joints: list[int]) -> np.ndarray:
     """(F,) the height of the lowest point (joint or end site) at or under ``joints``, per
     frame, composing only the chains that lead there."""
     sk = motion.skeleton
-    below = np.zeros(sk.joint_count, dtype=bool)
-    below[joints] = True
-    for j, p in enumerate(sk.parents):  # parents first: one pass marks the subtrees
-        if p >= 0 and below[p]:
-            below[j] = True
+    below = subtree_mask(sk, joints)
     marked = list(np.flatnonzero(below))
     tips = [k for k, p in enumerate(sk.tip_parents) if below[p]]
     needed = sorted(set(marked) | {int(sk.tip_parents[k]) for k in tips})

@@ -443,6 +443,11 @@ def _slerp(a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
     return _normalize(wa[..., None] * a + wb[..., None] * b)
 
 
+def unit(v: np.ndarray) -> np.ndarray:
+    """Vectors (..., 3) scaled to length 1 (zero vectors stay zero)."""
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
+
+
 def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle (radians) of the rotation taking ``b`` to ``a``."""
     dot = np.abs(np.sum(np.asarray(a) * np.asarray(b), axis=-1))

@@ -326,10 +326,10 @@ class _State:
         segments = np.stack(
             [rot.quat_apply(q, sk.rest_translations[e]) for q, e in zip(rest_rot, ends)], axis=1
         )  # (F, k, 3)
-        rest_span = _unit(segments.sum(axis=1))
+        rest_span = rot.unit(segments.sum(axis=1))
         wanted = self.positions[:, target] - start
         wanted_length = np.linalg.norm(wanted, axis=-1)
-        wanted_dir = _unit(wanted)
+        wanted_dir = rot.unit(wanted)
 
         twist = np.zeros(len(start))
         bend_axis = np.cross(rest_span, wanted_dir)
@@ -348,7 +348,7 @@ class _State:
         side = rot.quat_apply(self.world_rot[int(sk.parents[joints[0]])], np.array([1.0, 0, 0]))
         bend_axis = bend_axis + 1e-3 * side
         bend_axis -= np.einsum("fi,fi->f", bend_axis, rest_span)[:, None] * rest_span
-        bend_axis = _unit(bend_axis)
+        bend_axis = rot.unit(bend_axis)
         count = len(joints)
         angle = map_blocks(
             functools.partial(_bend_angle, count),
@@ -420,16 +420,12 @@ def _bend_angle(
     return np.where(done, result, b)
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-300)
-
-
 def _frame(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """Orthonormal frames (columns) with axis 1 along ``first``, axis 2 in its plane with
     ``second``."""
-    e1 = _unit(np.asarray(first, dtype=np.float64))
+    e1 = rot.unit(np.asarray(first, dtype=np.float64))
     second = np.asarray(second, dtype=np.float64)
-    e2 = _unit(second - np.sum(second * e1, axis=-1, keepdims=True) * e1)
+    e2 = rot.unit(second - np.sum(second * e1, axis=-1, keepdims=True) * e1)
     return np.stack([e1, e2, np.cross(e1, e2)], axis=-1)
 
 

@@ -20,21 +20,11 @@ from ..model import rotations as rot
 UP = np.array([0.0, 1.0, 0.0])
 
 
-def under(skeleton: Skeleton, joint: int) -> np.ndarray:
-    """(J,) the joint and every joint below it."""
-    inside = np.zeros(skeleton.joint_count, dtype=bool)
-    inside[joint] = True
-    for j, p in enumerate(skeleton.parents):  # parents first
-        if p >= 0 and inside[p]:
-            inside[j] = True
-    return inside
-
-
 def rest_points(skeleton: Skeleton, joint: int) -> tuple[np.ndarray, np.ndarray]:
     """The rest world positions (P, 3) of ``joint``, every joint under it and their end
     sites, and for each the joint it hangs from (itself, for a joint)."""
     r0, p0 = ops.rest_world(skeleton)
-    inside = under(skeleton, joint)
+    inside = ops.subtree_mask(skeleton, [joint])
     joints = np.flatnonzero(inside)
     tips = np.flatnonzero(inside[skeleton.tip_parents])
     owners = skeleton.tip_parents[tips]

@@ -115,22 +115,13 @@ def plant_feet(
     ]
     if not any(p.runs for p in found):
         return Planting(0, 0.0)
-    # every plant stands on the source's floor, scaled
-    levels = [np.full(len(p.runs), plan.scale * floor_s) for p in found]
+    floor = plan.scale * floor_s  # every plant stands on the source's floor, scaled
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
-    apart = np.concatenate(
-        [
-            lv[p.nearest[p.mask]] - pts[p.mask, :, 1].min(axis=1)
-            for lv, pts, p in zip(levels, points, found)
-            if p.runs
-        ]
-    )
-    _shift(world_pos, float(np.median(apart)))
+    resting = np.concatenate([pts[p.mask, :, 1].min(axis=1) for pts, p in zip(points, found)])
+    _shift(world_pos, float(floor - np.median(resting)))
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
-    goals = [
-        _goal(leg, pts, p, lv, world_pos) for leg, pts, p, lv in zip(legs, points, found, levels)
-    ]
+    goals = [_goal(leg, pts, p, floor, world_pos) for leg, pts, p in zip(legs, points, found)]
     _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
     _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
     degrees = 0.0
@@ -148,19 +139,18 @@ def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
 
 
 def _goal(
-    leg: Leg, points: np.ndarray, plants: contact.Plants, levels: np.ndarray, world_pos: dict
+    leg: Leg, points: np.ndarray, plants: contact.Plants, floor: float, world_pos: dict
 ) -> np.ndarray:
     """(F, 3) where the ankle goes when the foot is fully planted: the foot moved, its
     orientation kept, so its ball stands where it stands on average over the plant and
-    its lowest point at the plant's level (``levels``, one per plant)."""
+    its lowest point on the floor."""
     ball = points[:, leg.points.ball]
     move = np.zeros_like(ball)
     if plants.runs:
         anchors = np.array([np.median(ball[a:b][:, [0, 2]], axis=0) for a, b in plants.runs])
         near = plants.nearest >= 0
         move[np.ix_(near, [0, 2])] = anchors[plants.nearest[near]] - ball[near][:, [0, 2]]
-        lowest = points[near, :, 1].min(axis=1)
-        move[near, 1] = levels[plants.nearest[near]] - lowest
+        move[near, 1] = floor - points[near, :, 1].min(axis=1)
     return world_pos[leg.foot] + move
 
 
@@ -178,9 +168,7 @@ def _hips_follow(
     weights = np.zeros(len(goals[0]))
     for leg, goal, plants in zip(legs, goals, found, strict=True):
         hip, ankle = world_pos[leg.upper], world_pos[leg.foot]
-        length = np.linalg.norm(ankle - hip, axis=-1)
-        across = np.sum((goal - hip)[:, [0, 2]] ** 2, axis=-1)
-        height = np.sqrt(np.maximum(length**2 - across, 0.0))
+        height = _hip_height(hip, goal, np.linalg.norm(ankle - hip, axis=-1))
         total += plants.weight * (goal[:, 1] + height - hip[:, 1])
         weights += plants.weight
     follow = np.where(weights > 0, total / np.maximum(weights, 1e-12), 0.0) * np.minimum(weights, 1)
@@ -203,9 +191,7 @@ def _hips_drop(
             np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
         )
         target = ankle + plants.weight[:, None] * (goal - ankle)
-        across = np.sum((target - hip)[:, [0, 2]] ** 2, axis=-1)
-        down = hip[:, 1] - target[:, 1]
-        lower = down - np.sqrt(np.maximum(reach**2 - across, 0.0))
+        lower = hip[:, 1] - target[:, 1] - _hip_height(hip, target, reach)
         need = np.maximum(need, np.where(plants.weight > 0, np.maximum(lower, 0.0), 0.0))
     if not need.any():
         return need
@@ -213,6 +199,13 @@ def _hips_drop(
     padded = np.pad(need, radius, mode="edge")
     widest = np.lib.stride_tricks.sliding_window_view(padded, 2 * radius + 1).max(axis=1)
     return contact.smooth(widest, radius / 2)
+
+
+def _hip_height(hip: np.ndarray, ankle: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """(F,) how high above ``ankle`` a hip sits, where it is now across the floor, for a
+    leg reaching ``length`` from one to the other (0 where the leg cannot reach across)."""
+    across = np.sum((ankle - hip)[:, [0, 2]] ** 2, axis=-1)
+    return np.sqrt(np.maximum(length**2 - across, 0.0))
 
 
 def _reach(
@@ -233,8 +226,8 @@ def _reach(
     # the plane the leg bends in: the knee's own; for a straight leg, the one holding the
     # foot's forward direction (the knee bends forward over the foot)
     forward = _foot_forward(leg, world_rot, world_pos)
-    normal = np.cross(thigh, shin) + 1e-3 * (l1 * l2)[:, None] * _unit(np.cross(forward, thigh))
-    normal = _unit(normal - np.sum(normal * g, -1, keepdims=True) * g)
+    normal = np.cross(thigh, shin) + 1e-3 * (l1 * l2)[:, None] * rot.unit(np.cross(forward, thigh))
+    normal = rot.unit(normal - np.sum(normal * g, -1, keepdims=True) * g)
     side = np.cross(g, normal)
     cos_a = np.clip((l1**2 + d**2 - l2**2) / (2 * l1 * d), -1.0, 1.0)
     new_knee = hip + l1[:, None] * (cos_a[:, None] * g + np.sqrt(1 - cos_a**2)[:, None] * side)
@@ -261,13 +254,9 @@ def _foot_forward(leg: Leg, world_rot: dict, world_pos: dict) -> np.ndarray:
     ball = feet.place(leg.points, world_rot, world_pos)[:, leg.points.ball]
     ahead = ball - world_pos[leg.foot]
     ahead[:, 1] = 0.0
-    return _unit(ahead)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
+    return rot.unit(ahead)
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    cos = np.sum(_unit(a) * _unit(b), axis=-1)
+    cos = np.sum(rot.unit(a) * rot.unit(b), axis=-1)
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))

@@ -9,12 +9,15 @@ Joints between two pairs (Mixamo's Spine1 between spine and chest, a twist bone)
 the source's rotations spread along the chain, matched by length; the chain is then
 turned so that its far end lies where the source's bone points. Every other joint keeps
 its rest pose relative to its parent. The hips follow the source's hip joints, scaled by
-the ratio of leg lengths, and the take is raised or lowered once so the feet meet the
-floor where the source's did.
+the ratio of leg lengths. A foot keeps its tilt from standing flat (``feet``); where the
+source's feet are planted, the target's stay planted (``legs``: the floor, leg IK, the
+hips' height); without IK the take is raised or lowered once so the feet meet the floor
+where the source's did.
 
 Three steps with explicit inputs and outputs: ``pair_skeletons`` (which joint follows
 which), ``RetargetPlan`` (the rest poses' alignment) and ``solve`` (every frame at once:
-loops run over joints only). No file is read here: the API turns a path into a rig.
+loops run over joints, legs and plants only). No file is read here: the API turns a path
+into a rig.
 """
 
 from __future__ import annotations
