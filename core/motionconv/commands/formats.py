@@ -59,6 +59,7 @@ def run_formats(args: argparse.Namespace) -> int:
                 choices = f" ({'|'.join(map(str, opt['choices']))})" if opt["choices"] else ""
                 print(f"           {label} {opt['name']}={opt['default']}{choices}: {opt['help']}")
     print("every writer")
-    for opt in every_writer:
-        print(f"           -w {opt['name']}=FILE: {opt['help']}")
+    for opt in every_writer:  # the rig's files have no default
+        value = "FILE" if opt["default"] is None else opt["default"]
+        print(f"           -w {opt['name']}={value}: {opt['help']}")
     return 0
