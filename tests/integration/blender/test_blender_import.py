@@ -226,9 +226,25 @@ def test_blender_plays_a_retargeted_take_in_the_sources_bone_directions(source_r
     else:
         source = first_frames(read(corpus_file(source_rel)), 600)
     out = tmp_path / "on_mixamo.bvh"
-    motionconv.write(source, out, rig=str(rig))
+    motionconv.write(source, out, rig=str(rig), ik=False)  # bone directions alone
     names, heads, _ = blender_bone_heads(out, tmp_path)
     assert len(heads) >= source.frame_count
     ours = np.stack([heads[..., 0], heads[..., 2], -heads[..., 1]], axis=-1)  # Blender's Z-up
     angles = played_bone_angles(source, read(rig).skeleton, names, ours)
     assert len(angles) >= 11 and max(angles.values()) < 2.0, angles
+
+
+@pytest.mark.parametrize(
+    "source_rel", ["assimp-testmodels/Boxing_Toes.bvh", "cmu-cgspeed/01_01.bvh"]
+)
+def test_blender_plays_planted_feet_where_we_put_them(source_rel, tmp_path):
+    """Retarget with planted feet (leg IK) onto the Mixamo-named rig: Blender's importer
+    puts every bone head, the feet included, where our forward kinematics does."""
+    from ...support import MIXAMO_NAMED, first_frames, plant_slides, read
+
+    source = first_frames(read(corpus_file(source_rel)), 600)
+    out = tmp_path / "planted.bvh"
+    motionconv.write(source, out, rig=str(MIXAMO_NAMED))
+    ours = motionconv.read(out)
+    assert compare(ours, out, tmp_path, ours.meta["units"]) < 1e-5
+    assert len(plant_slides(source, ours)) > 0  # there were plants to keep
