@@ -299,6 +299,18 @@ def main() -> int:
         "<= 2x",
         t_retarget <= 2 * t_fk,
     )
+    t_bones, t_planted = best_side_by_side(
+        lambda: motionconv.retarget(capture, rig, ik=False),
+        lambda: motionconv.retarget(capture, rig),
+        repeat=args.repeat,
+    )
+    row(
+        "retarget with planted feet (leg IK) vs bone directions alone",
+        t_planted,
+        t_bones,
+        "<= 1.5x",
+        t_planted <= 1.5 * t_bones,
+    )
 
     # FBX: the 10-minute take (the 60-s capture with --quick), all 91 joints, beside its BVH.
     take_file = files["capture"] if args.quick else files["long"]

@@ -57,7 +57,8 @@ def yaw_between(target_forward: np.ndarray, source_forward: np.ndarray) -> np.nd
 class FootPoints:
     """A foot's points in the frames of the driven joints they move with: ``anchors``
     (P,) target joints (the foot, or a driven toe joint), ``offsets`` (P, 3) in each
-    anchor's frame; ``ball``: the index of the ball of the foot among them."""
+    anchor's frame; ``ball``: the index of the ball of the foot among them. The first
+    point is the foot joint itself (the ankle)."""
 
     foot: int
     anchors: np.ndarray

@@ -119,14 +119,18 @@ def plant_feet(
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
     resting = np.concatenate([pts[p.mask, :, 1].min(axis=1) for pts, p in zip(points, found)])
-    _shift(world_pos, float(floor - np.median(resting)))
-    points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
+    lift = float(floor - np.median(resting))
+    _shift(world_pos, lift)
+    for pts in points:  # the feet moved with the figure
+        pts[..., 1] += lift
     goals = [_goal(leg, pts, p, floor, world_pos) for leg, pts, p in zip(legs, points, found)]
     _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
     _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
     degrees = 0.0
-    for leg, goal, p in zip(legs, goals, found, strict=True):
-        degrees = max(degrees, _reach(leg, goal, p.weight, world_rot, world_pos))
+    for leg, goal, p, pts in zip(legs, goals, found, points, strict=True):
+        forward = pts[:, leg.points.ball] - pts[:, 0]  # point 0: the ankle
+        forward[:, 1] = 0.0  # the way the foot points (moving the figure up did not turn it)
+        degrees = max(degrees, _reach(leg, goal, p.weight, rot.unit(forward), world_rot, world_pos))
     place_all(plan, world_rot, world_pos)
     return Planting(sum(len(p.runs) for p in found), degrees)
 
@@ -209,11 +213,17 @@ def _hip_height(hip: np.ndarray, ankle: np.ndarray, length: np.ndarray) -> np.nd
 
 
 def _reach(
-    leg: Leg, goal: np.ndarray, weight: np.ndarray, world_rot: dict, world_pos: dict
+    leg: Leg,
+    goal: np.ndarray,
+    weight: np.ndarray,
+    forward: np.ndarray,
+    world_rot: dict,
+    world_pos: dict,
 ) -> float:
     """Two-bone IK toward ``goal`` blended by ``weight``: the thigh and shin (and the
-    joints between) turn, the foot keeps its world orientation. Returns the largest turn
-    of the thigh's or the shin's chord, in degrees."""
+    joints between) turn, the foot keeps its world orientation. ``forward`` (F, 3): the
+    way the foot points, for a straight leg's bend plane. Returns the largest turn of the
+    thigh's or the shin's chord, in degrees."""
     hip, knee, ankle = (world_pos[j] for j in (leg.upper, leg.lower, leg.foot))
     target = ankle + weight[:, None] * (goal - ankle)
     thigh, shin = knee - hip, ankle - knee
@@ -225,7 +235,6 @@ def _reach(
     d = np.clip(d, np.abs(l1 - l2) + 1e-9, (l1 + l2) * (1 - 1e-9))
     # the plane the leg bends in: the knee's own; for a straight leg, the one holding the
     # foot's forward direction (the knee bends forward over the foot)
-    forward = _foot_forward(leg, world_rot, world_pos)
     normal = np.cross(thigh, shin) + 1e-3 * (l1 * l2)[:, None] * rot.unit(np.cross(forward, thigh))
     normal = rot.unit(normal - np.sum(normal * g, -1, keepdims=True) * g)
     side = np.cross(g, normal)
@@ -247,14 +256,6 @@ def _reach(
         _angle(shin, target - new_knee),
     ]
     return float(max(np.where(active, t, 0.0).max() for t in turned))
-
-
-def _foot_forward(leg: Leg, world_rot: dict, world_pos: dict) -> np.ndarray:
-    """(F, 3) the horizontal way the foot points (ankle toward its ball)."""
-    ball = feet.place(leg.points, world_rot, world_pos)[:, leg.points.ball]
-    ahead = ball - world_pos[leg.foot]
-    ahead[:, 1] = 0.0
-    return rot.unit(ahead)
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
