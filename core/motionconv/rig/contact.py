@@ -87,17 +87,22 @@ def jitter(ball: np.ndarray, fps: float) -> float:
     return float(np.median(wobble))
 
 
+def is_still(path: np.ndarray, fps: float, noise: float) -> np.ndarray:
+    """(F,) where a point's smoothed path (F, 3) moves slower than a still foot may."""
+    path = smooth(path, max(1.0, 0.03 * fps))
+    speed = np.zeros(len(path))
+    if len(path) > 2:
+        speed[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
+        speed[0], speed[-1] = speed[1], speed[-2]
+    return speed < SPEED + 10 * noise
+
+
 def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) -> Plants:
     """Plants of one foot from the height (F,) of its lowest point above the floor and
     its ball's path (F, 3), for a take whose jitter is ``noise`` metres."""
-    frames = len(height)
     path = smooth(ball, max(1.0, 0.03 * fps))
-    speed = np.zeros(frames)
-    if frames > 2:
-        speed[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
-        speed[0], speed[-1] = speed[1], speed[-2]
     low = height < HEIGHT + 3 * noise
-    still = speed < SPEED + 10 * noise
+    still = is_still(ball, fps, noise)
     mask = _clean(low & still, fps)
     mask = _clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)
     found = runs(mask)

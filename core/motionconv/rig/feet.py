@@ -5,7 +5,8 @@ A foot carries the source foot's turn from standing flat, not its bone's directi
 put the ankle at different heights in the foot (Mixamo's 10 cm above the sole, CMU's 2.5),
 so a flat source foot whose bone direction a target copied would stand on its toes. The
 alignment of a foot (and the toes under it) is therefore a turn about the vertical only,
-from the target's rest foot onto the source's; both rest poses stand on the floor.
+from the target's rest foot onto the source's. The target's rest foot is taken to stand
+flat; the source's may not, and how it stands is learnt from the take (``stance``).
 """
 
 from __future__ import annotations
@@ -43,6 +44,23 @@ def forward(skeleton: Skeleton, foot: int) -> np.ndarray | None:
     if lengths[far] <= 1e-4 * max(ops.skeleton_height(skeleton), 1e-9):
         return None
     return ahead[far] / lengths[far]
+
+
+def shape(skeleton: Skeleton, foot: int) -> np.ndarray:
+    """A foot's rest shape, heading left out: how far its ankle sits above its lowest
+    point, and how far ahead of the ankle, and how far below it, its farthest point is."""
+    points, _ = rest_points(skeleton, foot)
+    rel = points - ops.rest_world(skeleton)[1][foot]
+    ahead = np.linalg.norm(rel[:, [0, 2]], axis=1)
+    far = int(np.argmax(ahead))
+    return np.array([-rel[:, 1].min(), ahead[far], -rel[far, 1]])
+
+
+def same_shape(source: Skeleton, s_foot: int, target: Skeleton, t_foot: int, scale: float) -> bool:
+    """Whether the target's rest foot is the source's, scaled (a copy of the rig): then it
+    rests as the source's does, flat or not."""
+    want, got = scale * shape(source, s_foot), shape(target, t_foot)
+    return bool(np.abs(got - want).max() <= 0.02 * max(float(np.abs(got).max()), 1e-9))
 
 
 def yaw_between(target_forward: np.ndarray, source_forward: np.ndarray) -> np.ndarray:

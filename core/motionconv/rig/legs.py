@@ -4,8 +4,9 @@ Where a source foot is planted (``contact``), the target's ball of the foot is h
 place on the floor (where its own legs put it, on average over the plant) with the foot's
 orientation kept, and the leg reaches it with analytic two-bone IK: the knee stays in the
 plane the leg bends in, and each plant blends in and out over ``contact.BLEND`` seconds.
-The hips come down where a planted foot would otherwise need a straight knee. Away from
-plants the legs are untouched. Arrays over all frames; loops run over the two legs.
+The hips come down where a planted foot would otherwise need a straight knee, and the toes
+bend where they would pass through the floor (``toes``). Away from plants the legs are
+untouched. Arrays over all frames; loops run over the two legs.
 """
 
 from __future__ import annotations
@@ -14,9 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Motion, ops
+from ..model import Motion
 from ..model import rotations as rot
 from . import contact, feet
+from . import stance as stance_
+from . import toes as toes_
 from .plan import RetargetPlan
 from .source_world import SourceWorld
 
@@ -34,6 +37,7 @@ class Leg:
     shin: list[int]
     points: feet.FootPoints
     source_foot: int
+    toes: int | None  # the target's toes joint, paired or not
 
 
 @dataclass
@@ -54,7 +58,7 @@ def legs_of(plan: RetargetPlan) -> list[Leg]:
             return []
         if plan.parent_pair.get(lower) != upper or plan.parent_pair.get(foot) != lower:
             return []
-        toes = plan.joint_of(f"{side}Toes")
+        toes = toes_.toe_joint(plan.target, foot, plan.joint_of(f"{side}Toes"))
         points = feet.foot_points(plan.target, foot, toes, driven)
         out.append(
             Leg(
@@ -65,6 +69,7 @@ def legs_of(plan: RetargetPlan) -> list[Leg]:
                 plan.interior[foot],
                 points,
                 plan.s_of[foot],
+                toes,
             )
         )
     return out
@@ -79,43 +84,42 @@ def place_all(plan: RetargetPlan, world_rot: dict, world_pos: dict) -> None:
             world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], offsets[j])
 
 
-def _source_ball(motion: Motion, source: SourceWorld, foot: int) -> np.ndarray:
-    """(F, 3) the source's ball of the foot: its foot's farthest point ahead (its toes
-    joint or an end site), carried by the joint it hangs from."""
-    sk = motion.skeleton
-    everything = set(range(sk.joint_count))
-    points = feet.foot_points(sk, foot, None, everything)
-    anchor = int(points.anchors[points.ball])
-    if anchor == foot:
-        return source.position(foot) + rot.quat_apply(
-            source.rotation(foot), points.offsets[points.ball]
-        )
-    chain, sub_parents, at = ops.joint_chain(sk.parents, [anchor])
-    wr, wp = ops.compose_world(
-        sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
-    )
-    return wp[:, at[anchor]] + rot.quat_apply(wr[:, at[anchor]], points.offsets[points.ball])
-
-
-def plant_feet(
-    plan: RetargetPlan, motion: Motion, source: SourceWorld, world_rot: dict, world_pos: dict
-) -> Planting | None:
-    """Put the target on the floor (the source's, scaled) and keep its planted feet
-    planted; None when the target has no pair of legs to stand on."""
+def stance(plan: RetargetPlan, motion: Motion, source: SourceWorld) -> stance_.Stance | None:
+    """How the source stands (its floor, its plants), and the standing tilt of each source
+    foot and toes joint whose target foot keeps its tilt from standing flat; None when
+    the target has no pair of legs or the take is a single frame."""
     legs = legs_of(plan)
     if not legs or motion.frame_count < 2:
         return None
-    fps = motion.fps
-    lowest_s = np.stack([ops.lowest_under(motion, [leg.source_foot]) for leg in legs], axis=1)
-    balls_s = [_source_ball(motion, source, leg.source_foot) for leg in legs]
-    floor_s, noise = contact.floor_height(lowest_s, balls_s, fps)
-    found = [
-        contact.find_plants(lowest_s[:, k] - floor_s, balls_s[k], fps, noise)
-        for k in range(len(legs))
-    ]
+    found = stance_.find_stance(motion, source, [leg.source_foot for leg in legs])
+    for leg, plants in zip(legs, found.plants, strict=True):
+        forward = feet.forward(plan.source, leg.source_foot)
+        if forward is None or feet.forward(plan.target, leg.foot) is None:
+            continue
+        if feet.same_shape(plan.source, leg.source_foot, plan.target, leg.foot, plan.scale):
+            continue  # a copy's rest foot stands as the source's does
+        side = plan.label[leg.foot].removesuffix("Foot")
+        toes = plan.joint_of(f"{side}Toes")
+        under = [toes] if toes is not None and plan.parent_pair.get(toes) == leg.foot else []
+        flat = stance_.heel_down(source.position(leg.source_foot), plants.mask, found.noise)
+        for t in [leg.foot, *under]:
+            s = plan.s_of[t]
+            tilt = stance_.standing_tilt(source.delta(s), forward, flat, motion.fps)
+            if tilt is not None:
+                found.tilts[s] = tilt
+    return found
+
+
+def plant_feet(
+    plan: RetargetPlan, stand: stance_.Stance, fps: float, world_rot: dict, world_pos: dict
+) -> Planting:
+    """Put the target on the floor (the source's, scaled) and keep its planted feet
+    planted, as the source's ``stand`` says they are."""
+    legs = legs_of(plan)
+    found = stand.plants
     if not any(p.runs for p in found):
         return Planting(0, 0.0)
-    floor = plan.scale * floor_s  # every plant stands on the source's floor, scaled
+    floor = plan.scale * stand.floor  # every plant stands on the source's floor, scaled
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
     resting = np.concatenate([pts[p.mask, :, 1].min(axis=1) for pts, p in zip(points, found)])
@@ -131,6 +135,9 @@ def plant_feet(
         forward = pts[:, leg.points.ball] - pts[:, 0]  # point 0: the ankle
         forward[:, 1] = 0.0  # the way the foot points (moving the figure up did not turn it)
         degrees = max(degrees, _reach(leg, goal, p.weight, rot.unit(forward), world_rot, world_pos))
+    for leg in legs:
+        if leg.toes is not None:
+            toes_.keep_above(plan.target, leg.foot, leg.toes, floor, world_rot, world_pos)
     place_all(plan, world_rot, world_pos)
     return Planting(sum(len(p.runs) for p in found), degrees)
 

@@ -72,6 +72,9 @@ def solve(plan: RetargetPlan, motion: Motion, ik: bool = True) -> Motion:
     the joints between them, the floor and the planted feet (``ik``), then joint-local
     transforms."""
     source = SourceWorld(motion, plan)
+    stand = legs.stance(plan, motion, source)
+    if stand is not None:
+        source.stand(stand.tilts)
     target = plan.target
     world_rot: dict[int, np.ndarray] = {}
     world_pos: dict[int, np.ndarray] = {}
@@ -92,7 +95,9 @@ def solve(plan: RetargetPlan, motion: Motion, ik: bool = True) -> Motion:
         if j in plan.parent_pair:
             _straighten(plan, source, j, world_rot, world_pos)
     _seat(plan, source, world_pos)
-    planting = legs.plant_feet(plan, motion, source, world_rot, world_pos) if ik else None
+    planting = None
+    if ik and stand is not None:
+        planting = legs.plant_feet(plan, stand, motion.fps, world_rot, world_pos)
     out = _locals(plan, motion, world_rot, world_pos)
     if planting is None or not planting.plants:
         out = _meet_floor(plan, motion, out)

@@ -22,6 +22,7 @@ class SourceWorld:
         )
         self._rest = plan.r0s
         self._deltas: dict[int, np.ndarray] = {}  # each source joint's, once: chains share them
+        self._tilts: dict[int, np.ndarray] = {}
 
     def position(self, s: int) -> np.ndarray:
         """(F, 3) world positions of source joint ``s``."""
@@ -32,9 +33,18 @@ class SourceWorld:
         return self._rot[:, self._at[s]]
 
     def delta(self, s: int) -> np.ndarray:
-        """(F, 4) world rotation of source joint ``s`` relative to its rest."""
+        """(F, 4) world rotation of source joint ``s`` relative to its rest (for a foot
+        told how it stands, relative to standing: ``stand``)."""
         if s not in self._deltas:
-            self._deltas[s] = rot.quat_multiply(
-                self._rot[:, self._at[s]], rot.quat_conjugate(self._rest[s])
-            )
+            rest = self._rest[s]
+            if s in self._tilts:
+                rest = rot.quat_multiply(self._tilts[s], rest)
+            self._deltas[s] = rot.quat_multiply(self._rot[:, self._at[s]], rot.quat_conjugate(rest))
         return self._deltas[s]
+
+    def stand(self, tilts: dict[int, np.ndarray]) -> None:
+        """From now on, ``delta`` of each joint in ``tilts`` is its turn from its rest
+        tilted as given (the way the take's planted feet stand), not from its rest."""
+        self._tilts.update(tilts)
+        for s in tilts:
+            self._deltas.pop(s, None)
