@@ -17,7 +17,7 @@ import numpy as np
 HEIGHT = 0.03  # m
 SPEED = 0.15  # m/s
 DRIFT = 0.02  # m: a plant holds the frames within this of its middle (plus the jitter)
-MIN_PLANT = 0.08  # s
+MIN_PLANT = 0.1  # s
 MIN_GAP = 0.06  # s
 BLEND = 0.15  # s: how long a foot takes to blend into and out of its plant
 
