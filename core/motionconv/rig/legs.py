@@ -194,7 +194,9 @@ def _hips_drop(
     fps: float,
 ) -> np.ndarray:
     """(F,) how far the hips come down so no planted leg stretches past REACH: the most
-    either leg needs, spread over a tenth of a second either side so nothing pops."""
+    either leg needs, spread over a tenth of a second either side so nothing pops. Only a
+    foot on its plant counts: one blending in or out reaches as far as it can, rather
+    than pull the hips (and the other, planted, leg) down with it at a stiff heel strike."""
     need = np.zeros(len(goals[0]))
     for leg, goal, plants in zip(legs, goals, found, strict=True):
         hip, knee, ankle = (world_pos[j] for j in (leg.upper, leg.lower, leg.foot))
@@ -203,7 +205,7 @@ def _hips_drop(
         )
         target = ankle + plants.weight[:, None] * (goal - ankle)
         lower = hip[:, 1] - target[:, 1] - _hip_height(hip, target, reach)
-        need = np.maximum(need, np.where(plants.weight > 0, np.maximum(lower, 0.0), 0.0))
+        need = np.maximum(need, np.where(plants.mask, np.maximum(lower, 0.0), 0.0))
     if not need.any():
         return need
     radius = max(1, round(0.1 * fps))
