@@ -157,7 +157,7 @@ def test_toes_bend_at_the_floor_instead_of_passing_through_it():
         both = np.minimum(*(f["lowest"] for f in feet(out).values()))
         lowest[ik] = both.min() - floor_of(out)
     assert lowest[False] < -0.01  # the rigs' feet differ: without IK the toes go through
-    assert lowest[True] > -0.003, lowest
+    assert lowest[True] > -0.005, lowest  # the floor measured is a percentile
 
 
 def test_a_walk_onto_other_leg_proportions_keeps_each_planted_foot_in_place():
@@ -193,7 +193,7 @@ def rigs() -> list[tuple[str, object]]:
 # percentile). Legs outside plants: the issue asks for 2 degrees; our plant detection and
 # the one here differ on where CMU's plants are (its floor rises 3 cm in the take and its
 # left foot rests 2.5 cm above its right), so legs there are held to what holds today.
-LEGS_OUTSIDE = 6.5  # degrees
+LEGS_OUTSIDE = 4.0  # degrees
 SLIDE_P95 = 0.02  # m
 BALL_MEDIAN, BALL_P95 = 0.01, 0.02  # m
 

@@ -19,6 +19,7 @@ SPEED = 0.15  # m/s
 DRIFT = 0.02  # m: a plant holds the frames within this of its middle (plus the jitter)
 MIN_PLANT = 0.1  # s
 MIN_GAP = 0.06  # s
+REJOIN = 0.25  # s: plants this close in time, on the same spot, are one
 BLEND = 0.15  # s: how long a foot takes to blend into and out of its plant
 
 
@@ -54,6 +55,22 @@ def _clean(mask: np.ndarray, fps: float) -> np.ndarray:
     for start, stop in runs(out):
         if stop - start < MIN_PLANT * fps:
             out[start:stop] = False
+    return out
+
+
+def _rejoin(mask: np.ndarray, path: np.ndarray, fps: float, radius: float) -> np.ndarray:
+    """Plants less than REJOIN seconds apart whose balls stand within ``radius`` of each
+    other (on the floor) made one: a foot that pivots on its ball, or shuffles a little,
+    is still on the same spot."""
+    out = mask.copy()
+    found = runs(mask)
+    for (a0, b0), (a1, b1) in zip(found, found[1:]):
+        if a1 - b0 > REJOIN * fps:
+            continue
+        here = np.median(path[a0:b0][:, [0, 2]], axis=0)
+        there = np.median(path[a1:b1][:, [0, 2]], axis=0)
+        if np.linalg.norm(there - here) <= radius:
+            out[b0:a1] = True
     return out
 
 
@@ -104,6 +121,7 @@ def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) 
     low = height < HEIGHT + 3 * noise
     still = is_still(ball, fps, noise)
     mask = _clean(low & still, fps)
+    mask = _rejoin(mask, path, fps, DRIFT + 2 * noise)
     mask = _clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)
     found = runs(mask)
     weight, nearest = _blend(mask, found, fps)

@@ -23,6 +23,8 @@ from . import toes as toes_
 from .plan import RetargetPlan
 from .source_world import SourceWorld
 
+LOW = 25  # the floor: this percentile of where the source's still feet rest
+ON_FLOOR = 0.015  # m: a plant resting higher above the floor (plus the jitter) keeps its height
 REACH = 0.995  # the farthest a planted leg stretches, of thigh plus shin
 
 
@@ -114,20 +116,21 @@ def plant_feet(
     plan: RetargetPlan, stand: stance_.Stance, fps: float, world_rot: dict, world_pos: dict
 ) -> Planting:
     """Put the target on the floor (the source's, scaled) and keep its planted feet
-    planted, as the source's ``stand`` says they are."""
+    planted, as the source's ``stand`` says they are; the toes bend at the floor."""
     legs = legs_of(plan)
     found = stand.plants
     if not any(p.runs for p in found):
         return Planting(0, 0.0)
-    floor = plan.scale * stand.floor  # every plant stands on the source's floor, scaled
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
-    resting = np.concatenate([pts[p.mask, :, 1].min(axis=1) for pts, p in zip(points, found)])
-    lift = float(floor - np.median(resting))
+    floor, lift, levels = _levels(plan.scale, stand, [pts[:, :, 1].min(axis=1) for pts in points])
     _shift(world_pos, lift)
     for pts in points:  # the feet moved with the figure
         pts[..., 1] += lift
-    goals = [_goal(leg, pts, p, floor, world_pos) for leg, pts, p in zip(legs, points, found)]
+    goals = [
+        _goal(leg, pts, p, lv, plan.scale * ball_s, world_pos)
+        for leg, pts, p, lv, ball_s in zip(legs, points, found, levels, stand.balls, strict=True)
+    ]
     _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
     _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
     degrees = 0.0
@@ -142,6 +145,39 @@ def plant_feet(
     return Planting(sum(len(p.runs) for p in found), degrees)
 
 
+def _levels(
+    scale: float, stand: stance_.Stance, lowest: list[np.ndarray]
+) -> tuple[float, float, list[np.ndarray]]:
+    """The target's floor, how far to lift the figure so its feet rest on it, and the
+    height each plant stands at (per foot, per plant). ``lowest``: (F,) per foot, the
+    target's lowest foot point as its legs put it.
+
+    The floor is the lower quarter of where the source's still feet rest, scaled. A plant
+    resting within ON_FLOOR of it stands on it; one resting higher (a raised floor, a
+    take whose floor drifts) stays at the height the legs give it, unless that is below
+    the floor: pulling it down would turn the legs away from the source's for no gain."""
+    found = stand.plants
+    levels_s = [
+        np.array([np.median(stand.lowest[a:b, k]) for a, b in p.runs]) for k, p in enumerate(found)
+    ]
+    resting_s = np.concatenate([stand.lowest[p.mask, k] for k, p in enumerate(found)])
+    floor_s = float(np.percentile(resting_s, LOW))
+    on_floor = [lv - floor_s <= ON_FLOOR + 2 * stand.noise for lv in levels_s]
+    floor = scale * floor_s
+    resting = np.concatenate([lo[_frames_of(p, on)] for lo, p, on in zip(lowest, found, on_floor)])
+    lift = float(floor - np.median(resting)) if resting.size else 0.0
+    levels = [
+        np.array(
+            [
+                floor if on[i] else max(floor, float(np.median(lo[a:b])) + lift)
+                for i, (a, b) in enumerate(p.runs)
+            ]
+        )
+        for lo, p, on in zip(lowest, found, on_floor)
+    ]
+    return floor, lift, levels
+
+
 def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
     """Move the whole figure up by ``dy`` (a number, or one per frame)."""
     lift = np.zeros(3) + np.asarray(dy)[..., None] * np.array([0.0, 1.0, 0.0])
@@ -149,19 +185,53 @@ def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
         world_pos[j] = world_pos[j] + lift
 
 
+def _frames_of(plants: contact.Plants, keep: np.ndarray) -> np.ndarray:
+    """(F,) the frames of the plants ``keep`` (a flag per plant) picks."""
+    out = np.zeros(len(plants.mask), dtype=bool)
+    for (a, b), k in zip(plants.runs, keep, strict=True):
+        out[a:b] = k
+    return out
+
+
 def _goal(
-    leg: Leg, points: np.ndarray, plants: contact.Plants, floor: float, world_pos: dict
+    leg: Leg,
+    points: np.ndarray,
+    plants: contact.Plants,
+    levels: np.ndarray,
+    source_ball: np.ndarray,
+    world_pos: dict,
 ) -> np.ndarray:
     """(F, 3) where the ankle goes when the foot is fully planted: the foot moved, its
-    orientation kept, so its ball stands where it stands on average over the plant and
-    its lowest point on the floor."""
+    orientation kept, so its lowest point is on the floor and its ball where the source's
+    stands over the plant (``source_ball``: scaled), shifted as the target's ball sits
+    from the source's on average in the foot's own frame (the feet are shaped
+    differently): one plant lies from the next as the source's do."""
     ball = points[:, leg.points.ball]
     move = np.zeros_like(ball)
     if plants.runs:
-        anchors = np.array([np.median(ball[a:b][:, [0, 2]], axis=0) for a, b in plants.runs])
+        ahead = ball - points[:, 0]  # point 0: the ankle
+        heading = np.arctan2(ahead[:, 0], ahead[:, 2])
+        cos, sin = np.cos(heading), np.sin(heading)
+        apart = ball[:, [0, 2]] - source_ball[:, [0, 2]]  # (x, z) in the world
+        local = np.stack(
+            [cos * apart[:, 0] - sin * apart[:, 1], sin * apart[:, 0] + cos * apart[:, 1]], 1
+        )
+        shift = np.median(local[plants.mask], axis=0)  # in the foot's frame, over every plant
+        expected = source_ball[:, [0, 2]] + np.stack(
+            [cos * shift[0] + sin * shift[1], -sin * shift[0] + cos * shift[1]], 1
+        )
+        anchors = np.array([np.median(expected[a:b], axis=0) for a, b in plants.runs])
         near = plants.nearest >= 0
-        move[np.ix_(near, [0, 2])] = anchors[plants.nearest[near]] - ball[near][:, [0, 2]]
-        move[near, 1] = floor - points[near, :, 1].min(axis=1)
+        run = plants.nearest[near]
+        # a frame easing in or out takes the correction of the plant's edge, not a pull
+        # toward where the foot will land: it moves as the legs move it, shifted
+        frames = np.flatnonzero(near)
+        starts = np.array([a for a, _ in plants.runs])[run]
+        stops = np.array([b for _, b in plants.runs])[run] - 1
+        edge = np.clip(frames, starts, stops)
+        lowest = points[:, :, 1].min(axis=1)
+        move[np.ix_(near, [0, 2])] = anchors[run] - ball[edge][:, [0, 2]]
+        move[near, 1] = levels[run] - lowest[edge]
     return world_pos[leg.foot] + move
 
 
