@@ -171,6 +171,34 @@ def test_a_walk_onto_other_leg_proportions_keeps_each_planted_foot_in_place():
     assert slides.max() < 0.005, slides
 
 
+def with_jitter(motion: motionconv.Motion, metres: float, degrees: float, seed: int = 1):
+    """The take with an iPhone's noise: the root jumps by ``metres`` and every joint turns
+    by ``degrees`` (standard deviations), independently on every frame."""
+    rng = np.random.default_rng(seed)
+    translations = motion.translations.copy()
+    translations[:, 0] += rng.normal(scale=metres, size=(motion.frame_count, 3))
+    turn = rng.normal(scale=np.radians(degrees), size=(*motion.rotations.shape[:2], 3))
+    wobble = rot.axis_angle_to_quat(rot.unit(turn), np.linalg.norm(turn, axis=-1))
+    return motion.replace(
+        rotations=rot.quat_multiply(motion.rotations, wobble), translations=translations
+    )
+
+
+def test_a_jittery_walk_keeps_its_feet_planted():
+    """walk01 with a centimetre of jitter on the root and 0.3 degree on every joint (an
+    iPhone take's noise) onto Boxing_Toes' rig: the plants of the clean walk are found
+    and kept, each sliding less than 2 cm, and the legs stay within 15 degrees."""
+    clean = read(MIXAMO_NAMED)
+    noisy = with_jitter(clean, 0.01, 0.3)
+    out = retarget(noisy, read(BOXING).skeleton)
+    slides = plant_slides(clean, out)
+    assert len(slides) >= 6 and slides.max() < 0.02, slides
+    assert out.meta["retarget:feet"]["plants"] >= 6
+    angles = chord_angles(noisy, out)
+    legs = [a for name, a in angles.items() if name.split("->")[0] in LEG_CHORDS]
+    assert len(legs) == 4 and max(a.max() for a in legs) < 15.0
+
+
 def sources() -> list[tuple[str, object]]:
     return [
         ("boxing", lambda: first_frames(read(BOXING), 1500)),

@@ -223,15 +223,21 @@ def _goal(
         anchors = np.array([np.median(expected[a:b], axis=0) for a, b in plants.runs])
         near = plants.nearest >= 0
         run = plants.nearest[near]
-        # a frame easing in or out takes the correction of the plant's edge, not a pull
-        # toward where the foot will land: it moves as the legs move it, shifted
+        # a frame easing in or out takes the correction of the plant's edge, and only a
+        # little (the square of its weight) of the pull toward where the foot will land:
+        # it moves much as the legs move it, and leaves or reaches the plant smoothly
         frames = np.flatnonzero(near)
         starts = np.array([a for a, _ in plants.runs])[run]
         stops = np.array([b for _, b in plants.runs])[run] - 1
         edge = np.clip(frames, starts, stops)
         lowest = points[:, :, 1].min(axis=1)
-        move[np.ix_(near, [0, 2])] = anchors[run] - ball[edge][:, [0, 2]]
-        move[near, 1] = levels[run] - lowest[edge]
+        pull = plants.weight[near] ** 2
+        move[np.ix_(near, [0, 2])] = (
+            anchors[run]
+            - ball[edge][:, [0, 2]]
+            + pull[:, None] * (ball[edge] - ball[near])[:, [0, 2]]
+        )
+        move[near, 1] = levels[run] - lowest[edge] + pull * (lowest[edge] - lowest[near])
     return world_pos[leg.foot] + move
 
 
