@@ -363,8 +363,8 @@ def chord_angles(source: Motion, out: Motion) -> dict[str, np.ndarray]:
 
 def feet(motion: Motion) -> dict[str, dict[str, np.ndarray]]:
     """Per side: world positions (F, 3) of the ankle (the foot joint) and of the ball of
-    the foot (the toes joint; without one, the foot's end site), and the height (F,) of
-    the foot's lowest point (joints and end sites)."""
+    the foot (the toes joint; without one, the foot's end site, else the ankle), and the
+    height (F,) of the foot's lowest point (joints and end sites)."""
     roles = match_roles(motion.skeleton).roles
     sk = motion.skeleton
     pos, rots = ops.forward_kinematics(motion)
@@ -372,11 +372,13 @@ def feet(motion: Motion) -> dict[str, dict[str, np.ndarray]]:
     for side in ("left", "right"):
         foot = roles[f"{side}Foot"]
         toes = roles.get(f"{side}Toes")
+        tips = np.flatnonzero(sk.tip_parents == foot)
         if toes is not None:
             ball = pos[:, toes]
-        else:
-            tip = int(np.flatnonzero(sk.tip_parents == foot)[0])
-            ball = pos[:, foot] + rot.quat_apply(rots[:, foot], sk.tip_offsets[tip])
+        elif tips.size:
+            ball = pos[:, foot] + rot.quat_apply(rots[:, foot], sk.tip_offsets[tips[0]])
+        else:  # a foot that is an ankle alone (an FBX without toe bones)
+            ball = pos[:, foot]
         out[side] = {
             "ankle": pos[:, foot],
             "ball": ball,

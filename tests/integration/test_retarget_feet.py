@@ -12,6 +12,7 @@ import motionconv
 from motionconv import ops, retarget
 from motionconv import rotations as rot
 from motionconv.commands.main import main
+from motionconv.rig.roles import match_roles
 
 from ..support import (
     CMU,
@@ -20,6 +21,7 @@ from ..support import (
     LEG_CHORDS,
     MIXAMO_NAMED,
     MIXAMO_SHARED,
+    ROOT,
     ball_heights_where_flat,
     chord_angles,
     corpus_file,
@@ -195,6 +197,42 @@ def test_a_jittery_walk_keeps_its_feet_planted():
     assert len(slides) >= 6 and slides.max() < 0.02, slides
     assert out.meta["retarget:feet"]["plants"] >= 6
     angles = chord_angles(noisy, out)
+    legs = [a for name, a in angles.items() if name.split("->")[0] in LEG_CHORDS]
+    assert len(legs) == 4 and max(a.max() for a in legs) < 15.0
+
+
+def leg_length(skeleton: motionconv.Skeleton) -> float:
+    """Thigh plus shin of the left leg, at rest."""
+    roles = match_roles(skeleton).roles
+    p = ops.rest_world(skeleton)[1]
+    hip, knee, ankle = (p[roles[f"left{r}"]] for r in ("UpperLeg", "LowerLeg", "Foot"))
+    return float(np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee))
+
+
+def test_a_rig_whose_feet_are_ankles_alone_moves_them_as_the_source_does():
+    """walk01's rig as Blender writes its FBX: no toe bones and no end sites, so a foot is
+    its ankle alone. The sole is taken to lie below the ankle as the source's does:
+    Boxing_Toes onto it strays with each planted ankle no more than the source's ankle
+    does (scaled, up on the balls of its feet and back), within 1 cm, and keeps its legs
+    within 15 degrees of the source's."""
+    rig = read(ROOT / "tests" / "data" / "fbx" / "walk01_blender500.fbx")
+    sk = rig.skeleton
+    assert not any("Toe" in n for n in sk.names) and sk.tip_parents.size == 0
+    source = first_frames(read(BOXING), 1500)
+    out = retarget(source, rig)
+    assert out.meta["retarget:feet"]["plants"] >= 20
+    scale = leg_length(sk) / leg_length(source.skeleton)
+    extra = []  # how much farther the target's ankle strays in a plant than the source's
+    for side in ("left", "right"):
+        a_s, a_t = feet(source)[side]["ankle"], feet(out)[side]["ankle"]
+        for run in plants(source, side):
+            mid = (run.start + run.stop) // 2
+            strays = [
+                np.linalg.norm((a[run] - a[mid])[:, [0, 2]], axis=1).max() for a in (a_s, a_t)
+            ]
+            extra.append(strays[1] - scale * strays[0])
+    assert len(extra) >= 20 and np.percentile(extra, 95) < 0.01, np.round(extra, 3)
+    angles = chord_angles(source, out)
     legs = [a for name, a in angles.items() if name.split("->")[0] in LEG_CHORDS]
     assert len(legs) == 4 and max(a.max() for a in legs) < 15.0
 

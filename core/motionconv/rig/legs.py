@@ -40,6 +40,7 @@ class Leg:
     points: feet.FootPoints
     source_foot: int
     toes: int | None  # the target's toes joint, paired or not
+    ahead: np.ndarray  # (3,) the way the foot points, in the foot joint's own frame
 
 
 @dataclass
@@ -72,9 +73,28 @@ def legs_of(plan: RetargetPlan) -> list[Leg]:
                 points,
                 plan.s_of[foot],
                 toes,
+                _ahead(plan, foot),
             )
         )
     return out
+
+
+def _ahead(plan: RetargetPlan, foot: int) -> np.ndarray:
+    """The way a target foot points at rest (toward its farthest point; for a foot with
+    nothing ahead of its ankle, a rig's FBX without toes, the way the rest pose faces),
+    in the foot joint's frame."""
+    forward = feet.forward(plan.target, foot)
+    if forward is None:
+        (_, left), (_, right) = plan.legs()
+        forward = rot.unit(np.cross(plan.p0t[left] - plan.p0t[right], feet.UP))
+    return rot.quat_apply(rot.quat_conjugate(plan.r0t[foot]), forward)
+
+
+def _heading(leg: Leg, world_rot: dict) -> np.ndarray:
+    """(F, 3) the horizontal way the foot points, frame by frame."""
+    ahead = rot.quat_apply(world_rot[leg.foot], leg.ahead)
+    ahead[:, 1] = 0.0
+    return rot.unit(ahead)
 
 
 def place_all(plan: RetargetPlan, world_rot: dict, world_pos: dict) -> None:
@@ -123,26 +143,58 @@ def plant_feet(
         return Planting(0, 0.0)
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
-    floor, lift, levels = _levels(plan.scale, stand, [pts[:, :, 1].min(axis=1) for pts in points])
+    lowest = [
+        _lowest(leg, pts, stand, k, plan.scale) for k, (leg, pts) in enumerate(zip(legs, points))
+    ]
+    floor, lift, levels = _levels(plan.scale, stand, lowest)
     _shift(world_pos, lift)
-    for pts in points:  # the feet moved with the figure
+    for pts, lo in zip(points, lowest):  # the feet moved with the figure
         pts[..., 1] += lift
+        lo += lift
     goals = [
-        _goal(leg, pts, p, lv, plan.scale * ball_s, world_pos)
-        for leg, pts, p, lv, ball_s in zip(legs, points, found, levels, stand.balls, strict=True)
+        _goal(
+            leg,
+            _ball(leg, pts, stand, k, plan.scale),
+            lo,
+            p,
+            lv,
+            plan.scale * stand.balls[k],
+            _heading(leg, world_rot),
+            world_pos,
+        )
+        for k, (leg, pts, lo, p, lv) in enumerate(zip(legs, points, lowest, found, levels))
     ]
     _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
     _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
     degrees = 0.0
-    for leg, goal, p, pts in zip(legs, goals, found, points, strict=True):
-        forward = pts[:, leg.points.ball] - pts[:, 0]  # point 0: the ankle
-        forward[:, 1] = 0.0  # the way the foot points (moving the figure up did not turn it)
-        degrees = max(degrees, _reach(leg, goal, p.weight, rot.unit(forward), world_rot, world_pos))
+    for leg, goal, p in zip(legs, goals, found, strict=True):
+        forward = _heading(leg, world_rot)
+        degrees = max(degrees, _reach(leg, goal, p.weight, forward, world_rot, world_pos))
     for leg in legs:
         if leg.toes is not None:
             toes_.keep_above(plan.target, leg.foot, leg.toes, floor, world_rot, world_pos)
     place_all(plan, world_rot, world_pos)
     return Planting(sum(len(p.runs) for p in found), degrees)
+
+
+def _lowest(
+    leg: Leg, points: np.ndarray, stand: stance_.Stance, k: int, scale: float
+) -> np.ndarray:
+    """(F,) the height of the target foot's lowest point. A foot that is an ankle alone
+    (a rig's FBX without toe bones or end sites) has no sole of its own to stand on: it
+    is taken to be shaped as the source's, its sole below the ankle as far as the source's
+    is below its ankle, scaled."""
+    if len(leg.points.offsets) > 1:
+        return points[:, :, 1].min(axis=1)
+    return points[:, 0, 1] - scale * (stand.ankles[k][:, 1] - stand.lowest[:, k])
+
+
+def _ball(leg: Leg, points: np.ndarray, stand: stance_.Stance, k: int, scale: float) -> np.ndarray:
+    """(F, 3) the target's ball of the foot; for a foot that is an ankle alone, where the
+    source's ball lies from its ankle, scaled (see ``_lowest``)."""
+    if len(leg.points.offsets) > 1:
+        return points[:, leg.points.ball]
+    return points[:, 0] + scale * (stand.balls[k] - stand.ankles[k])
 
 
 def _levels(
@@ -195,10 +247,12 @@ def _frames_of(plants: contact.Plants, keep: np.ndarray) -> np.ndarray:
 
 def _goal(
     leg: Leg,
-    points: np.ndarray,
+    ball: np.ndarray,
+    lowest: np.ndarray,
     plants: contact.Plants,
     levels: np.ndarray,
     source_ball: np.ndarray,
+    forward: np.ndarray,
     world_pos: dict,
 ) -> np.ndarray:
     """(F, 3) where the ankle goes when the foot is fully planted: the foot moved, its
@@ -206,11 +260,9 @@ def _goal(
     stands over the plant (``source_ball``: scaled), shifted as the target's ball sits
     from the source's on average in the foot's own frame (the feet are shaped
     differently): one plant lies from the next as the source's do."""
-    ball = points[:, leg.points.ball]
     move = np.zeros_like(ball)
     if plants.runs:
-        ahead = ball - points[:, 0]  # point 0: the ankle
-        heading = np.arctan2(ahead[:, 0], ahead[:, 2])
+        heading = np.arctan2(forward[:, 0], forward[:, 2])
         cos, sin = np.cos(heading), np.sin(heading)
         apart = ball[:, [0, 2]] - source_ball[:, [0, 2]]  # (x, z) in the world
         local = np.stack(
@@ -230,7 +282,6 @@ def _goal(
         starts = np.array([a for a, _ in plants.runs])[run]
         stops = np.array([b for _, b in plants.runs])[run] - 1
         edge = np.clip(frames, starts, stops)
-        lowest = points[:, :, 1].min(axis=1)
         pull = plants.weight[near] ** 2
         move[np.ix_(near, [0, 2])] = (
             anchors[run]

@@ -41,6 +41,7 @@ class Stance:
     lowest: np.ndarray
     balls: list[np.ndarray]
     plants: list[contact.Plants]
+    ankles: list[np.ndarray]  # (F, 3) per foot: the foot joint
     tilts: dict[int, np.ndarray] = field(default_factory=dict)
 
 
@@ -54,7 +55,8 @@ def find_stance(motion: Motion, source: SourceWorld, source_feet: list[int]) -> 
         contact.find_plants(lowest[:, k] - floor, balls[k], fps, noise)
         for k in range(len(source_feet))
     ]
-    return Stance(floor, noise, lowest, balls, plants)
+    ankles = [source.position(f) for f in source_feet]
+    return Stance(floor, noise, lowest, balls, plants, ankles)
 
 
 def source_ball(motion: Motion, source: SourceWorld, foot: int) -> np.ndarray:
