@@ -6,6 +6,7 @@ depth levels and cache-sized blocks of frames (``motionconv.blocks``), never ove
 from __future__ import annotations
 
 import functools
+import weakref
 
 import numpy as np
 
@@ -82,9 +83,19 @@ def local_from_world(
     return local_rot, local_pos
 
 
+_REST_WORLD: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def rest_world(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
-    """World rotations (J, 4) and positions (J, 3) of the rest pose."""
-    return compose_world(skeleton.parents, skeleton.rest_rotations, skeleton.rest_translations)
+    """World rotations (J, 4) and positions (J, 3) of the rest pose (read-only arrays,
+    composed once per skeleton: a skeleton never changes, and a retarget asks often)."""
+    found = _REST_WORLD.get(skeleton)
+    if found is None:
+        found = compose_world(skeleton.parents, skeleton.rest_rotations, skeleton.rest_translations)
+        for array in found:
+            array.setflags(write=False)
+        _REST_WORLD[skeleton] = found
+    return found
 
 
 def forward_kinematics(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
