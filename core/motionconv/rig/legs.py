@@ -1,12 +1,14 @@
 """Planted feet stay planted: the floor, the plants and two-bone leg IK.
 
 Where a source foot is planted (``contact``), the target's ball of the foot is held in one
-place on the floor (where its own legs put it, on average over the plant) with the foot's
-orientation kept, and the leg reaches it with analytic two-bone IK: the knee stays in the
-plane the leg bends in, and each plant blends in and out over ``contact.BLEND`` seconds.
-The hips come down where a planted foot would otherwise need a straight knee, and the toes
-bend where they would pass through the floor (``toes``). Away from plants the legs are
-untouched. Arrays over all frames; loops run over the two legs.
+place (where the source's stands, scaled, shifted by how the two feet differ) with the
+foot's orientation kept, its lowest point on the floor (or, for a plant resting above it,
+where the legs put it), and the leg reaches it with analytic two-bone IK: the knee stays
+in the plane the leg bends in, and each plant blends in and out over ``contact.BLEND``
+seconds by the correction its edge needs. The hips come down where a planted foot would
+otherwise need a straight knee, and the toes bend where they would pass through the floor
+(``toes``). Away from plants the legs are untouched. Arrays over all frames; loops run
+over the two legs and the plants.
 """
 
 from __future__ import annotations
@@ -17,14 +19,12 @@ import numpy as np
 
 from ..model import Motion
 from ..model import rotations as rot
-from . import contact, feet
+from . import contact, feet, footholds
 from . import stance as stance_
 from . import toes as toes_
 from .plan import RetargetPlan
 from .source_world import SourceWorld
 
-LOW = 25  # the floor: this percentile of where the source's still feet rest
-ON_FLOOR = 0.015  # m: a plant resting higher above the floor (plus the jitter) keeps its height
 REACH = 0.995  # the farthest a planted leg stretches, of thigh plus shin
 
 
@@ -144,23 +144,23 @@ def plant_feet(
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
     lowest = [
-        _lowest(leg, pts, stand, k, plan.scale) for k, (leg, pts) in enumerate(zip(legs, points))
+        footholds.lowest_of(leg.points, pts, stand, k, plan.scale)
+        for k, (leg, pts) in enumerate(zip(legs, points))
     ]
-    floor, lift, levels = _levels(plan.scale, stand, lowest)
+    floor, lift, levels = footholds.levels_of(plan.scale, stand, lowest)
     _shift(world_pos, lift)
     for pts, lo in zip(points, lowest):  # the feet moved with the figure
         pts[..., 1] += lift
         lo += lift
     goals = [
-        _goal(
-            leg,
-            _ball(leg, pts, stand, k, plan.scale),
+        world_pos[leg.foot]
+        + footholds.goal(
+            footholds.ball_of(leg.points, pts, stand, k, plan.scale),
             lo,
             p,
             lv,
             plan.scale * stand.balls[k],
             _heading(leg, world_rot),
-            world_pos,
         )
         for k, (leg, pts, lo, p, lv) in enumerate(zip(legs, points, lowest, found, levels))
     ]
@@ -177,119 +177,11 @@ def plant_feet(
     return Planting(sum(len(p.runs) for p in found), degrees)
 
 
-def _lowest(
-    leg: Leg, points: np.ndarray, stand: stance_.Stance, k: int, scale: float
-) -> np.ndarray:
-    """(F,) the height of the target foot's lowest point. A foot that is an ankle alone
-    (a rig's FBX without toe bones or end sites) has no sole of its own to stand on: it
-    is taken to be shaped as the source's, its sole below the ankle as far as the source's
-    is below its ankle, scaled."""
-    if len(leg.points.offsets) > 1:
-        return points[:, :, 1].min(axis=1)
-    return points[:, 0, 1] - scale * (stand.ankles[k][:, 1] - stand.lowest[:, k])
-
-
-def _ball(leg: Leg, points: np.ndarray, stand: stance_.Stance, k: int, scale: float) -> np.ndarray:
-    """(F, 3) the target's ball of the foot; for a foot that is an ankle alone, where the
-    source's ball lies from its ankle, scaled (see ``_lowest``)."""
-    if len(leg.points.offsets) > 1:
-        return points[:, leg.points.ball]
-    return points[:, 0] + scale * (stand.balls[k] - stand.ankles[k])
-
-
-def _levels(
-    scale: float, stand: stance_.Stance, lowest: list[np.ndarray]
-) -> tuple[float, float, list[np.ndarray]]:
-    """The target's floor, how far to lift the figure so its feet rest on it, and the
-    height each plant stands at (per foot, per plant). ``lowest``: (F,) per foot, the
-    target's lowest foot point as its legs put it.
-
-    The floor is the lower quarter of where the source's still feet rest, scaled. A plant
-    resting within ON_FLOOR of it stands on it; one resting higher (a raised floor, a
-    take whose floor drifts) stays at the height the legs give it, unless that is below
-    the floor: pulling it down would turn the legs away from the source's for no gain."""
-    found = stand.plants
-    levels_s = [
-        np.array([np.median(stand.lowest[a:b, k]) for a, b in p.runs]) for k, p in enumerate(found)
-    ]
-    resting_s = np.concatenate([stand.lowest[p.mask, k] for k, p in enumerate(found)])
-    floor_s = float(np.percentile(resting_s, LOW))
-    on_floor = [lv - floor_s <= ON_FLOOR + 2 * stand.noise for lv in levels_s]
-    floor = scale * floor_s
-    resting = np.concatenate([lo[_frames_of(p, on)] for lo, p, on in zip(lowest, found, on_floor)])
-    lift = float(floor - np.median(resting)) if resting.size else 0.0
-    levels = [
-        np.array(
-            [
-                floor if on[i] else max(floor, float(np.median(lo[a:b])) + lift)
-                for i, (a, b) in enumerate(p.runs)
-            ]
-        )
-        for lo, p, on in zip(lowest, found, on_floor)
-    ]
-    return floor, lift, levels
-
-
 def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
     """Move the whole figure up by ``dy`` (a number, or one per frame)."""
     lift = np.zeros(3) + np.asarray(dy)[..., None] * np.array([0.0, 1.0, 0.0])
     for j in world_pos:
         world_pos[j] = world_pos[j] + lift
-
-
-def _frames_of(plants: contact.Plants, keep: np.ndarray) -> np.ndarray:
-    """(F,) the frames of the plants ``keep`` (a flag per plant) picks."""
-    out = np.zeros(len(plants.mask), dtype=bool)
-    for (a, b), k in zip(plants.runs, keep, strict=True):
-        out[a:b] = k
-    return out
-
-
-def _goal(
-    leg: Leg,
-    ball: np.ndarray,
-    lowest: np.ndarray,
-    plants: contact.Plants,
-    levels: np.ndarray,
-    source_ball: np.ndarray,
-    forward: np.ndarray,
-    world_pos: dict,
-) -> np.ndarray:
-    """(F, 3) where the ankle goes when the foot is fully planted: the foot moved, its
-    orientation kept, so its lowest point is on the floor and its ball where the source's
-    stands over the plant (``source_ball``: scaled), shifted as the target's ball sits
-    from the source's on average in the foot's own frame (the feet are shaped
-    differently): one plant lies from the next as the source's do."""
-    move = np.zeros_like(ball)
-    if plants.runs:
-        heading = np.arctan2(forward[:, 0], forward[:, 2])
-        cos, sin = np.cos(heading), np.sin(heading)
-        apart = ball[:, [0, 2]] - source_ball[:, [0, 2]]  # (x, z) in the world
-        local = np.stack(
-            [cos * apart[:, 0] - sin * apart[:, 1], sin * apart[:, 0] + cos * apart[:, 1]], 1
-        )
-        shift = np.median(local[plants.mask], axis=0)  # in the foot's frame, over every plant
-        expected = source_ball[:, [0, 2]] + np.stack(
-            [cos * shift[0] + sin * shift[1], -sin * shift[0] + cos * shift[1]], 1
-        )
-        anchors = np.array([np.median(expected[a:b], axis=0) for a, b in plants.runs])
-        near = plants.nearest >= 0
-        run = plants.nearest[near]
-        # a frame easing in or out takes the correction of the plant's edge, and only a
-        # little (the square of its weight) of the pull toward where the foot will land:
-        # it moves much as the legs move it, and leaves or reaches the plant smoothly
-        frames = np.flatnonzero(near)
-        starts = np.array([a for a, _ in plants.runs])[run]
-        stops = np.array([b for _, b in plants.runs])[run] - 1
-        edge = np.clip(frames, starts, stops)
-        pull = plants.weight[near] ** 2
-        move[np.ix_(near, [0, 2])] = (
-            anchors[run]
-            - ball[edge][:, [0, 2]]
-            + pull[:, None] * (ball[edge] - ball[near])[:, [0, 2]]
-        )
-        move[near, 1] = levels[run] - lowest[edge] + pull * (lowest[edge] - lowest[near])
-    return world_pos[leg.foot] + move
 
 
 def _hips_follow(
