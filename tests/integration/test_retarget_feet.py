@@ -255,12 +255,12 @@ def rigs() -> list[tuple[str, object]]:
 
 
 # The issue's numbers for the feet: the ball of a flat foot within 1 cm of the floor
-# (median; 2 cm at the 95th percentile) and plants sliding less than 2 cm (95th
-# percentile). Legs outside plants: the issue asks for 2 degrees; our plant detection and
-# the one here differ on where CMU's plants are (its floor rises 3 cm in the take and its
-# left foot rests 2.5 cm above its right), so legs there are held to what holds today.
+# (median; 2 cm at the 95th percentile) and no plant sliding more than 2 cm. Legs outside
+# plants: the issue asks for 2 degrees; our plant detection and the one here differ on one
+# stretch of CMU 01_01 (its floor rises 3 cm and both feet stand still on it: we hold them,
+# the test sees no plant), so legs outside plants are held to what holds today.
 LEGS_OUTSIDE = 4.0  # degrees
-SLIDE_P95 = 0.02  # m
+SLIDE_MAX = 0.02  # m: no plant slides farther
 BALL_MEDIAN, BALL_P95 = 0.01, 0.02  # m
 
 
@@ -282,7 +282,7 @@ def test_real_sources_onto_mixamo_rigs(src_name, src, rig_name, rig):
             assert angle.max() < 2.0, (name, angle.max())
     slides = plant_slides(source, out)
     if len(slides):
-        assert np.percentile(slides, 95) < SLIDE_P95, slides
+        assert slides.max() < SLIDE_MAX, slides
     heights = ball_heights_where_flat(source, out)
     if len(heights) >= 20:
         assert np.median(np.abs(heights)) < BALL_MEDIAN and np.percentile(heights, 95) < BALL_P95

@@ -60,8 +60,8 @@ def _clean(mask: np.ndarray, fps: float) -> np.ndarray:
 
 def _rejoin(mask: np.ndarray, path: np.ndarray, fps: float, radius: float) -> np.ndarray:
     """Plants less than REJOIN seconds apart whose balls stand within ``radius`` of each
-    other (on the floor) made one: a foot that pivots on its ball, or shuffles a little,
-    is still on the same spot."""
+    other (on the floor) made one: a foot that pivots on its ball, or shuffles a couple of
+    centimetres (a boxer's), is held on one spot."""
     out = mask.copy()
     found = runs(mask)
     for (a0, b0), (a1, b1) in zip(found, found[1:]):
@@ -121,7 +121,7 @@ def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) 
     low = height < HEIGHT + 3 * noise
     still = is_still(ball, fps, noise)
     mask = _clean(low & still, fps)
-    mask = _rejoin(mask, path, fps, DRIFT + 2 * noise)
+    mask = _rejoin(mask, path, fps, 2 * DRIFT + 2 * noise)
     mask = _clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)
     found = runs(mask)
     weight, nearest = _blend(mask, found, fps)
