@@ -128,6 +128,18 @@ def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) 
     return Plants(mask, found, weight, nearest)
 
 
+def keep_runs(plants: Plants, keep: np.ndarray, fps: float) -> Plants:
+    """The plants ``keep`` (a flag per plant) picks, their blends made again."""
+    if np.all(keep):
+        return plants
+    found = [r for r, k in zip(plants.runs, keep, strict=True) if k]
+    mask = np.zeros(len(plants.mask), dtype=bool)
+    for a, b in found:
+        mask[a:b] = True
+    weight, nearest = _blend(mask, found, fps)
+    return Plants(mask, found, weight, nearest)
+
+
 def _blend(
     mask: np.ndarray, found: list[tuple[int, int]], fps: float
 ) -> tuple[np.ndarray, np.ndarray]:

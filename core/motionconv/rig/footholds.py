@@ -1,12 +1,12 @@
-"""Where each planted foot goes: the floor, the height each plant stands at, and the
-spot its ball is held on.
+"""Where each planted foot goes: the floor, which plants are on it, and the spot each
+held ball stands on.
 
 The floor is the lower quarter of where the source's still feet rest, scaled by the leg
-ratio. The spot is where the source's ball stands over the plant, scaled, shifted by how
-the target's ball sits from the source's in the foot's own frame; so one plant lies from
-the next as the source's do. A foot that is an ankle alone (an FBX without toe bones)
-takes its sole and ball from the source's foot. Arrays over all frames; loops run over
-the plants.
+ratio; a plant well above it is not on the floor, and is left to the source's legs. The
+spot is where the source's ball stands over the plant, scaled, shifted by how the target's
+ball sits from the source's in the foot's own frame; so one plant lies from the next as the
+source's do. A foot that is an ankle alone (an FBX without toe bones) takes its sole and
+ball from the source's foot. Arrays over all frames; loops run over the plants.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from . import contact, feet
 from .stance import Stance
 
 LOW = 25  # the floor: this percentile of where the source's still feet rest
-ON_FLOOR = 0.015  # m: a plant resting higher above the floor (plus the jitter) keeps its height
+ON_FLOOR = 0.015  # m: a plant resting higher above the floor (plus the jitter) is not on it
 
 
 def lowest_of(
@@ -43,17 +43,18 @@ def ball_of(
     return points[:, 0] + scale * (stand.balls[k] - stand.ankles[k])
 
 
-def levels_of(
+def standing(
     scale: float, stand: Stance, lowest: list[np.ndarray]
 ) -> tuple[float, float, list[np.ndarray]]:
-    """The target's floor, how far to lift the figure so its feet rest on it, and the
-    height each plant stands at (per foot, per plant). ``lowest``: (F,) per foot, the
-    target's lowest foot point as its legs put it.
+    """The target's floor, how far to lift the figure so its feet rest on it, and which
+    of the source's plants (a flag per plant, per foot) are held. ``lowest``: (F,) per
+    foot, the target's lowest foot point as its legs put it.
 
     The floor is the lower quarter of where the source's still feet rest, scaled. A plant
-    resting within ON_FLOOR of it stands on it; one resting higher (a raised floor, a
-    take whose floor drifts) stays at the height the legs give it, unless that is below
-    the floor: pulling it down would turn the legs away from the source's for no gain."""
+    is on the floor, and held on it, when it rests within ON_FLOOR of it. One resting
+    higher is not on the floor (a raised floor, a take whose floor drifts) and is left to
+    the source's legs, unless the target's legs would put that foot below the floor: then
+    it is held on it too."""
     found = stand.plants
     levels_s = [
         np.array([np.median(stand.lowest[a:b, k]) for a, b in p.runs]) for k, p in enumerate(found)
@@ -64,16 +65,11 @@ def levels_of(
     floor = scale * floor_s
     resting = np.concatenate([lo[frames_of(p, on)] for lo, p, on in zip(lowest, found, on_floor)])
     lift = float(floor - np.median(resting)) if resting.size else 0.0
-    levels = [
-        np.array(
-            [
-                floor if on[i] else max(floor, float(np.median(lo[a:b])) + lift)
-                for i, (a, b) in enumerate(p.runs)
-            ]
-        )
+    held = [
+        on | (np.array([np.median(lo[a:b]) + lift for a, b in p.runs]) < floor) if p.runs else on
         for lo, p, on in zip(lowest, found, on_floor)
     ]
-    return floor, lift, levels
+    return floor, lift, held
 
 
 def frames_of(plants: contact.Plants, keep: np.ndarray) -> np.ndarray:
@@ -88,12 +84,12 @@ def goal(
     ball: np.ndarray,
     lowest: np.ndarray,
     plants: contact.Plants,
-    levels: np.ndarray,
+    floor: float,
     source_ball: np.ndarray,
     forward: np.ndarray,
 ) -> np.ndarray:
     """(F, 3) how far the ankle moves when the foot is fully planted: the foot moved, its
-    orientation kept, so its lowest point is on the floor and its ball where the source's
+    orientation kept, so its lowest point is on the ``floor`` and its ball where the source's
     stands over the plant (``source_ball``: scaled), shifted as the target's ball sits
     from the source's on average in the foot's own frame (the feet are shaped
     differently): one plant lies from the next as the source's do. ``forward``: (F, 3)
@@ -126,5 +122,5 @@ def goal(
             - ball[edge][:, [0, 2]]
             + pull[:, None] * (ball[edge] - ball[near])[:, [0, 2]]
         )
-        move[near, 1] = levels[run] - lowest[edge] + pull * (lowest[edge] - lowest[near])
+        move[near, 1] = floor - lowest[edge] + pull * (lowest[edge] - lowest[near])
     return move

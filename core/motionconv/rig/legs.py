@@ -147,7 +147,8 @@ def plant_feet(
         footholds.lowest_of(leg.points, pts, stand, k, plan.scale)
         for k, (leg, pts) in enumerate(zip(legs, points))
     ]
-    floor, lift, levels = footholds.levels_of(plan.scale, stand, lowest)
+    floor, lift, held = footholds.standing(plan.scale, stand, lowest)
+    found = [contact.keep_runs(p, h, fps) for p, h in zip(found, held)]
     _shift(world_pos, lift)
     for pts, lo in zip(points, lowest):  # the feet moved with the figure
         pts[..., 1] += lift
@@ -158,11 +159,11 @@ def plant_feet(
             footholds.ball_of(leg.points, pts, stand, k, plan.scale),
             lo,
             p,
-            lv,
+            floor,
             plan.scale * stand.balls[k],
             _heading(leg, world_rot),
         )
-        for k, (leg, pts, lo, p, lv) in enumerate(zip(legs, points, lowest, found, levels))
+        for k, (leg, pts, lo, p) in enumerate(zip(legs, points, lowest, found))
     ]
     _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
     _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
