@@ -254,11 +254,10 @@ def rigs() -> list[tuple[str, object]]:
     ]
 
 
-# The issue's numbers for the feet: the ball of a flat foot within 1 cm of the floor
-# (median; 2 cm at the 95th percentile) and no plant sliding more than 2 cm. Legs outside
-# plants: the issue asks for 2 degrees; where our plant detection and the one here differ
-# on where a plant ends (one frame of CMU 01_01), a thigh turns by 2.2.
-LEGS_OUTSIDE = 2.5  # degrees
+# The issue's numbers: legs within 2 degrees of the source's away from plants, the ball
+# of a flat foot within 1 cm of the floor (median; 2 cm at the 95th percentile) and no
+# plant sliding more than 2 cm.
+LEGS_OUTSIDE = 2.0  # degrees
 SLIDE_MAX = 0.02  # m: no plant slides farther
 BALL_MEDIAN, BALL_P95 = 0.01, 0.02  # m
 

@@ -45,16 +45,17 @@ def ball_of(
 
 def standing(
     scale: float, stand: Stance, lowest: list[np.ndarray]
-) -> tuple[float, float, list[np.ndarray]]:
-    """The target's floor, how far to lift the figure so its feet rest on it, and which
-    of the source's plants (a flag per plant, per foot) are held. ``lowest``: (F,) per
-    foot, the target's lowest foot point as its legs put it.
+) -> tuple[float, float, list[np.ndarray], list[np.ndarray]]:
+    """The target's floor, how far to lift the figure so its feet rest on it, and per
+    foot which of the source's plants (a flag per plant) are kept and which of them are
+    on the floor. ``lowest``: (F,) per foot, the target's lowest foot point as its legs
+    put it.
 
     The floor is the lower quarter of where the source's still feet rest, scaled. A plant
-    is on the floor, and held on it, when it rests within ON_FLOOR of it. One resting
-    higher is not on the floor (a raised floor, a take whose floor drifts) and is left to
-    the source's legs, unless the target's legs would put that foot below the floor: then
-    it is held on it too."""
+    resting within ON_FLOOR of it is on the floor: its foot is held in place there. A
+    still foot resting higher is not on the floor (a raised floor, a take whose floor
+    drifts) and is left to the source's legs, unless the target's legs would put it below
+    the floor: then it is kept, only to be lifted onto the floor."""
     found = stand.plants
     levels_s = [
         np.array([np.median(stand.lowest[a:b, k]) for a, b in p.runs]) for k, p in enumerate(found)
@@ -69,7 +70,7 @@ def standing(
         on | (np.array([np.median(lo[a:b]) + lift for a, b in p.runs]) < floor) if p.runs else on
         for lo, p, on in zip(lowest, found, on_floor)
     ]
-    return floor, lift, held
+    return floor, lift, held, on_floor
 
 
 def frames_of(plants: contact.Plants, keep: np.ndarray) -> np.ndarray:
@@ -87,13 +88,15 @@ def goal(
     floor: float,
     source_ball: np.ndarray,
     forward: np.ndarray,
+    pinned: np.ndarray,
 ) -> np.ndarray:
     """(F, 3) how far the ankle moves when the foot is fully planted: the foot moved, its
     orientation kept, so its lowest point is on the ``floor`` and its ball where the source's
     stands over the plant (``source_ball``: scaled), shifted as the target's ball sits
     from the source's on average in the foot's own frame (the feet are shaped
     differently): one plant lies from the next as the source's do. ``forward``: (F, 3)
-    the way the foot points."""
+    the way the foot points; ``pinned``: per plant, whether it is on the floor (a plant
+    that is not is only lifted onto it)."""
     move = np.zeros_like(ball)
     if plants.runs:
         heading = np.arctan2(forward[:, 0], forward[:, 2])
@@ -123,4 +126,7 @@ def goal(
             + pull[:, None] * (ball[edge] - ball[near])[:, [0, 2]]
         )
         move[near, 1] = floor - lowest[edge] + pull * (lowest[edge] - lowest[near])
+        loose = near.copy()  # a foot only lifted onto the floor is not held in place
+        loose[near] = ~pinned[run]
+        move[np.ix_(loose, [0, 2])] = 0.0
     return move

@@ -147,7 +147,8 @@ def plant_feet(
         footholds.lowest_of(leg.points, pts, stand, k, plan.scale)
         for k, (leg, pts) in enumerate(zip(legs, points))
     ]
-    floor, lift, held = footholds.standing(plan.scale, stand, lowest)
+    floor, lift, held, on_floor = footholds.standing(plan.scale, stand, lowest)
+    pinned = [on[h] for on, h in zip(on_floor, held)]  # of the plants kept, those on the floor
     found = [contact.keep_runs(p, h, fps) for p, h in zip(found, held)]
     _shift(world_pos, lift)
     for pts, lo in zip(points, lowest):  # the feet moved with the figure
@@ -162,6 +163,7 @@ def plant_feet(
             floor,
             plan.scale * stand.balls[k],
             _heading(leg, world_rot),
+            pinned[k],
         )
         for k, (leg, pts, lo, p) in enumerate(zip(legs, points, lowest, found))
     ]
