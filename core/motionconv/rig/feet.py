@@ -33,27 +33,32 @@ def rest_points(skeleton: Skeleton, joint: int) -> tuple[np.ndarray, np.ndarray]
     return np.concatenate([p0[joints], ends]), np.concatenate([joints, owners])
 
 
+def farthest_ahead(skeleton: Skeleton, foot: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """Which of the foot's rest points (``rest_points``: returned too, with their owners)
+    lies farthest from the ankle across the floor: the tip of the foot."""
+    points, owners = rest_points(skeleton, foot)
+    across = (points - ops.rest_world(skeleton)[1][foot])[:, [0, 2]]
+    return int(np.argmax(np.linalg.norm(across, axis=1))), points, owners
+
+
 def forward(skeleton: Skeleton, foot: int) -> np.ndarray | None:
     """The horizontal way the foot points in the rest pose (toward its farthest point),
     or None for a foot with nothing ahead of its ankle."""
-    points, _ = rest_points(skeleton, foot)
-    ahead = points - ops.rest_world(skeleton)[1][foot]
-    ahead[:, 1] = 0.0
-    lengths = np.linalg.norm(ahead, axis=1)
-    far = int(np.argmax(lengths))
-    if lengths[far] <= 1e-4 * max(ops.skeleton_height(skeleton), 1e-9):
+    far, points, _ = farthest_ahead(skeleton, foot)
+    ahead = points[far] - ops.rest_world(skeleton)[1][foot]
+    ahead[1] = 0.0
+    length = float(np.linalg.norm(ahead))
+    if length <= 1e-4 * max(ops.skeleton_height(skeleton), 1e-9):
         return None
-    return ahead[far] / lengths[far]
+    return ahead / length
 
 
 def shape(skeleton: Skeleton, foot: int) -> np.ndarray:
     """A foot's rest shape, heading left out: how far its ankle sits above its lowest
     point, and how far ahead of the ankle, and how far below it, its farthest point is."""
-    points, _ = rest_points(skeleton, foot)
+    far, points, _ = farthest_ahead(skeleton, foot)
     rel = points - ops.rest_world(skeleton)[1][foot]
-    ahead = np.linalg.norm(rel[:, [0, 2]], axis=1)
-    far = int(np.argmax(ahead))
-    return np.array([-rel[:, 1].min(), ahead[far], -rel[far, 1]])
+    return np.array([-rel[:, 1].min(), np.linalg.norm(rel[far, [0, 2]]), -rel[far, 1]])
 
 
 def same_shape(source: Skeleton, s_foot: int, target: Skeleton, t_foot: int, scale: float) -> bool:
@@ -89,17 +94,12 @@ def foot_points(skeleton: Skeleton, foot: int, toes: int | None, driven: set[int
     above it (joints nobody drives keep their rest under it). The ball is the toes joint,
     else the point farthest ahead of the ankle."""
     r0, p0 = ops.rest_world(skeleton)
-    points, owners = rest_points(skeleton, foot)
+    far, points, owners = farthest_ahead(skeleton, foot)
     anchors = np.array(
         [next(a for a in skeleton.ancestors(int(o)) if a in driven or a == foot) for o in owners]
     )
     offsets = rot.quat_apply(rot.quat_conjugate(r0[anchors]), points - p0[anchors])
-    if toes is not None:
-        ball = int(np.argmin(np.linalg.norm(points - p0[toes], axis=1)))
-    else:
-        ahead = points - p0[foot]
-        ahead[:, 1] = 0.0
-        ball = int(np.argmax(np.linalg.norm(ahead, axis=1)))
+    ball = far if toes is None else int(np.argmin(np.linalg.norm(points - p0[toes], axis=1)))
     return FootPoints(foot, anchors, offsets, ball)
 
 

@@ -21,10 +21,8 @@ def toe_joint(skeleton: Skeleton, foot: int, paired: int | None) -> int | None:
     farthest point ahead (None when that point hangs from the foot itself)."""
     if paired is not None:
         return paired
-    points, owners = feet.rest_points(skeleton, foot)
-    ahead = points - ops.rest_world(skeleton)[1][foot]
-    ahead[:, 1] = 0.0
-    owner = int(owners[int(np.argmax(np.linalg.norm(ahead, axis=1)))])
+    far, _, owners = feet.farthest_ahead(skeleton, foot)
+    owner = int(owners[far])
     if owner == foot:
         return None
     return next(j for j in skeleton.ancestors(owner) if int(skeleton.parents[j]) == foot)
