@@ -104,9 +104,8 @@ def jitter(ball: np.ndarray, fps: float) -> float:
     return float(np.median(wobble))
 
 
-def is_still(path: np.ndarray, fps: float, noise: float) -> np.ndarray:
-    """(F,) where a point's smoothed path (F, 3) moves slower than a still foot may."""
-    path = smooth(path, max(1.0, 0.03 * fps))
+def _is_still(path: np.ndarray, fps: float, noise: float) -> np.ndarray:
+    """(F,) where a smoothed path (F, 3) moves slower than a still foot may."""
     speed = np.zeros(len(path))
     if len(path) > 2:
         speed[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
@@ -119,7 +118,7 @@ def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) 
     its ball's path (F, 3), for a take whose jitter is ``noise`` metres."""
     path = smooth(ball, max(1.0, 0.03 * fps))
     low = height < HEIGHT + 3 * noise
-    still = is_still(ball, fps, noise)
+    still = _is_still(path, fps, noise)
     mask = _clean(low & still, fps)
     mask = _rejoin(mask, path, fps, 2 * DRIFT + 2 * noise)
     mask = _clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)

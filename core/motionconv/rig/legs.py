@@ -106,11 +106,12 @@ def place_all(plan: RetargetPlan, world_rot: dict, world_pos: dict) -> None:
             world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], offsets[j])
 
 
-def stance(plan: RetargetPlan, motion: Motion, source: SourceWorld) -> stance_.Stance | None:
+def stance(
+    plan: RetargetPlan, legs: list[Leg], motion: Motion, source: SourceWorld
+) -> stance_.Stance | None:
     """How the source stands (its floor, its plants), and the standing tilt of each source
     foot and toes joint whose target foot keeps its tilt from standing flat; None when
-    the target has no pair of legs or the take is a single frame."""
-    legs = legs_of(plan)
+    the target has no pair of legs (``legs_of``) or the take is a single frame."""
     if not legs or motion.frame_count < 2:
         return None
     found = stance_.find_stance(motion, source, [leg.source_foot for leg in legs])
@@ -133,11 +134,15 @@ def stance(plan: RetargetPlan, motion: Motion, source: SourceWorld) -> stance_.S
 
 
 def plant_feet(
-    plan: RetargetPlan, stand: stance_.Stance, fps: float, world_rot: dict, world_pos: dict
+    plan: RetargetPlan,
+    legs: list[Leg],
+    stand: stance_.Stance,
+    fps: float,
+    world_rot: dict,
+    world_pos: dict,
 ) -> Planting:
     """Put the target on the floor (the source's, scaled) and keep its planted feet
     planted, as the source's ``stand`` says they are; the toes bend at the floor."""
-    legs = legs_of(plan)
     found = stand.plants
     if not any(p.runs for p in found):
         return Planting(0, 0.0)
@@ -151,6 +156,7 @@ def plant_feet(
     pinned = [on[h] for on, h in zip(on_floor, held)]  # of the plants kept, those on the floor
     found = [contact.keep_runs(p, h, fps) for p, h in zip(found, held)]
     _shift(world_pos, lift)
+    headings = [_heading(leg, world_rot) for leg in legs]  # the IK keeps the feet's turn
     for pts, lo in zip(points, lowest):  # the feet moved with the figure
         pts[..., 1] += lift
         lo += lift
@@ -162,7 +168,7 @@ def plant_feet(
             p,
             floor,
             plan.scale * stand.balls[k],
-            _heading(leg, world_rot),
+            headings[k],
             pinned[k],
         )
         for k, (leg, pts, lo, p) in enumerate(zip(legs, points, lowest, found))
@@ -170,8 +176,7 @@ def plant_feet(
     _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
     _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
     degrees = 0.0
-    for leg, goal, p in zip(legs, goals, found, strict=True):
-        forward = _heading(leg, world_rot)
+    for leg, goal, p, forward in zip(legs, goals, found, headings, strict=True):
         degrees = max(degrees, _reach(leg, goal, p.weight, forward, world_rot, world_pos))
     for leg in legs:
         if leg.toes is not None:

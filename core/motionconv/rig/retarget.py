@@ -72,7 +72,8 @@ def solve(plan: RetargetPlan, motion: Motion, ik: bool = True) -> Motion:
     the joints between them, the floor and the planted feet (``ik``), then joint-local
     transforms."""
     source = SourceWorld(motion, plan)
-    stand = legs.stance(plan, motion, source)
+    two_legs = legs.legs_of(plan)
+    stand = legs.stance(plan, two_legs, motion, source)
     if stand is not None:
         source.stand(stand.tilts)
     target = plan.target
@@ -97,7 +98,7 @@ def solve(plan: RetargetPlan, motion: Motion, ik: bool = True) -> Motion:
     _seat(plan, source, world_pos)
     planting = None
     if ik and stand is not None:
-        planting = legs.plant_feet(plan, stand, motion.fps, world_rot, world_pos)
+        planting = legs.plant_feet(plan, two_legs, stand, motion.fps, world_rot, world_pos)
     out = _locals(plan, motion, world_rot, world_pos)
     if planting is None or not planting.plants:
         out = _meet_floor(plan, motion, out)

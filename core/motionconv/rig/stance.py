@@ -1,12 +1,12 @@
 """How the source stands: the floor under it, where its feet are planted, and how each
 foot rests on the floor while planted.
 
-A rig's rest pose need not hold its feet the way they stand on the floor: CMU's rest
-foot points 4 degrees above the way its take's planted feet stand, its toes 6. A foot's
+A rig's rest pose need not hold its feet the way they stand on the floor: CMU 01_01's
+rest feet are rolled about 15 degrees from the way its take's planted feet stand. A foot's
 "flat" is therefore learnt from the take: its mean tilt (pitch and roll, heading taken
-out) from its rest over its plants. The retarget carries the source foot's turn from
-that standing tilt (``SourceWorld.stand``), so a foot that stands as the take's feet
-stand stands as the target's rest foot does: flat.
+out) from its rest over its planted frames with the heel down. The retarget carries the
+source foot's turn from that standing tilt (``SourceWorld.stand``), so a foot that stands
+as the take's feet stand stands as the target's rest foot does: flat.
 """
 
 from __future__ import annotations
