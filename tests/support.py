@@ -5,10 +5,14 @@ measures the retarget and recorder-app tests use. No test module imports another
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 import shutil
 import subprocess
 import warnings
+from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -107,6 +111,48 @@ def assert_read_error(path: Path, content: str | bytes, match: str | None = None
         motionconv.read(path)
 
 
+EULER_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+
+
+def gimbal_chain(
+    seed: int = 0, frames: int = 240, fps: float = 60.0, beyond: float = 10.0, turns: float = 1.0
+) -> Motion:
+    """A chain of six joints, one per Euler order (``rotation_orders`` in meta, axes as in
+    the product), whose middle angle sweeps smoothly to +-(90 + ``beyond``) degrees (through
+    gimbal lock, or just short of it for a small negative ``beyond``), while the first and
+    last angles wander by up to ``turns`` half-turns: the hardest case for an Euler writer."""
+    rng = np.random.default_rng(seed)
+    joints = len(EULER_ORDERS) + 1
+    names = ("root",) + tuple(f"joint_{o}" for o in EULER_ORDERS)
+    rest_t = np.tile([0.0, 0.25, 0.05], (joints, 1))
+    rest_t[0] = [0.0, 1.0, 0.0]
+    skeleton = motionconv.Skeleton(
+        names=names,
+        parents=np.arange(-1, joints - 1),
+        rest_translations=rest_t,
+        rest_rotations=rot.identity_quaternions((joints,)),
+        tip_parents=np.array([joints - 1]),
+        tip_offsets=np.array([[0.0, 0.25, 0.0]]),
+    )
+    t = np.linspace(0.0, 1.0, frames)
+    rotations = np.tile(rot.identity_quaternions(), (frames, joints, 1))
+    for k, order in enumerate(EULER_ORDERS):
+        phase = rng.uniform(0, 2 * np.pi, 4)
+        first = turns * np.pi * np.sin(2 * np.pi * t * rng.uniform(0.5, 1.5) + phase[0])
+        last = turns * np.pi * np.sin(2 * np.pi * t * rng.uniform(0.5, 1.5) + phase[1])
+        sweep = np.radians(90 + beyond) * np.sin(2 * np.pi * t * rng.uniform(0.7, 1.3) + phase[2])
+        rotations[:, k + 1] = rot.euler_to_quat(np.stack([first, sweep, last], -1), order)
+    moves = np.tile(rest_t, (frames, 1, 1))
+    moves[:, 0] += np.stack([0.3 * t, 0.05 * np.sin(4 * t), -0.2 * t], -1)
+    return Motion(
+        skeleton=skeleton,
+        fps=fps,
+        rotations=rotations,
+        translations=moves,
+        meta={"rotation_orders": dict(zip(names[1:], EULER_ORDERS))},
+    )
+
+
 # ---- the Node.js clients ------------------------------------------------------------
 
 NODE_DIR = Path(__file__).resolve().parent / "node"
@@ -123,13 +169,29 @@ def require(package: str) -> str:
     return NODE
 
 
-def threejs_positions(path: Path, fps: float | None = None) -> tuple[list[str], np.ndarray, float]:
-    """Joint names, world positions (F, J, 3) at every frame and the frame rate, as three.js
-    plays ``path`` (BVHLoader or GLTFLoader, an AnimationMixer). BVH End Sites are left out;
-    a glTF clip is sampled at ``fps``."""
+@dataclass(frozen=True)
+class Played:
+    """What a client showed: joint names, world positions (F, J, 3) at every frame in the
+    file's units, the frame rate, and (when asked) the first skinned mesh's vertices as the
+    client deforms them at a few frames (``skin_frames``; None: the file has no skin)."""
+
+    names: list[str]
+    positions: np.ndarray
+    fps: float
+    skin_frames: list[int] | None = None
+    skin_vertices: np.ndarray | None = None  # (len(skin_frames), V, 3)
+
+
+def threejs_play(
+    path: Path, fps: float | None = None, skin: bool = False, every_node: bool = False
+) -> Played:
+    """``path`` played in three.js (BVHLoader, GLTFLoader or FBXLoader, an AnimationMixer);
+    BVH End Sites left out; a glTF or FBX clip sampled at ``fps``; ``every_node``: a glTF's
+    nodes, not only its skin's joints."""
     node = require("three")
+    flags = ["skin"] * skin + ["nodes"] * every_node
     run = subprocess.run(
-        [node, str(NODE_DIR / "positions.mjs"), str(path), str(fps or "")],
+        [node, str(NODE_DIR / "positions.mjs"), str(path), str(fps or ""), *flags],
         capture_output=True,
         text=True,
         timeout=600,
@@ -139,7 +201,114 @@ def threejs_positions(path: Path, fps: float | None = None) -> tuple[list[str], 
     data = json.loads(run.stdout)
     names, positions = data["names"], np.asarray(data["positions"], dtype=np.float64)
     keep = [i for i, n in enumerate(names) if n != "ENDSITE"]
-    return [names[i] for i in keep], positions[:, keep], float(data["fps"])
+    deformed = data.get("skin")
+    return Played(
+        [names[i] for i in keep],
+        positions[:, keep],
+        float(data["fps"]),
+        None if not deformed else list(deformed["frames"]),
+        None if not deformed else np.asarray(deformed["vertices"], dtype=np.float64),
+    )
+
+
+def threejs_positions(path: Path, fps: float | None = None) -> tuple[list[str], np.ndarray, float]:
+    """Joint names, world positions (F, J, 3) at every frame and the frame rate, as three.js
+    plays ``path`` (see threejs_play)."""
+    played = threejs_play(path, fps)
+    return played.names, played.positions, played.fps
+
+
+def three_name(name: str) -> str:
+    """A node name as three.js keeps it (PropertyBinding.sanitizeNodeName): white space
+    made '_', and '[', ']', '.', ':' and '/' dropped."""
+    return re.sub(r"[\[\].:/]", "", re.sub(r"\s", "_", name))
+
+
+def posed_figure(motion: Motion, frames: list[int]) -> np.ndarray:
+    """(len(frames), V, 3) world positions of the bone mesh our writers bind, each vertex
+    carried rigidly by its joint from the rest pose to each frame: the figure a client
+    must show."""
+    from motionconv.plugin_api import bone_mesh
+
+    rest_rot, rest_pos = ops.rest_world(motion.skeleton)
+    vertices, _, owners = bone_mesh(motion.skeleton, (rest_rot, rest_pos))
+    pos, rots = ops.forward_kinematics(motion)
+    local = rot.quat_apply(rot.quat_conjugate(rest_rot[owners]), vertices - rest_pos[owners])
+    return np.stack([pos[f, owners] + rot.quat_apply(rots[f, owners], local) for f in frames])
+
+
+def figure_distance(shown: np.ndarray, expected: np.ndarray) -> float:
+    """The largest distance between a vertex one side shows and the nearest vertex of the
+    other side (clients split and reorder vertices, so they are compared as sets)."""
+    from scipy.spatial import cKDTree
+
+    there = cKDTree(expected).query(shown)[0].max()
+    back = cKDTree(shown).query(expected)[0].max()
+    return float(max(there, back))
+
+
+# ---- the Autodesk FBX SDK (FBX2glTF 0.9.7, on FBX SDK 2019.2) ---------------------------
+
+FBX2GLTF = NODE_DIR / "node_modules" / "fbx2gltf" / "bin" / "Linux" / "FBX2glTF"
+
+SDK_RATES = (24, 30, 60)  # the rates FBX2glTF bakes at
+
+
+@dataclass(frozen=True)
+class SdkRead:
+    """What the FBX SDK made of a file: the GLB it wrote and its own account (``-v``): the
+    take's span in baked frames, how many animation channels it kept, and its meshes."""
+
+    glb: Path
+    log: str
+    span: tuple[int, int] | None
+    channels: int
+    meshes: list[str]
+
+    def describe(self) -> str:
+        return (
+            f"the FBX SDK read the take as {self.span}, {self.channels} channels, "
+            f"meshes {self.meshes or 'none'}"
+        )
+
+
+def fbx_sdk(path: Path, rate: int, out_dir: Path) -> SdkRead:
+    """``path`` converted by the Autodesk FBX SDK (FBX2glTF ``-b -v --anim-framerate
+    bakeRATE``): the reader Unity, Unreal and Maya use."""
+    assert rate in SDK_RATES
+    require("fbx2gltf")
+    out = out_dir / f"{path.stem}.sdk{rate}"
+    run = subprocess.run(
+        [str(FBX2GLTF), "-b", "-v", "--anim-framerate", f"bake{rate}", "-i", str(path)]
+        + ["-o", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    log = (run.stdout + run.stderr).replace("\r", "\n")
+    glb = out.with_suffix(out.suffix + ".glb")
+    if run.returncode or not glb.is_file():
+        raise AssertionError(f"FBX2glTF could not read {path}: {log[-2000:]}")
+    span = re.findall(r"^Animation .*: \[(\d+) - (\d+)\]$", log, re.M)
+    channels = re.findall(r"^animation \d+: .* \((\d+) channels", log, re.M)
+    return SdkRead(
+        glb,
+        log,
+        (int(span[-1][0]), int(span[-1][1])) if span else None,
+        int(channels[-1]) if channels else 0,
+        re.findall(r"^mesh \d+: (.*)$", log, re.M),
+    )
+
+
+def common_frames(fps: float, rate: float, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Frames of a take at ``fps`` (``count`` of them) that fall on a frame of ``rate``
+    (a baking client's): their indices in both."""
+    a = Fraction(fps).limit_denominator(10_000)
+    b = Fraction(rate).limit_denominator(10_000)
+    # The shortest time both grids step on: lcm(1/a, 1/b), for fractions in lowest terms.
+    period = Fraction(math.lcm(a.denominator, b.denominator), math.gcd(a.numerator, b.numerator))
+    ours = np.arange(0, count, int(period * a))
+    return ours, np.round(ours * float(b / a)).astype(int)
 
 
 # ---- retargeting: sources, rigs and bone directions -----------------------------------

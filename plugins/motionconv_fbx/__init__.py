@@ -1,4 +1,8 @@
-"""FBX (Autodesk Filmbox) reader and writer for motionconv, on numpy and zlib alone."""
+"""FBX (Autodesk Filmbox) reader and writer for motionconv, on numpy and zlib alone.
+
+Layers, as Blender's FBX add-on has them: ``codec`` (the node tree; binary parse and
+encode, ASCII parse), ``facts`` (what both directions know of FBX), then ``read`` and
+``write``, which share nothing but those two."""
 
 from __future__ import annotations
 
@@ -44,8 +48,8 @@ def motionconv_register_formats(register) -> None:
             name="fbx",
             extensions=(".fbx",),
             description="Autodesk FBX: binary and ASCII 7.x read, binary 7.4 written",
-            reader="motionconv_fbx.reader:read_fbx",
-            writer="motionconv_fbx.writer:write_fbx",
+            reader="motionconv_fbx.read.reader:read_fbx",
+            writer="motionconv_fbx.write.writer:write_fbx",
             sniff=sniff,
             claims=(".fbx",),
             read_options=READ_OPTIONS,

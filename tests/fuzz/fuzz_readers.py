@@ -30,9 +30,9 @@ with atheris.instrument_imports():
     import motionconv_bvh.hierarchy  # noqa: F401
     import motionconv_bvh.motion_data  # noqa: F401
     import motionconv_bvh.reader  # noqa: F401
-    import motionconv_fbx.ascii  # noqa: F401
-    import motionconv_fbx.binary  # noqa: F401
-    import motionconv_fbx.reader  # noqa: F401
+    import motionconv_fbx.codec.ascii_parse  # noqa: F401
+    import motionconv_fbx.codec.binary_parse  # noqa: F401
+    import motionconv_fbx.read.reader  # noqa: F401
     import motionconv_gltf.checks  # noqa: F401
     import motionconv_gltf.reader  # noqa: F401
     import motionconv_usd.reader  # noqa: F401

@@ -1,7 +1,10 @@
 // Play a BVH, glTF or FBX file in three.js (BVHLoader / GLTFLoader / FBXLoader, AnimationMixer) and print
 // every joint's world position at every frame, as JSON:
 //   {"names": [...], "fps": F, "positions": [[[x, y, z], ...joints], ...frames]}
-// Usage: node positions.mjs FILE [FPS]   (FPS: the frame rate to sample a glTF or FBX clip at)
+// Usage: node positions.mjs FILE [FPS] [skin] [nodes]   (FPS: the frame rate to sample a glTF or
+// FBX clip at; "skin": also the world positions of every vertex of the first skinned mesh, as
+// three.js deforms it, at the first, middle and last frame: {"skin": {"frames": [...],
+// "vertices": [...]}}; "nodes": a glTF's every node but meshes, not only its skin's bones)
 import { readFile } from "node:fs/promises";
 import path from "node:path";
 import * as THREE from "three";
@@ -9,7 +12,8 @@ import { BVHLoader } from "three/examples/jsm/loaders/BVHLoader.js";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { FBXLoader } from "three/examples/jsm/loaders/FBXLoader.js";
 
-const [file, fpsArg] = process.argv.slice(2);
+const [file, fpsArg, ...flags] = process.argv.slice(2);
+const skinArg = flags.includes("skin") ? "skin" : "";
 const data = await readFile(file);
 let root, bones, clip, fps;
 
@@ -37,7 +41,10 @@ if (file.toLowerCase().endsWith(".bvh")) {
   root = gltf.scene;
   bones = [];
   root.traverse((o) => { if (o.isBone) bones.push(o); });
-  if (!bones.length) root.traverse((o) => { if (o !== root && !o.isMesh) bones.push(o); });
+  if (!bones.length || flags.includes("nodes")) {
+    bones = [];
+    root.traverse((o) => { if (o !== root && !o.isMesh) bones.push(o); });
+  }
   clip = gltf.animations[0];
   fps = Number(fpsArg);
 }
@@ -50,11 +57,26 @@ if (clip) {
   action.play();
 }
 const frames = clip ? Math.round(clip.duration * fps) + 1 : 1;
+let mesh = null;
+root.traverse((o) => { if (o.isSkinnedMesh && !mesh) mesh = o; });
+const skinFrames = skinArg === "skin" ? [...new Set([0, Math.floor(frames / 2), frames - 1])] : [];
+const skin = { frames: skinFrames, vertices: [] };
 const positions = [];
 const v = new THREE.Vector3();
 for (let i = 0; i < frames; i++) {
   mixer.setTime(i / fps);
   root.updateMatrixWorld(true);
   positions.push(bones.map((b) => b.getWorldPosition(v).toArray()));
+  if (mesh && skinFrames.includes(i)) {
+    mesh.skeleton.update();
+    const count = mesh.geometry.attributes.position.count;
+    const deformed = [];
+    for (let k = 0; k < count; k++) {
+      deformed.push(mesh.getVertexPosition(k, v).applyMatrix4(mesh.matrixWorld).toArray());
+    }
+    skin.vertices.push(deformed);
+  }
 }
-process.stdout.write(JSON.stringify({ names: bones.map((b) => b.name), fps, positions }));
+const out = { names: bones.map((b) => b.name), fps, positions };
+if (skinArg === "skin") out.skin = mesh ? skin : null;
+process.stdout.write(JSON.stringify(out));

@@ -12,9 +12,11 @@ import pytest
 
 import motionconv
 from motionconv import ops
-from motionconv_fbx import binary, encode
-from motionconv_fbx.curves import CONSTANT, CUBIC, LINEAR, Curve
-from motionconv_fbx.tree import Node
+from motionconv_fbx.codec import binary_encode as encode
+from motionconv_fbx.codec import binary_parse as binary
+from motionconv_fbx.codec.tree import Node
+from motionconv_fbx.facts import CONSTANT, CUBIC, LINEAR
+from motionconv_fbx.read.curves import Curve
 
 from ...support import CORPUS, read, threejs_positions, world_positions
 

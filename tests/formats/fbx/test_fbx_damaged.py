@@ -18,8 +18,9 @@ from hypothesis import strategies as st
 import motionconv
 from motionconv import MotionConvError
 from motionconv.commands.main import main
-from motionconv_fbx import binary, encode
-from motionconv_fbx.tree import Node
+from motionconv_fbx.codec import binary_encode as encode
+from motionconv_fbx.codec import binary_parse as binary
+from motionconv_fbx.codec.tree import Node
 
 from ...support import CORPUS
 

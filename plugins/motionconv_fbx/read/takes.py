@@ -14,29 +14,10 @@ import numpy as np
 
 from motionconv.plugin_api import ReadError, warn
 
-from .curves import TICKS_PER_SECOND, Curve
+from ..facts import TICKS_PER_SECOND, TIME_MODES
+from .curves import Curve
 from .scene import FbxObject, Scene
 
-# GlobalSettings TimeMode -> frames per second (14, custom: CustomFrameRate)
-TIME_MODES = {
-    1: 120.0,
-    2: 100.0,
-    3: 60.0,
-    4: 50.0,
-    5: 48.0,
-    6: 30.0,
-    7: 30.0,
-    8: 30000 / 1001,
-    9: 30000 / 1001,
-    10: 25.0,
-    11: 24.0,
-    12: 1000.0,
-    13: 24000 / 1001,
-    15: 96.0,
-    16: 72.0,
-    17: 60000 / 1001,
-    18: 119.88,
-}
 CHANNELS = {"Lcl Translation": "translation", "Lcl Rotation": "rotation", "Lcl Scaling": "scaling"}
 COMPONENTS = ("d|X", "d|Y", "d|Z")
 

@@ -17,12 +17,10 @@ import numpy as np
 from motionconv.plugin_api import Motion, WriteError, bone_mesh, ops
 from motionconv.plugin_api import rotations as rot
 
-from .animation import TIME_MODES
-from .curves import TICKS_PER_SECOND
-from .document import Builder, global_settings, properties
-from .encode import Long, encode
-from .transforms import AXIS, ORDERS
-from .tree import Node
+from ..codec.binary_encode import encode
+from ..codec.tree import Long, Node
+from ..facts import AXIS, CUSTOM_TIME_MODE, DROP_FRAME_MODES, ORDERS, TICKS_PER_SECOND, TIME_MODES
+from .builder import Builder, add_properties70, global_settings
 
 MOVE_TOLERANCE = 1e-7  # metres: translation curves only where a joint really moves
 TURN_TOLERANCE = 1e-9  # quaternion distance: rotation curves only where a joint turns
@@ -67,10 +65,17 @@ def _orders(motion: Motion) -> list[int]:
     return out
 
 
-def _euler_degrees(q: np.ndarray, order: int) -> np.ndarray:
-    """FBX Euler angles (degrees, by axis X, Y, Z) of quaternions in ``order``."""
+def _euler_degrees(q: np.ndarray, order: int, continuous: bool = False) -> np.ndarray:
+    """FBX Euler angles (degrees, by axis X, Y, Z) of quaternions in ``order``.
+
+    ``continuous``: along the first axis (frames), each frame takes the solution nearest
+    the previous one. That rule works on the angles in the product's order (its middle
+    angle is the one that folds at gimbal lock), so it runs before they are put by axis.
+    """
     product = ORDERS[order][::-1]
     angles = rot.quat_to_euler(q, product)
+    if continuous:
+        angles = rot.make_euler_continuous(angles)
     by_axis = np.empty_like(angles)
     for k, axis in enumerate(product):
         by_axis[..., AXIS[axis]] = angles[..., k]
@@ -83,7 +88,7 @@ def _skeleton(doc: Builder, motion: Motion, orders: list[int], scale: float) -> 
     height = max(ops.skeleton_height(sk), 1e-6) * scale
     for j, name in enumerate(sk.names):
         attr, attr_node = doc.add("NodeAttribute", name, "NodeAttribute", "LimbNode")
-        properties(attr_node, ("Size", "double", "Number", "", 0.01 * height))
+        add_properties70(attr_node, ("Size", "double", "Number", "", 0.01 * height))
         attr_node.add("TypeFlags", "Skeleton")
         model, node = doc.add("Model", name, "Model", "LimbNode")
         node.add("Version", 232)
@@ -100,7 +105,7 @@ def _skeleton(doc: Builder, motion: Motion, orders: list[int], scale: float) -> 
         ]
         if orders[j]:
             entries.insert(0, ("RotationOrder", "enum", "", "", orders[j]))
-        properties(node, *entries)
+        add_properties70(node, *entries)
         node.add("Shading", True)
         node.add("Culling", "CullingOff")
         doc.connect(attr, model)
@@ -121,21 +126,23 @@ def _key_times(motion: Motion) -> np.ndarray:
 
 def _time_mode(fps: float) -> tuple[int, float]:
     for mode, rate in TIME_MODES.items():
-        if mode not in (7, 8) and abs(rate - fps) < 1e-9 * fps:
+        if mode not in DROP_FRAME_MODES and abs(rate - fps) < 1e-9 * fps:
             return mode, fps
-    return 14, fps  # custom: CustomFrameRate says it
+    return CUSTOM_TIME_MODE, fps  # custom: CustomFrameRate says it
 
 
 def _animation_stack(doc: Builder, take: str, span: tuple[int, int]) -> int:
     stack, node = doc.add("AnimationStack", take, "AnimStack", "")
-    properties(
+    add_properties70(
         node,
         ("LocalStart", "KTime", "Time", "", Long(span[0])),
         ("LocalStop", "KTime", "Time", "", Long(span[1])),
         ("ReferenceStart", "KTime", "Time", "", Long(span[0])),
         ("ReferenceStop", "KTime", "Time", "", Long(span[1])),
     )
-    layer, _ = doc.add("AnimationLayer", "BaseLayer", "AnimLayer", "")
+    # An empty nested list (a null record): the FBX SDK drops a layer without one, and
+    # with it the whole take.
+    layer, _ = doc.add("AnimationLayer", "BaseLayer", "AnimLayer", "", block=True)
     doc.connect(layer, stack)
     return layer
 
@@ -153,8 +160,7 @@ def _animation(doc, layer, motion, models, orders, scale, ticks) -> None:
         channels = []
         if turns[:, j].max() > TURN_TOLERANCE:
             q = rot.make_quaternions_continuous(motion.rotations[:, j])
-            euler = rot.make_euler_continuous(_euler_degrees(q, orders[j]) * (np.pi / 180))
-            channels.append(("R", "Lcl Rotation", np.degrees(euler)))
+            channels.append(("R", "Lcl Rotation", _euler_degrees(q, orders[j], continuous=True)))
         offset = motion.translations[:, j] - sk.rest_translations[j]
         if moves[j] or np.abs(offset).max() > MOVE_TOLERANCE:
             channels.append(("T", "Lcl Translation", motion.translations[:, j] * scale))
@@ -164,7 +170,7 @@ def _animation(doc, layer, motion, models, orders, scale, ticks) -> None:
 
 def _curve_node(doc, layer, model, short, prop, values, ticks) -> None:
     node_id, node = doc.add("AnimationCurveNode", short, "AnimCurveNode", "")
-    properties(
+    add_properties70(
         node, *[(f"d|{a}", "Number", "", "A", float(values[0, i])) for i, a in enumerate("XYZ")]
     )
     doc.connect(node_id, layer)
@@ -192,8 +198,10 @@ def _figure(doc: Builder, motion: Motion, models: list[int], scale: float) -> No
     vertices, faces, owners = bone_mesh(sk, (rest_rot, rest_pos))
     mesh_model, mesh_node = doc.add("Model", "figure", "Model", "Mesh")
     mesh_node.add("Version", 232)
-    properties(
+    add_properties70(
         mesh_node,
+        ("InheritType", "enum", "", "", 1),
+        ("DefaultAttributeIndex", "int", "Integer", "", 0),
         ("Lcl Translation", "Lcl Translation", "", "A", 0.0, 0.0, 0.0),
         ("Lcl Rotation", "Lcl Rotation", "", "A", 0.0, 0.0, 0.0),
         ("Lcl Scaling", "Lcl Scaling", "", "A", 1.0, 1.0, 1.0),

@@ -12,8 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TICKS_PER_SECOND = 46_186_158_000
-CONSTANT, LINEAR, CUBIC = 0x2, 0x4, 0x8
+from ..facts import CONSTANT, CUBIC
 
 
 @dataclass

@@ -16,9 +16,7 @@ import numpy as np
 
 from motionconv.plugin_api import rotations as rot
 
-# RotationOrder: the axes in the order they are applied (eEulerXYZ = 0: X first).
-ORDERS = ("XYZ", "XZY", "YZX", "YXZ", "ZXY", "ZYX")
-AXIS = {"X": 0, "Y": 1, "Z": 2}
+from ..facts import AXIS, ORDERS
 
 
 @dataclass
@@ -144,10 +142,14 @@ def local_quaternions(
             t = t + rot.quat_apply(q, np.broadcast_to(inner, (len(q), 3)))
         p = int(parents[j])
         above = passed[p] if p >= 0 else np.ones(1)
-        if p >= 0 and n.inherit == 2:  # the parent's own local scale is not inherited
+        # The translation lies in the parent's space, its whole scale included, whatever
+        # the inheritance: Rrs (Maya's segment scale compensation) takes the parent's own
+        # local scale out of what the node passes down, not out of where it stands.
+        moved_by = above
+        if p >= 0 and n.inherit == 2:
             own = nodes[p].scaling[:, 0]
             above = above / np.where(np.abs(own) > 1e-300, own, 1.0)
         passed[j] = above * scale
         rotations.append(np.broadcast_to(q, (frames, 4)))
-        translations.append(np.broadcast_to(t * above[:, None], (frames, 3)))
+        translations.append(np.broadcast_to(t * moved_by[:, None], (frames, 3)))
     return np.stack(rotations, axis=1), np.stack(translations, axis=1)

@@ -17,20 +17,22 @@ import numpy as np
 from motionconv.plugin_api import Motion, ReadError, Skeleton, ops, unique_names, warn
 from motionconv.plugin_api import rotations as rot
 
-from . import animation, ascii, binary
+from ..codec import ascii_parse, binary_parse
+from ..codec.tree import Document
+from ..facts import ORDERS
+from . import takes
 from .scene import Scene, read_scene
 from .skeleton import bind_pose, skeleton_models, static_channels
-from .transforms import ORDERS, evenly_scaled, local_quaternions, world_transforms
-from .tree import Document
+from .transforms import evenly_scaled, local_quaternions, world_transforms
 
 
 def load(path: Path) -> Document:
     """The file's node tree, binary or ASCII by its first bytes."""
     data = path.read_bytes()
-    if binary.is_binary(data[:32]):
-        return binary.parse(path, data)
-    if ascii.is_ascii(data[:256]):
-        return ascii.parse(path, data)
+    if binary_parse.is_binary(data[:32]):
+        return binary_parse.parse(path, data)
+    if ascii_parse.is_ascii(data[:256]):
+        return ascii_parse.parse(path, data)
     raise ReadError(path, "not an FBX file (neither the binary header nor an ASCII FBX one)")
 
 
@@ -39,7 +41,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
     path = Path(path)
     scene = read_scene(path, load(path))
     models, parents = skeleton_models(scene)
-    chosen = animation.choose_take(scene, take, {m.id for m in models})
+    chosen = takes.choose_take(scene, take, {m.id for m in models})
     rest = [static_channels(m) for m in models]
     statics = [dataclasses.replace(r) for r in rest]  # the take's copies, animated below
     animated = [chosen.animated.get(m.id) for m in models]
@@ -59,7 +61,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
     times = chosen.times()[:frames]
     for channels, channel_set in zip(statics, animated):
         for name, parts in (channel_set or {}).items():
-            setattr(channels, name, animation.sample(parts, getattr(channels, name), times))
+            setattr(channels, name, takes.sample(parts, getattr(channels, name), times))
     axes, metres = _conversion(scene)
     rest_rot, rest_pos = _rest(scene, models, parents, rest, axes, metres)
     names, renamed = unique_names(m.name for m in models)
@@ -81,7 +83,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
         "units": "m",
         "fbx:version": scene.document.version,
         "fbx:encoding": "binary" if scene.document.binary else "ascii",
-        "fbx:takes": animation.take_names(scene),
+        "fbx:takes": takes.take_names(scene),
         "fbx:take": chosen.name,
         "fbx:unit_scale_factor": scene.setting("UnitScaleFactor", 1.0),
         # each joint's Euler order, axes as in the product (FBX names them the other way)

@@ -1,10 +1,10 @@
 """A node tree encoded as binary FBX 7.4, as Autodesk's SDK lays it out: the 27-byte
 header, node records with 32-bit end offsets, zlib-compressed arrays, a null record after
-every nested list (and after a node with neither properties nor children), and the footer.
+every nested list (a node with children, one marked ``block``, or one with neither
+properties nor children), and the footer.
 
-The FileId, the CreationTime and the footer's code belong together (the SDK derives the
-code from the other two): this is the one set other exporters write too, so importers
-that check it accept the file.
+Each call keeps its own table of arrays already encoded (the key times every curve of a
+take shares are compressed once), so calls in several threads share nothing.
 """
 
 from __future__ import annotations
@@ -14,14 +14,9 @@ import zlib
 
 import numpy as np
 
-from .binary import MAGIC
-from .tree import Node
+from ..facts import FOOTER_CODE, FOOTER_MAGIC, MAGIC, WRITTEN_VERSION
+from .tree import Float32, Long, Node
 
-VERSION = 7400
-FILE_ID = bytes.fromhex("28b32aebb624ccc2bfc8b02aa92bfcf1")
-CREATION_TIME = "1970-01-01 10:00:00:000"
-FOOTER_CODE = bytes.fromhex("fabcab09d0c8d466b176fb831cf7267e")
-FOOTER_MAGIC = bytes.fromhex("f85a8c6adef5d97eece90ce3758f290b")
 _NULL = b"\0" * 13
 _COMPRESS_FROM = 128  # bytes: smaller arrays are stored as they are
 # Float arrays longer than this are stored as they are too: a take's key values barely
@@ -36,18 +31,13 @@ _ARRAY_CODES = {
 }
 
 
-class Long(int):
-    """An integer written as a 64-bit property (ids, times), whatever its size."""
-
-
 def encode(top: list[Node]) -> bytes:
-    """The whole file. An array object that stands in many nodes (the key times every
-    curve of a take shares) is compressed once."""
-    _packed.clear()
-    parts = [MAGIC, b"\x1a\x00", struct.pack("<I", VERSION)]
+    """The whole file."""
+    encoder = _Encoder()
+    parts = [MAGIC, b"\x1a\x00", struct.pack("<I", WRITTEN_VERSION)]
     pos = sum(len(p) for p in parts)
     for node in top:
-        blob = _node(node, pos)
+        blob = encoder.node(node, pos)
         parts.append(blob)
         pos += len(blob)
     parts.append(_NULL)
@@ -55,34 +45,46 @@ def encode(top: list[Node]) -> bytes:
     parts.append(FOOTER_CODE)
     pos += len(FOOTER_CODE)
     pad = (16 - pos % 16) or 16  # to a 16-byte boundary, never none
-    parts += [b"\0" * pad, struct.pack("<I", VERSION), b"\0" * 120, FOOTER_MAGIC]
-    _packed.clear()
+    parts += [b"\0" * pad, struct.pack("<I", WRITTEN_VERSION), b"\0" * 120, FOOTER_MAGIC]
     return b"".join(parts)
 
 
-_packed: dict[int, tuple[np.ndarray, bytes]] = {}  # id of an array -> (it, its encoding)
+class _Encoder:
+    """One file's encoding: the arrays it has encoded, by identity."""
+
+    def __init__(self) -> None:
+        self.packed: dict[int, tuple[np.ndarray, bytes]] = {}
+
+    def node(self, node: Node, pos: int) -> bytes:
+        name = node.name.encode("ascii")
+        props = b"".join(self.prop(p) for p in node.props)
+        at = pos + 13 + len(name) + len(props)
+        inner = []
+        for child in node.children:
+            blob = self.node(child, at)
+            inner.append(blob)
+            at += len(blob)
+        if node.children or node.block or not node.props:
+            inner.append(_NULL)
+            at += len(_NULL)
+        header = struct.pack("<IIIB", at, len(node.props), len(props), len(name))
+        return header + name + props + b"".join(inner)
+
+    def prop(self, value) -> bytes:
+        if isinstance(value, np.ndarray):
+            return self.array(value)
+        return _scalar(value)
+
+    def array(self, values: np.ndarray) -> bytes:
+        known = self.packed.get(id(values))
+        if known is not None and known[0] is values:
+            return known[1]
+        blob = _array_bytes(values)
+        self.packed[id(values)] = (values, blob)
+        return blob
 
 
-def _node(node: Node, pos: int) -> bytes:
-    name = node.name.encode("ascii")
-    props = b"".join(_prop(p) for p in node.props)
-    start = pos + 13 + len(name) + len(props)
-    inner = []
-    at = start
-    for child in node.children:
-        blob = _node(child, at)
-        inner.append(blob)
-        at += len(blob)
-    if node.children or not node.props:
-        inner.append(_NULL)
-        at += len(_NULL)
-    header = struct.pack("<IIIB", at, len(node.props), len(props), len(name))
-    return header + name + props + b"".join(inner)
-
-
-def _prop(value) -> bytes:
-    if isinstance(value, np.ndarray):
-        return _array(value)
+def _scalar(value) -> bytes:
     if isinstance(value, bool):
         return b"C" + struct.pack("<B", value)
     if isinstance(value, Long):
@@ -94,6 +96,8 @@ def _prop(value) -> bytes:
             if -(2**31) <= value < 2**31
             else b"L" + struct.pack("<q", value)
         )
+    if isinstance(value, Float32):
+        return b"F" + struct.pack("<f", value)
     if isinstance(value, (float, np.floating)):
         return b"D" + struct.pack("<d", float(value))
     if isinstance(value, str):
@@ -102,15 +106,6 @@ def _prop(value) -> bytes:
     if isinstance(value, bytes):
         return b"R" + struct.pack("<I", len(value)) + value
     raise TypeError(f"cannot encode {type(value).__name__} in FBX")
-
-
-def _array(values: np.ndarray) -> bytes:
-    known = _packed.get(id(values))
-    if known is not None and known[0] is values:
-        return known[1]
-    blob = _array_bytes(values)
-    _packed[id(values)] = (values, blob)
-    return blob
 
 
 def _array_bytes(values: np.ndarray) -> bytes:

@@ -12,7 +12,7 @@ import numpy as np
 
 from motionconv.plugin_api import ReadError
 
-from .tree import Document, Node
+from ..codec.tree import Document, Node
 
 ROOT_ID = 0  # the scene's root: what top-level objects connect to
 
@@ -68,7 +68,7 @@ class Scene:
         return [(o, p) for o, p in found if o is not None and (kind is None or o.kind == kind)]
 
 
-def properties(node: Node | None) -> dict[str, list[Any]]:
+def property_values(node: Node | None) -> dict[str, list[Any]]:
     """``Properties70`` (or FBX 6's ``Properties60``) as name -> values."""
     out: dict[str, list[Any]] = {}
     if node is None:
@@ -90,7 +90,7 @@ def _templates(document: Document) -> dict[str, dict[str, list[Any]]]:
     for kind in definitions.all("ObjectType") if definitions is not None else ():
         if kind.props and isinstance(kind.props[0], str):
             for template in kind.all("PropertyTemplate"):
-                out.setdefault(kind.props[0], {}).update(properties(template))
+                out.setdefault(kind.props[0], {}).update(property_values(template))
     return out
 
 
@@ -124,7 +124,7 @@ def read_scene(path: Path, document: Document) -> Scene:
         name, _ = split_name(node.props[1], document.binary)
         subclass = str(node.props[2]) if len(node.props) > 2 else ""
         props = dict(templates.get(node.name, {}))
-        props.update(properties(node))
+        props.update(property_values(node))
         objects[node.props[0]] = FbxObject(node.props[0], node.name, name, subclass, node, props)
     parents: dict[int, list[tuple[int, str | None]]] = {}
     children: dict[int, list[tuple[int, str | None]]] = {}
@@ -145,7 +145,7 @@ def read_scene(path: Path, document: Document) -> Scene:
         prop = str(c.props[3]) if c.props[0] == "OP" and len(c.props) > 3 else None
         parents.setdefault(child, []).append((parent, prop))
         children.setdefault(parent, []).append((child, prop))
-    settings = properties(document.section("GlobalSettings"))
+    settings = property_values(document.section("GlobalSettings"))
     return Scene(path, document, objects, parents, children, settings)
 
 

@@ -1,6 +1,7 @@
 """An FBX document as a tree of nodes, whichever encoding it came in: each node has a
 name, a list of properties (numbers, strings, bytes or numpy arrays) and child nodes.
-The binary and ASCII parsers build it; the scene reads it; the writer encodes one."""
+The binary and ASCII parsers build it; the reader's scene reads it; the writer builds one
+and the binary encoder writes it."""
 
 from __future__ import annotations
 
@@ -9,12 +10,24 @@ from dataclasses import dataclass, field
 from typing import Any
 
 
+class Long(int):
+    """An integer kept as a 64-bit property (ids, times), whatever its size: the binary
+    parser gives its ``L`` properties as these, and the encoder writes them as ``L``."""
+
+
+class Float32(float):
+    """A float kept as a 32-bit property (``F``), as the binary parser found it."""
+
+
 @dataclass
 class Node:
     name: str
     props: list[Any] = field(default_factory=list)
     children: list[Node] = field(default_factory=list)
     offset: int = 0  # where it starts in the file (a byte, or a line of ASCII), for messages
+    # Whether the node has a nested list even when it has no children (a null record in
+    # binary, braces in ASCII): the FBX SDK drops some objects without one.
+    block: bool = False
 
     def find(self, name: str) -> Node | None:
         """The first child called ``name``."""
@@ -29,9 +42,9 @@ class Node:
         child = self.find(name)
         return child.props[0] if child is not None and child.props else default
 
-    def add(self, name: str, *props: Any) -> Node:
+    def add(self, name: str, *props: Any, block: bool = False) -> Node:
         """Append a child (the writer builds documents with it) and return it."""
-        child = Node(name, list(props))
+        child = Node(name, list(props), block=block)
         self.children.append(child)
         return child
 

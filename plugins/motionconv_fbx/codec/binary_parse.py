@@ -18,15 +18,18 @@ import numpy as np
 
 from motionconv.plugin_api import ReadError
 
-from .tree import Document, Node
+from ..facts import HEADER_BYTES, MAGIC, NEWEST_READ, OLDEST_READ, WIDE_RECORDS_FROM
+from .tree import Document, Float32, Long, Node
 
-MAGIC = b"Kaydara FBX Binary  \x00"
-HEADER_BYTES = 27
-OLDEST, NEWEST = 7000, 7700  # the binary versions read (FBX 6 names its objects: not read)
 MAX_DEPTH = 64
 ZLIB_MOST_RATIO = 1100  # deflate never expands more than 1032:1
 _SCALARS = {"Y": "<i2", "C": "<u1", "I": "<i4", "F": "<f4", "D": "<f8", "L": "<i8"}
 _ARRAYS = {"f": "<f4", "d": "<f8", "l": "<i8", "i": "<i4", "b": "<u1", "c": "<u1"}
+_KEEP = {"C": bool, "L": Long, "F": Float32}  # the width a value had, for a faithful re-encoding
+
+
+def _same(value):
+    return value
 
 
 def is_binary(head: bytes) -> bool:
@@ -38,14 +41,14 @@ def parse(path: Path, data: bytes) -> Document:
     if len(data) < HEADER_BYTES or not data.startswith(MAGIC):
         raise ReadError(path, "not a binary FBX file (no 'Kaydara FBX Binary' header)")
     (version,) = struct.unpack_from("<I", data, 23)
-    if not OLDEST <= version <= NEWEST:
+    if not OLDEST_READ <= version <= NEWEST_READ:
         raise ReadError(
             path,
-            f"FBX version {version / 1000:g} is not read (FBX {OLDEST / 1000:g} to "
-            f"{NEWEST / 1000:g}); re-export it as FBX 7.4",
+            f"FBX version {version / 1000:g} is not read (FBX {OLDEST_READ / 1000:g} to "
+            f"{NEWEST_READ / 1000:g}); re-export it as FBX 7.4",
             field="header",
         )
-    parser = _Parser(path, data, version >= 7500)
+    parser = _Parser(path, data, version >= WIDE_RECORDS_FROM)
     children, _ = parser.nodes(HEADER_BYTES, len(data), 0, top=True)
     return Document(version, True, Node("", [], children))
 
@@ -89,6 +92,7 @@ class _Parser:
         node = Node(name, props, [], pos)
         inner = props_at + prop_bytes
         if inner < node_end:
+            node.block = True
             node.children, inner = self.nodes(inner, node_end, depth + 1)
             if inner != node_end:
                 raise self.fail(pos, name, "the node's children end before the node does")
@@ -108,7 +112,7 @@ class _Parser:
                 if pos + width > end:
                     raise self.fail(pos, name, "a property runs past its node")
                 value = np.frombuffer(data, fmt, 1, pos)[0].item()
-                out.append(bool(value) if code == "C" else value)
+                out.append(_KEEP.get(code, _same)(value))
                 pos += width
             elif code in _ARRAYS:
                 value, pos = self.array(pos, end, code, name)

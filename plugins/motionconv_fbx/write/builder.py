@@ -6,13 +6,13 @@ from __future__ import annotations
 
 from datetime import datetime, timezone
 
-from .encode import CREATION_TIME, FILE_ID, VERSION, Long
-from .tree import Node
+from ..codec.tree import Long, Node
+from ..facts import CREATION_TIME, FILE_ID, WRITTEN_VERSION
 
 CREATOR = "motionconv"
 
 
-def properties(node: Node, *entries: tuple) -> Node:
+def add_properties70(node: Node, *entries: tuple) -> Node:
     """A Properties70 child: one ``P`` per (name, type, label, flags, values...)."""
     block = node.add("Properties70")
     for entry in entries:
@@ -33,10 +33,13 @@ class Builder:
         self._next += 1
         return Long(self._next)
 
-    def add(self, kind: str, name: str, cls: str, subclass: str) -> tuple[Long, Node]:
-        """An object ``kind`` named ``name`` (its class written after it, as FBX does)."""
+    def add(
+        self, kind: str, name: str, cls: str, subclass: str, block: bool = False
+    ) -> tuple[Long, Node]:
+        """An object ``kind`` named ``name`` (its class written after it, as FBX does);
+        ``block``: with a nested list even when it has no children."""
         oid = self.new_id()
-        node = self.objects.add(kind, oid, f"{name}\x00\x01{cls}", subclass)
+        node = self.objects.add(kind, oid, f"{name}\x00\x01{cls}", subclass, block=block)
         self.counts[kind] = self.counts.get(kind, 0) + 1
         return oid, node
 
@@ -74,7 +77,7 @@ class Builder:
 def _header() -> Node:
     header = Node("FBXHeaderExtension")
     header.add("FBXHeaderVersion", 1003)
-    header.add("FBXVersion", VERSION)
+    header.add("FBXVersion", WRITTEN_VERSION)
     header.add("EncryptionType", 0)
     stamp = header.add("CreationTimeStamp")
     now = datetime.now(timezone.utc)
@@ -97,7 +100,7 @@ def _documents(take: str) -> Node:
     documents = Node("Documents")
     documents.add("Count", 1)
     document = documents.add("Document", Long(1_000_000), "Scene", "Scene")
-    properties(
+    add_properties70(
         document,
         ("SourceObject", "object", "", ""),
         ("ActiveAnimStackName", "KString", "", "", take),
@@ -120,7 +123,7 @@ def global_settings(unit_scale: float, time_mode: int, fps: float, span: tuple[i
     """Y up, +Z front, +X across (right-handed), the unit, the frame rate and the span."""
     node = Node("GlobalSettings")
     node.add("Version", 1000)
-    properties(
+    add_properties70(
         node,
         ("UpAxis", "int", "Integer", "", 1),
         ("UpAxisSign", "int", "Integer", "", 1),

@@ -1,0 +1,1 @@
+"""Reading: a node tree into a scene, its skeleton, takes and curves, into the model."""
