@@ -14,7 +14,14 @@ import numpy as np
 
 from motionconv.plugin_api import ReadError, warn
 
-from ..facts import TICKS_PER_SECOND, TIME_MODES
+from ..facts import (
+    DEFAULT_WEIGHT,
+    LINEAR,
+    TICKS_PER_SECOND,
+    TIME_MODES,
+    WEIGHTED_NEXT_LEFT,
+    WEIGHTED_RIGHT,
+)
 from .curves import Curve
 from .scene import FbxObject, Scene
 
@@ -161,27 +168,36 @@ def read_curve(scene: Scene, curve: FbxObject) -> Curve:
     seconds = times.astype(np.float64) / TICKS_PER_SECOND
     if np.any(np.diff(seconds) < 0):
         raise ReadError(scene.path, "key times go back", field=where)
-    flags, right, left = _attributes(node, times.size)
-    return Curve(seconds, values.astype(np.float64), flags, right, left)
+    return Curve(seconds, values.astype(np.float64), *_attributes(node, times.size))
 
 
-def _attributes(node, keys: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per key: interpolation flags, right slope and next left slope (linear where the
-    attribute arrays are missing or do not cover the keys)."""
+def _attributes(node, keys: int) -> tuple:
+    """Per key: interpolation flags, right slope, next left slope, and the right and next
+    left tangent weights (None: a third each). Linear where the attribute arrays are
+    missing or do not cover the keys."""
     flags = node.value("KeyAttrFlags")
     data = node.value("KeyAttrDataFloat")
     counts = node.value("KeyAttrRefCount")
-    linear = (np.full(keys, 0x4, dtype=np.int64), np.zeros(keys), np.zeros(keys))
+    linear = (np.full(keys, LINEAR, dtype=np.int64), np.zeros(keys), np.zeros(keys))
     if not all(isinstance(a, np.ndarray) for a in (flags, data, counts)):
         return linear
     counts = counts.astype(np.int64)
     if flags.size != counts.size or data.size != 4 * counts.size or counts.sum() != keys:
         return linear
-    if np.any(counts < 0) or not np.all(np.isfinite(data)):
+    words = data.reshape(-1, 4)
+    if np.any(counts < 0) or not np.all(np.isfinite(words[:, :2])):
         return linear
     per_key = np.repeat(np.arange(counts.size), counts)
-    slopes = data.reshape(-1, 4).astype(np.float64)
-    return flags.astype(np.int64)[per_key], slopes[per_key, 0], slopes[per_key, 1]
+    flags = flags.astype(np.int64)
+    right, left = (words[:, :2].astype(np.float64)[per_key]).T
+    # The third word's bits are two int16, the weights in ten-thousandths.
+    packed = np.ascontiguousarray(words[:, 2], dtype=np.float32).view(np.int16).reshape(-1, 2)
+    weights = np.clip(packed.astype(np.float64) / 9999.0, 0.0, 1.0)
+    right_weight = np.where(flags & WEIGHTED_RIGHT, weights[:, 0], DEFAULT_WEIGHT)
+    left_weight = np.where(flags & WEIGHTED_NEXT_LEFT, weights[:, 1], DEFAULT_WEIGHT)
+    if np.all(right_weight == DEFAULT_WEIGHT) and np.all(left_weight == DEFAULT_WEIGHT):
+        return flags[per_key], right, left
+    return flags[per_key], right, left, right_weight[per_key], left_weight[per_key]
 
 
 def sample(channel: list[Curve | float], static: np.ndarray, times: np.ndarray) -> np.ndarray:

@@ -138,6 +138,30 @@ def test_cubic_constant_and_linear_keys():
     assert lines.at(np.array([-1.0, 3.0])).tolist() == [f[0], f[-1]]  # held outside
 
 
+@pytest.mark.parametrize("right, left", [(0.1, 0.8), (0.6, 0.05), (0.3332, 0.3332), (1.0, 1.0)])
+def test_weighted_cubic_keys_follow_their_bezier(right, left):
+    """A weighted span is the Bezier whose time control points stand ``right`` and
+    ``left`` of the span inside it: checked against the Bezier drawn densely and read off
+    at the sample times (the SDK's evaluation; Blender and three.js drop the weights)."""
+    t0, t1, v0, v1, s0, s1 = 0.2, 1.4, -3.0, 5.0, 12.0, -4.0
+    curve = Curve(
+        np.array([t0, t1]), np.array([v0, v1]), np.array([CUBIC, CUBIC]),
+        np.array([s0, 0.0]), np.array([s1, 0.0]), np.array([right, 0.0]), np.array([left, 0.0]),
+    )  # fmt: skip
+    u = np.linspace(0, 1, 200_001)
+    span = t1 - t0
+    xs = [t0, t0 + right * span, t1 - left * span, t1]
+    ys = [v0, v0 + right * span * s0, v1 - left * span * s1, v1]
+    bern = [(1 - u) ** 3, 3 * (1 - u) ** 2 * u, 3 * (1 - u) * u**2, u**3]
+    x, y = sum(b * c for b, c in zip(bern, xs)), sum(b * c for b, c in zip(bern, ys))
+    samples = np.linspace(t0, t1, 37)
+    assert np.allclose(curve.at(samples), np.interp(samples, x, y), atol=1e-6)
+    if (right, left) != (1.0, 1.0):
+        unweighted = Curve(*[getattr(curve, f) for f in ("times", "values", "flags")],
+                           curve.right_slope, curve.next_left_slope)  # fmt: skip
+        assert np.abs(unweighted.at(samples) - curve.at(samples)).max() > 1e-4
+
+
 def second_take(sections) -> None:
     """A second AnimationStack, "Run", whose layer drives the hips' rotation only."""
     objects, links = sections["Objects"], sections["Connections"]
