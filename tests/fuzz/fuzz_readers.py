@@ -8,6 +8,11 @@
     .venv/bin/python tests/fuzz/fuzz_readers.py usdc tests/fuzz/corpus/usdc -max_total_time=600
     .venv/bin/python tests/fuzz/fuzz_readers.py usda tests/fuzz/corpus/usda -max_total_time=600
     .venv/bin/python tests/fuzz/fuzz_readers.py fbx tests/fuzz/corpus/fbx -max_total_time=600
+    .venv/bin/python tests/fuzz/fuzz_readers.py fbx-structure tests/fuzz/corpus/fbx \
+        -max_total_time=600
+
+``fbx-structure`` mutates FBX files as FBX (tests/formats/fbx/mutations.py: a binary
+file's node records, an ASCII file's tokens) before libFuzzer's own byte mutations.
 
 Any exception other than MotionConvError, or a read slower than a few seconds, is a
 finding: libFuzzer stops and writes the input as crash-*/timeout-* in the current folder.
@@ -38,6 +43,7 @@ with atheris.instrument_imports():
     import motionconv_usd.reader  # noqa: F401
 
 SUFFIXES = {
+    "fbx-structure": ".fbx",
     "bvh": ".bvh",
     "arkit": ".jsonl",
     "glb": ".glb",
@@ -47,7 +53,7 @@ SUFFIXES = {
 }
 TARGET = sys.argv.pop(1) if len(sys.argv) > 1 and sys.argv[1] in SUFFIXES else "bvh"
 SUFFIX = SUFFIXES[TARGET]
-FORMAT = {"glb": "gltf", "usdc": "usd", "usda": "usd"}.get(TARGET, TARGET)
+FORMAT = {"glb": "gltf", "usdc": "usd", "usda": "usd", "fbx-structure": "fbx"}.get(TARGET, TARGET)
 TMP = tempfile.mkdtemp(prefix="motionconv-fuzz-")
 PATH = os.path.join(TMP, "input" + SUFFIX)
 warnings.simplefilter("ignore")
@@ -62,6 +68,28 @@ def one_input(data: bytes) -> None:
         pass
 
 
+def fbx_structure(data: bytes, max_size: int, seed: int) -> bytes:
+    """An FBX-aware mutation of ``data`` (a binary or ASCII file from the corpus) two times
+    in three, else one of libFuzzer's; input that is no longer FBX gets libFuzzer's."""
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", ".."))
+    import numpy as np
+
+    from tests.formats.fbx import mutations
+
+    rng = np.random.default_rng(seed)
+    if seed % 3:
+        try:
+            if data.startswith(b"Kaydara FBX Binary"):
+                return mutations.mutate_binary(data, rng)[1][:max_size]
+            return mutations.mutate_ascii(data.decode("utf-8", "replace"), rng)[1].encode()[
+                :max_size
+            ]
+        except Exception:  # damaged past what the walk reads: libFuzzer's bytes alone
+            pass
+    return atheris.Mutate(data[:max_size], max_size)
+
+
 if __name__ == "__main__":
-    atheris.Setup(sys.argv + ["-timeout=10", "-rss_limit_mb=4096"], one_input)
+    extra = {"custom_mutator": fbx_structure} if TARGET == "fbx-structure" else {}
+    atheris.Setup(sys.argv + ["-timeout=10", "-rss_limit_mb=4096"], one_input, **extra)
     atheris.Fuzz()

@@ -98,8 +98,11 @@ class _Parser:
             elif kind != "comma":
                 self.prop(kind, value)
         if len(self.stack) > 1:
+            open_node = self.stack[-1]
             raise ReadError(
-                self.path, f"the file ends inside {self.stack[-1].name!r} (a '}}' is missing)"
+                self.path,
+                f"the file ends inside {open_node.name!r}, opened here (a '}}' is missing)",
+                line=open_node.offset,
             )
         return self.stack[0]
 

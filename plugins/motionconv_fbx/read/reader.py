@@ -25,6 +25,11 @@ from .scene import Scene, read_scene
 from .skeleton import bind_pose, skeleton_models, static_channels
 from .transforms import evenly_scaled, local_quaternions, world_transforms
 
+# Joint-frames a take may have (about 190 bytes each while reading): 8 million is over an
+# hour of a 100-joint skeleton at 30 fps, and under 2 GB. Beyond it, key times or a frame
+# rate are damaged (a key at 2^62 ticks), and reading would exhaust memory.
+MAX_SAMPLES = 8_000_000
+
 
 def load(path: Path) -> Document:
     """The file's node tree, binary or ASCII by its first bytes."""
@@ -58,6 +63,14 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
             path,
         )
     frames = chosen.frame_count if keyed else 1
+    if frames * len(models) > MAX_SAMPLES:
+        raise ReadError(
+            path,
+            f"take {chosen.name!r} runs {chosen.stop - chosen.start:.6g} s at {chosen.fps:g} fps "
+            f"({frames} frames of {len(models)} joints): more than this reader holds "
+            f"({MAX_SAMPLES:,} joint-frames); are its key times or frame rate damaged?",
+            field=f"AnimationStack {chosen.stack.id}" if chosen.stack else "GlobalSettings",
+        )
     times = chosen.times()[:frames]
     for channels, channel_set in zip(statics, animated):
         for name, parts in (channel_set or {}).items():

@@ -107,7 +107,26 @@ def split_name(raw: Any, binary: bool) -> tuple[str, str]:
     return text, ""
 
 
+SINGLE_SECTIONS = ("GlobalSettings", "Definitions", "Objects", "Connections", "Takes")
+
+
+def _check_sections(path: Path, document: Document) -> None:
+    """Each of the scene's sections once: a second one is a damaged or spliced file (which
+    of the two would a reader believe?)."""
+    seen: dict[str, Node] = {}
+    for node in document.root.children:
+        if node.name in SINGLE_SECTIONS and node.name in seen:
+            where = "byte" if document.binary else "line"
+            raise ReadError(
+                path,
+                f"a second {node.name} section (the first at {where} {seen[node.name].offset})",
+                field=f"{node.name} ({where} {node.offset})",
+            )
+        seen.setdefault(node.name, node)
+
+
 def read_scene(path: Path, document: Document) -> Scene:
+    _check_sections(path, document)
     objects_node = document.section("Objects")
     if objects_node is None:
         raise ReadError(path, "no Objects section: not an FBX scene", field="Objects")

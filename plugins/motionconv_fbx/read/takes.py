@@ -25,6 +25,7 @@ from ..facts import (
 from .curves import Curve
 from .scene import FbxObject, Scene
 
+MOST_FPS = 10_000.0  # a CustomFrameRate above it is damage, not a camera
 CHANNELS = {"Lcl Translation": "translation", "Lcl Rotation": "rotation", "Lcl Scaling": "scaling"}
 COMPONENTS = ("d|X", "d|Y", "d|Z")
 
@@ -58,9 +59,12 @@ def frame_rate(scene: Scene) -> float:
     custom = scene.setting("CustomFrameRate", -1.0)
     if mode in TIME_MODES:
         return TIME_MODES[mode]
-    if isinstance(custom, (int, float)) and np.isfinite(custom) and custom > 0:
+    if isinstance(custom, (int, float)) and 0 < custom <= MOST_FPS:
         return float(custom)
-    warn(f"TimeMode {mode} names no frame rate; reading at 30 fps", scene.path)
+    warn(
+        f"TimeMode {mode} with CustomFrameRate {custom!r} names no frame rate; reading at 30 fps",
+        scene.path,
+    )
     return 30.0
 
 
