@@ -100,6 +100,9 @@ SOURCES = {
     ),
     "mixamo bvh": lambda: read(corpus_file(MIXAMO_SHARED)),
     "gimbal chain, six orders": lambda: gimbal_chain(seed=3),
+    "the example retargeted onto walk01's rig": lambda: motionconv.retarget(
+        read(EXAMPLE), CORPUS / "bvh-toolbox" / "walk01.bvh"
+    ),
 }
 
 
