@@ -191,17 +191,27 @@ def _attributes(node, keys: int) -> tuple:
     words = data.reshape(-1, 4)
     if np.any(counts < 0) or not np.all(np.isfinite(words[:, :2])):
         return linear
-    per_key = np.repeat(np.arange(counts.size), counts)
     flags = flags.astype(np.int64)
-    right, left = (words[:, :2].astype(np.float64)[per_key]).T
+    right, left = words[:, 0].astype(np.float64), words[:, 1].astype(np.float64)
     # The third word's bits are two int16, the weights in ten-thousandths.
     packed = np.ascontiguousarray(words[:, 2], dtype=np.float32).view(np.int16).reshape(-1, 2)
     weights = np.clip(packed.astype(np.float64) / 9999.0, 0.0, 1.0)
     right_weight = np.where(flags & WEIGHTED_RIGHT, weights[:, 0], DEFAULT_WEIGHT)
     left_weight = np.where(flags & WEIGHTED_NEXT_LEFT, weights[:, 1], DEFAULT_WEIGHT)
-    if np.all(right_weight == DEFAULT_WEIGHT) and np.all(left_weight == DEFAULT_WEIGHT):
-        return flags[per_key], right, left
-    return flags[per_key], right, left, right_weight[per_key], left_weight[per_key]
+    per_key = _per_key(counts, keys)
+    out = [per_key(a) for a in (flags, right, left)]
+    if np.any(right_weight != DEFAULT_WEIGHT) or np.any(left_weight != DEFAULT_WEIGHT):
+        out += [per_key(right_weight), per_key(left_weight)]
+    return tuple(out)
+
+
+def _per_key(counts: np.ndarray, keys: int):
+    """What spreads attribute entries over the keys that share them: one entry for every
+    key (how exporters write a baked take) is a view, not a copy per key."""
+    if counts.size == 1:
+        return lambda values: np.broadcast_to(values[0], (keys,))
+    index = np.repeat(np.arange(counts.size), counts)
+    return lambda values: values[index]
 
 
 def sample(channel: list[Curve | float], static: np.ndarray, times: np.ndarray) -> np.ndarray:

@@ -16,8 +16,11 @@ from ...support import (
     EXAMPLE,
     assert_same_positions,
     corpus_file,
+    figure_distance,
     first_frames,
+    posed_figure,
     read,
+    threejs_play,
     threejs_positions,
     world_positions,
 )
@@ -91,13 +94,19 @@ def test_threejs_plays_what_we_wrote(tmp_path, name):
     motion = source(name)
     out = tmp_path / "play.fbx"
     motionconv.write(motion, out, units="m")
-    names, played, _ = threejs_positions(out, motion.fps)
+    shown = threejs_play(out, motion.fps, skin=True)
+    names, played = shown.names, shown.positions
     # three.js shows the file's own units (here metres) and ignores UnitScaleFactor
     ours = world_positions(motion)[:, [motion.skeleton.index(n) for n in names]]
     assert sorted(names) == sorted(motion.skeleton.names)
     assert len(played) == motion.frame_count
     height = ops.skeleton_height(motion.skeleton)
     assert np.abs(played - ours).max() <= 1e-4 * height
+    # and the figure is bound to the joints: three.js deforms it where they carry it
+    assert shown.skin_frames, "three.js shows no skinned mesh"
+    expected = posed_figure(motion, shown.skin_frames)
+    for k in range(len(shown.skin_frames)):
+        assert figure_distance(shown.skin_vertices[k], expected[k]) <= 1e-4 * height
 
 
 def test_the_skeleton_alone_and_the_console_script(tmp_path, capsys):
