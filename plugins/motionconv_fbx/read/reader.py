@@ -25,10 +25,13 @@ from .scene import Scene, read_scene
 from .skeleton import bind_pose, skeleton_models, static_channels
 from .transforms import evenly_scaled, local_quaternions, world_transforms
 
-# Joint-frames a take may have (about 190 bytes each while reading): 8 million is over an
-# hour of a 100-joint skeleton at 30 fps, and under 2 GB. Beyond it, key times or a frame
-# rate are damaged (a key at 2^62 ticks), and reading would exhaust memory.
+# A take is sampled on its frame grid, about 190 bytes a joint-frame while reading. Past
+# 8 million joint-frames (over an hour of 100 joints at 30 fps, under 2 GB), a take needs
+# keys to match: one with a hundred times more frames than its longest curve has keys has
+# a damaged key time or frame rate (a key at 2^62 ticks), and sampling it would exhaust
+# memory. A long take keyed frame by frame reads, whatever its length.
 MAX_SAMPLES = 8_000_000
+FRAMES_PER_KEY = 100
 
 
 def load(path: Path) -> Document:
@@ -63,12 +66,12 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
             path,
         )
     frames = chosen.frame_count if keyed else 1
-    if frames * len(models) > MAX_SAMPLES:
+    if frames * len(models) > MAX_SAMPLES and frames > FRAMES_PER_KEY * chosen.most_keys():
         raise ReadError(
             path,
             f"take {chosen.name!r} runs {chosen.stop - chosen.start:.6g} s at {chosen.fps:g} fps "
-            f"({frames} frames of {len(models)} joints): more than this reader holds "
-            f"({MAX_SAMPLES:,} joint-frames); are its key times or frame rate damaged?",
+            f"({frames} frames of {len(models)} joints) on at most {chosen.most_keys()} keys "
+            f"a curve: are its key times or frame rate damaged?",
             field=f"AnimationStack {chosen.stack.id}" if chosen.stack else "GlobalSettings",
         )
     times = chosen.times()[:frames]

@@ -46,6 +46,17 @@ class Take:
         channels = self.animated.get(model, {})
         return any(isinstance(c, Curve) for parts in channels.values() for c in parts)
 
+    def most_keys(self) -> int:
+        """The most keys any of the take's curves has."""
+        counts = [
+            len(c.times)
+            for channels in self.animated.values()
+            for parts in channels.values()
+            for c in parts
+            if isinstance(c, Curve)
+        ]
+        return max(counts, default=0)
+
     @property
     def frame_count(self) -> int:
         return int(round((self.stop - self.start) * self.fps)) + 1

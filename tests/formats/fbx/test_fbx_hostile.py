@@ -215,6 +215,19 @@ def test_a_long_line_that_is_fbx_reads(good, tmp_path):
     assert time.perf_counter() - start < 20
 
 
+def test_only_a_long_take_with_few_keys_is_refused(good, tmp_path, monkeypatch):
+    """The cap on joint-frames (lowered here to 1,000) stops a take whose keys cannot
+    account for its length, not a long take keyed frame by frame."""
+    from motionconv_fbx.read import reader
+
+    monkeypatch.setattr(reader, "MAX_SAMPLES", 1_000)
+    assert read(good).frame_count == 90  # 90 frames x 31 joints, a key a frame: read
+    bad = tmp_path / "sparse.fbx"
+    bad.write_bytes(rebuilt(good, _curve_edit(_huge_times)))
+    with pytest.raises(motionconv.ReadError, match=r"on at most 90 keys a curve"):
+        motionconv.read(bad)
+
+
 def test_two_objects_sections_name_both(good, tmp_path):
     bad = tmp_path / "two.fbx"
     bad.write_bytes(rebuilt(good, two_objects_sections))
