@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import contact, feet
+from .feet import contact
+from .feet import geometry as feet
 from .stance import Stance
 
 LOW = 25  # the floor: this percentile of where the source's still feet rest

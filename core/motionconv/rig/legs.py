@@ -19,9 +19,12 @@ import numpy as np
 
 from ..model import Motion
 from ..model import rotations as rot
-from . import contact, feet, footholds
+from ..model.signals import smooth
+from . import footholds
 from . import stance as stance_
-from . import toes as toes_
+from .feet import contact
+from .feet import geometry as feet
+from .feet import toes as toes_
 from .plan import RetargetPlan
 from .source_world import SourceWorld
 
@@ -210,7 +213,7 @@ def _hips_follow(
         total += plants.weight * (goal[:, 1] + height - hip[:, 1])
         weights += plants.weight
     follow = np.where(weights > 0, total / np.maximum(weights, 1e-12), 0.0) * np.minimum(weights, 1)
-    return contact.smooth(follow, max(1.0, 0.05 * fps))
+    return smooth(follow, max(1.0, 0.05 * fps))
 
 
 def _hips_drop(
@@ -238,7 +241,7 @@ def _hips_drop(
     radius = max(1, round(0.1 * fps))
     padded = np.pad(need, radius, mode="edge")
     widest = np.lib.stride_tricks.sliding_window_view(padded, 2 * radius + 1).max(axis=1)
-    return contact.smooth(widest, radius / 2)
+    return smooth(widest, radius / 2)
 
 
 def _hip_height(hip: np.ndarray, ankle: np.ndarray, length: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
-from . import feet
+from .feet import geometry as feet
 from .pairing import Pairing
 
 # From the hips the alignment follows the spine; from the chest, the neck.

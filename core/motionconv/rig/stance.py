@@ -17,8 +17,9 @@ import numpy as np
 
 from ..model import Motion, ops
 from ..model import rotations as rot
-from . import contact, feet
-from . import toes as toes_
+from .feet import contact
+from .feet import geometry as feet
+from .feet import toes as toes_
 from .source_world import SourceWorld
 
 # A rest pose is taken to stand its feet flat unless the take's feet stand, heel down,

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Skeleton, ops
-from ..model import rotations as rot
+from ...model import Skeleton, ops
+from ...model import rotations as rot
 
 UP = np.array([0.0, 1.0, 0.0])
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import Skeleton, ops
-from ..model import rotations as rot
-from . import feet
+from ...model import Skeleton, ops
+from ...model import rotations as rot
+from . import geometry as feet
 
 
 def toe_joint(skeleton: Skeleton, foot: int, paired: int | None) -> int | None:

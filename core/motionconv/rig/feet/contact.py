@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...model.signals import runs, smooth
+
 # A still foot: within this height of the floor and slower than this (before the take's
 # own jitter is added), for at least MIN_PLANT seconds; gaps shorter than MIN_GAP close.
 HEIGHT = 0.03  # m
@@ -21,28 +23,6 @@ MIN_PLANT = 0.1  # s
 MIN_GAP = 0.06  # s
 REJOIN = 0.25  # s: plants this close in time, on the same spot, are one
 BLEND = 0.15  # s: how long a foot takes to blend into and out of its plant
-
-
-def smooth(values: np.ndarray, sigma_frames: float) -> np.ndarray:
-    """A Gaussian filter along the first axis (edges held)."""
-    if sigma_frames <= 0 or len(values) < 2:
-        return values.copy()
-    radius = max(1, int(np.ceil(3 * sigma_frames)))
-    taps = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
-    taps /= taps.sum()
-    padded = np.concatenate(
-        [np.repeat(values[:1], radius, 0), values, np.repeat(values[-1:], radius, 0)]
-    )
-    out = np.zeros_like(values, dtype=np.float64)
-    for k, w in enumerate(taps):
-        out += w * padded[k : k + len(values)]
-    return out
-
-
-def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) of each run of True."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
 
 
 def _clean(mask: np.ndarray, fps: float) -> np.ndarray:

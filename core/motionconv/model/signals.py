@@ -1,0 +1,28 @@
+"""Signal helpers for any per-frame array: a Gaussian filter along the frames, and the runs
+of a mask. Vectorised over frames; loops run over filter taps."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def smooth(values: np.ndarray, sigma_frames: float) -> np.ndarray:
+    """A Gaussian filter along the first axis (edges held)."""
+    if sigma_frames <= 0 or len(values) < 2:
+        return values.copy()
+    radius = max(1, int(np.ceil(3 * sigma_frames)))
+    taps = np.exp(-0.5 * (np.arange(-radius, radius + 1) / sigma_frames) ** 2)
+    taps /= taps.sum()
+    padded = np.concatenate(
+        [np.repeat(values[:1], radius, 0), values, np.repeat(values[-1:], radius, 0)]
+    )
+    out = np.zeros_like(values, dtype=np.float64)
+    for k, w in enumerate(taps):
+        out += w * padded[k : k + len(values)]
+    return out
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) of each run of True."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))

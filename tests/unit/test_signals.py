@@ -1,0 +1,27 @@
+"""The model's signal helpers on made-up arrays: runs of a mask, and the Gaussian filter
+(a constant and a ramp come back as they are, noise comes back smaller, edges are held)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motionconv.model.signals import runs, smooth
+
+
+def test_runs_of_a_mask():
+    mask = np.array([1, 1, 0, 0, 1, 0, 1, 1, 1], dtype=bool)
+    assert runs(mask) == [(0, 2), (4, 5), (6, 9)]
+    assert runs(np.zeros(4, dtype=bool)) == []
+    assert runs(np.ones(3, dtype=bool)) == [(0, 3)]
+
+
+def test_smoothing_keeps_constants_and_ramps_and_calms_noise():
+    frames = np.arange(200, dtype=float)
+    ramp = np.stack([frames * 0.01, np.full(200, 2.0)], axis=1)
+    out = smooth(ramp, 3.0)
+    assert out.shape == ramp.shape
+    assert np.allclose(out[20:-20], ramp[20:-20], atol=1e-12)  # linear inside: unchanged
+    assert np.allclose(out[:, 1], 2.0)
+    noise = np.random.default_rng(0).normal(size=(2000, 3))
+    assert smooth(noise, 4.0).std() < 0.3 * noise.std()
+    assert np.array_equal(smooth(noise, 0.0), noise)  # no width: a copy
