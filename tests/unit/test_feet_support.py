@@ -1,0 +1,116 @@
+"""The feet layer's grounding pieces on made-up arrays (issue 29's groundwork): two-bone IK
+reaches its goal with the knee in its plane; contacts are found on a made-up gait whose
+root floats and bobs, and a raised foot held still is not one; a jump is flight; the dead
+band leaves a studio take's centimetre alone."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from motionconv.rig.feet import leg_ik, support
+
+FPS = 60.0
+
+
+def test_ik_reaches_the_goal_with_the_knee_in_its_plane():
+    rng = np.random.default_rng(0)
+    frames = 200
+    hip = rng.normal(size=(frames, 3))
+    knee = hip + np.array([0.0, -0.45, 0.08]) + rng.normal(scale=0.02, size=(frames, 3))
+    ankle = knee + np.array([0.0, -0.42, -0.05])
+    goal = 0.85 * ankle + 0.15 * hip + rng.normal(scale=0.03, size=(frames, 3))  # in reach
+    turns = leg_ik.reach(hip, knee, ankle, goal)
+    assert np.abs(turns.ankle - goal).max() < 1e-9  # every goal within reach is met
+    thigh = np.linalg.norm(knee - hip, axis=-1)
+    assert np.allclose(np.linalg.norm(turns.knee - hip, axis=-1), thigh)
+    # the knee stays in the plane of hip, old knee and goal: it bends the way it bent
+    normal = np.cross(knee - hip, goal - hip)
+    assert np.abs(np.sum(normal * (turns.knee - hip), axis=-1)).max() < 1e-9
+    # and the turns carry the bones there
+    from motionconv.model import rotations as rot
+
+    moved_knee = hip + rot.quat_apply(turns.thigh, knee - hip)
+    assert np.abs(moved_knee - turns.knee).max() < 1e-9
+    moved_ankle = turns.knee + rot.quat_apply(turns.shin, rot.quat_apply(turns.thigh, ankle - knee))
+    assert np.abs(moved_ankle - turns.ankle).max() < 1e-9
+
+
+def test_a_goal_out_of_reach_is_met_as_far_as_the_leg_goes():
+    hip = np.zeros((1, 3))
+    knee = np.array([[0.0, -0.4, 0.05]])
+    ankle = np.array([[0.0, -0.8, 0.0]])
+    turns = leg_ik.reach(hip, knee, ankle, np.array([[0.0, -2.0, 0.0]]))
+    length = np.linalg.norm(knee - hip) + np.linalg.norm(ankle - knee)
+    assert np.linalg.norm(turns.ankle) == np.float64(leg_ik.REACH * length)
+
+
+def gait(seconds: float = 6.0, float_by: float = 0.2, bob: float = 0.05, seed: int = 0):
+    """Two feet walking at 1.2 m/s: each planted 60% of a 1.1 s stride, swinging 8 cm up,
+    the whole figure floating ``float_by`` and bobbing ``bob`` metres, with 5 mm jitter."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(seconds * FPS)) / FPS
+    stride, stance = 1.1, 0.6
+    lowest, ankles = [], []
+    planted = []
+    for k, phase in enumerate((0.0, 0.5)):
+        p = ((t / stride) + phase) % 1.0
+        step = np.floor((t / stride) + phase)
+        on = p < stance
+        swing = np.clip((p - stance) / (1 - stance), 0, 1)
+        x = 1.2 * stride * (step + np.where(on, 0.0, swing))
+        y = np.where(on, 0.0, 0.08 * np.sin(np.pi * swing))
+        ankles.append(np.stack([x, y + 0.08, np.full_like(t, 0.1 * (2 * k - 1))], -1))
+        lowest.append(y)
+        planted.append(on)
+    offset = float_by + bob * np.sin(2 * np.pi * 0.4 * t) + rng.normal(0, 0.005, len(t))
+    lowest = np.stack(lowest, 1) + offset[:, None]
+    ankles = np.stack(ankles, 1) + offset[:, None, None] * np.array([0, 1, 0])
+    ankles = ankles + rng.normal(0, 0.003, ankles.shape)
+    balls = ankles + np.array([0.0, -0.06, 0.0]) + np.array([0.15, 0.0, 0.0])
+    return lowest, ankles, balls, np.stack(planted, 1), offset
+
+
+def test_contacts_are_found_on_a_floating_bobbing_gait():
+    lowest, ankles, balls, planted, _ = gait()
+    found = support.find_support(lowest, ankles, balls, FPS)
+    for k in range(2):
+        got = found.contact[k]
+        inner = planted[:, k] & np.roll(planted[:, k], 8) & np.roll(planted[:, k], -8)
+        assert got[inner].mean() > 0.95  # the middle of every stance is a contact
+        assert not np.any(got & ~planted[:, k])  # a swinging foot never is
+    assert found.count >= 8
+
+
+def test_a_raised_foot_held_still_is_not_a_contact():
+    lowest, ankles, balls, _, _ = gait()
+    ankles[:, 1] = ankles[0, 1] + np.array([0.0, 0.3, 0.0])  # the right foot held up, still
+    balls[:, 1] = ankles[:, 1] + np.array([0.15, -0.06, 0.0])
+    lowest[:, 1] = lowest[:, 0].max() + 0.25
+    found = support.find_support(lowest, ankles, balls, FPS)
+    assert not found.contact[1].any()
+
+
+def test_the_floor_goes_under_the_contacts_and_a_jump_keeps_its_height():
+    lowest, ankles, balls, planted, offset = gait(seconds=6.0)
+    t = np.arange(len(lowest)) / FPS
+    hop = np.where(np.abs(t - 3.0) < 0.2, 0.25 * (1 - ((t - 3.0) / 0.2) ** 2), 0.0)
+    lowest = lowest + hop[:, None]
+    ankles = ankles + hop[:, None, None] * np.array([0, 1, 0])
+    found = support.find_support(lowest, ankles, balls, FPS)
+    assert found.flight[np.abs(t - 3.0) < 0.1].all()
+    lift = support.lift(lowest, found, FPS)
+    # at contacts the floating, bobbing soles come to the floor (within the dead band)
+    contact = found.any_contact
+    soles = np.where(np.stack(found.contact, 1), lowest + lift[:, None], np.nan)
+    assert np.nanmedian(np.abs(soles[contact])) <= support.DEAD_BAND + 0.002
+    # the hop stays: the lowest foot at the apex is still about 25 cm up
+    apex = np.argmin(np.abs(t - 3.0))
+    assert abs((lowest.min(1) + lift)[apex] - 0.25) < 0.05
+
+
+def test_the_dead_band_leaves_a_studio_take_alone():
+    rng = np.random.default_rng(3)
+    lowest, ankles, balls, _, _ = gait(float_by=0.0, bob=0.0)
+    lowest = lowest - (lowest - lowest.round(6)) + rng.uniform(-0.005, 0.005, lowest.shape)
+    found = support.find_support(lowest, ankles, balls, FPS)
+    assert np.abs(support.lift(lowest, found, FPS, floor=None)).max() < 0.005
