@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from importlib import metadata
 
-from .api import convert, formats, read, retarget, write
+from .api import convert, formats, ground, read, retarget, write
 from .errors import (
     ModelError,
     MotionConvError,
@@ -48,6 +48,7 @@ __all__ = [
     "WriteError",
     "convert",
     "formats",
+    "ground",
     "hookimpl",
     "ops",
     "read",

@@ -13,7 +13,9 @@ from .io.plugins import registry
 from .io.registry import FormatSpec, Option
 from .model import Motion, Skeleton
 from .model.losses import losses
+from .rig import ground as rig_ground
 from .rig import retarget as rig_retarget
+from .rig.ground import GROUND_REPORT_KEY, MONOCULAR_KEY, GroundReport
 from .rig.mapping import Mapping, parse_mapping
 
 
@@ -64,6 +66,34 @@ RIG_OPTIONS = (
 )
 _RIG_NAMES = tuple(o.name for o in RIG_OPTIONS)
 _IK = RIG_OPTIONS[-1]
+GROUND_OPTION = Option(
+    "ground",
+    str,
+    "off",
+    "stand the figure on the floor first (planted feet held): auto grounds monocular "
+    "captures (ARKit's), on any take, off none; the command line's default is auto",
+    ("auto", "on", "off"),
+)
+# What every writer takes, beside its format's own options.
+EVERY_WRITER = RIG_OPTIONS + (GROUND_OPTION,)
+
+
+def ground(motion: Motion, mode: str = "on") -> tuple[Motion, GroundReport]:
+    """``motion`` standing on the floor, and a report of what was done (docs/arkit.md).
+
+    A foot bears weight where it is still across the floor and lowest; there the sole goes
+    on the floor, between such contacts the correction is interpolated (a jump keeps its
+    height), and a planted foot stays where it landed (the root moves where the feet
+    agree, two-bone leg IK where they do not). A monocular capture (``meta
+    ["capture:monocular"]``, set by the ARKit reader) is put on y = 0; any other take
+    keeps its own floor and only what strays from it is corrected. ``mode``: ``on``;
+    ``auto`` grounds monocular captures only; ``off`` returns the motion as it is.
+    """
+    mode = GROUND_OPTION.coerce(mode, "ground")
+    monocular = bool(motion.meta.get(MONOCULAR_KEY))
+    if mode == "off" or (mode == "auto" and not monocular):
+        return motion, GroundReport(skipped="not asked" if mode == "off" else "not monocular")
+    return rig_ground.ground(motion, 0.0 if monocular else None)
 
 
 def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -152,6 +182,23 @@ def _retargeted(motion: Motion, rig_options: dict[str, Any]) -> Motion:
     )
 
 
+def _prepared(motion: Motion, mode: str, rig_options: dict[str, Any]) -> Motion:
+    """Grounded (``mode``), then retargeted: the target inherits clean plants; the
+    grounding's report goes along."""
+    grounded, _ = ground(motion, mode)
+    out = _retargeted(grounded, rig_options)
+    report = grounded.meta.get(GROUND_REPORT_KEY)
+    if report and GROUND_REPORT_KEY not in out.meta:
+        out = out.replace(meta={**out.meta, GROUND_REPORT_KEY: report})
+    return out
+
+
+def _ground_mode(options: dict[str, Any]) -> str:
+    """The ``ground`` option taken out of ``options`` (checked), ``off`` when absent."""
+    value = options.pop("ground", None)
+    return "off" if value is None else GROUND_OPTION.coerce(value, "write")
+
+
 def write(
     motion: Motion,
     path: os.PathLike | str,
@@ -163,14 +210,16 @@ def write(
 ) -> Path:
     """Write a motion atomically. Like ``convert`` (and the command line), an existing file
     is kept unless ``force=True``. ``rig=FILE`` (and ``rig_map=FILE``) retarget the motion
-    onto that file's skeleton first (``motionconv.retarget``)."""
+    onto that file's skeleton first (``motionconv.retarget``); ``ground=auto|on`` grounds
+    it before that (``motionconv.ground``)."""
     path = Path(path)
     spec = registry().for_writing(path, format)
     rig_options, own = split_rig_options(options)
+    mode = _ground_mode(own)
     opts = spec.check_options(own, "write")
     inputs = tuple(Path(p) for p in inputs) + _rig_inputs(rig_options)
     check_output(path, force=force, inputs=inputs)
-    motion = _retargeted(motion, rig_options)
+    motion = _prepared(motion, mode, rig_options)
     lost = losses(motion, spec.cannot_hold)
     if lost:
         warn(f"{spec.name} cannot hold {'; '.join(lost)}: not written", path)
@@ -209,9 +258,10 @@ def convert(
     # Fail on the output (and the rig's files) before reading a possibly long input.
     spec = registry().for_writing(dst_path, to_format)
     rig_options, own = split_rig_options(write_options or {})
+    mode = _ground_mode(own)
     spec.check_options(own, "write")
     check_output(dst_path, force=force, inputs=(Path(src),) + _rig_inputs(rig_options))
     rig_options = load_rig_options(rig_options, rig_read_options)
-    motion = _retargeted(read(src, from_format, **(read_options or {})), rig_options)
+    motion = _prepared(read(src, from_format, **(read_options or {})), mode, rig_options)
     write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **own)
     return motion

@@ -20,10 +20,12 @@ from .model.names import unique_names
 from .model.ops import UNIT_METRES
 from .model.solve import solve_rotations
 from .render.bones import bone_mesh
+from .rig.ground import MONOCULAR_KEY
 from .rig.schemes import HUMANOID_KEY
 
 __all__ = [
     "HUMANOID_KEY",
+    "MONOCULAR_KEY",
     "UNIT_METRES",
     "FormatSpec",
     "ModelError",

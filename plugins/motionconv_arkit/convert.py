@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from motionconv.plugin_api import (
+    MONOCULAR_KEY,
     Motion,
     ReadError,
     Skeleton,
@@ -392,6 +393,7 @@ def capture_to_motion(
         "source_format": "arkit",
         "units": "m",
         "time_offset": float(grid[0]),
+        MONOCULAR_KEY: True,  # one camera guessed the depth and height: --ground auto grounds it
         **{f"arkit:{k}": v for k, v in own.items()},
     }
     motion = Motion(

@@ -91,9 +91,9 @@ def say_done(dst: os.PathLike | str, motion: Motion, quiet: bool) -> None:
     """The retarget report (when the motion was retargeted) and the success line."""
     if quiet:
         return
-    report = motion.meta.get("retarget:report")
-    if report:
-        print(report, file=sys.stderr)
+    for key in ("ground:report", "retarget:report"):
+        if motion.meta.get(key):
+            print(motion.meta[key], file=sys.stderr)
     print(success_line(dst, motion), file=sys.stderr)
 
 
@@ -137,6 +137,26 @@ def add_writing_flags(parser: argparse.ArgumentParser, output: str = "OUT") -> N
         help="writer option (repeatable)",
     )
     parser.add_argument("--force", action="store_true", help="replace existing outputs")
+    add_ground_flag(parser)
+
+
+def add_ground_flag(parser: Any) -> None:
+    """``--ground auto|on|off``: every command that writes a motion grounds monocular
+    captures by default (the same as ``-w ground=...``)."""
+    parser.add_argument(
+        "--ground",
+        choices=("auto", "on", "off"),
+        default="auto",
+        help="stand the figure on the floor, planted feet held (docs/arkit.md): auto (the "
+        "default) grounds monocular captures such as ARKit's, on any take, off none",
+    )
+
+
+def writing_options(args: argparse.Namespace) -> dict[str, str]:
+    """``-w`` pairs, with ``--ground``'s choice unless ``-w ground=`` gave one."""
+    options = parse_pairs(args.write_option, "-w")
+    options.setdefault("ground", args.ground)
+    return options
 
 
 def common_flags() -> argparse.ArgumentParser:

@@ -10,7 +10,15 @@ from typing import Any
 from .. import batch
 from ..errors import OptionError
 from ..io import progress
-from .common import PROG, add_reading_flags, add_writing_flags, parse_pairs, refuse_folder, say_done
+from .common import (
+    PROG,
+    add_reading_flags,
+    add_writing_flags,
+    parse_pairs,
+    refuse_folder,
+    say_done,
+    writing_options,
+)
 
 
 def add_command(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -75,7 +83,7 @@ def run_convert(args: argparse.Namespace) -> int:
         args.from_format,
         args.to_format,
         parse_pairs(args.read_option, "-r"),
-        parse_pairs(args.write_option, "-w"),
+        writing_options(args),
         args.force,
     )
     say_done(dst, job.run(), args.quiet)
@@ -95,7 +103,7 @@ def run_batch(args: argparse.Namespace) -> int:
         from_format=args.from_format,
         extension=args.ext,
         read_options=parse_pairs(args.read_option, "-r"),
-        write_options=parse_pairs(args.write_option, "-w"),
+        write_options=writing_options(args),
         force=args.force,
     )
     kept = [j for j in jobs if args.skip_existing and not args.force and Path(j.dst).exists()]

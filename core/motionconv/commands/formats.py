@@ -7,7 +7,7 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
-from ..api import RIG_OPTIONS, formats
+from ..api import EVERY_WRITER, formats
 from ..io.registry import Option
 
 
@@ -45,7 +45,7 @@ def run_formats(args: argparse.Namespace) -> int:
         }
         for f in formats()
     ]
-    every_writer = _option_rows(RIG_OPTIONS)
+    every_writer = _option_rows(EVERY_WRITER)
     if args.json:  # there, every writer lists the options all writers take
         for row in rows:
             row["write_options"] += every_writer if row["write"] else []
@@ -61,5 +61,6 @@ def run_formats(args: argparse.Namespace) -> int:
     print("every writer")
     for opt in every_writer:  # the rig's files have no default
         value = "FILE" if opt["default"] is None else opt["default"]
-        print(f"           -w {opt['name']}={value}: {opt['help']}")
+        choices = f" ({'|'.join(map(str, opt['choices']))})" if opt["choices"] else ""
+        print(f"           -w {opt['name']}={value}{choices}: {opt['help']}")
     return 0

@@ -8,7 +8,14 @@ from typing import Any
 
 from .. import batch
 from ..errors import OptionError, ReadError
-from .common import add_reading_flags, add_writing_flags, parse_pairs, refuse_folder, say_done
+from .common import (
+    add_reading_flags,
+    add_writing_flags,
+    parse_pairs,
+    refuse_folder,
+    say_done,
+    writing_options,
+)
 
 
 def add_command(sub: Any, common: argparse.ArgumentParser) -> None:
@@ -52,7 +59,7 @@ def run_retarget(args: argparse.Namespace) -> int:
     # What can fail on the command line fails before the source is read, naming the
     # argument it came from.
     refuse_folder(args.output)
-    write_options = parse_pairs(args.write_option, "-w")
+    write_options = writing_options(args)
     if {"rig", "rig_map"} & set(write_options):
         raise OptionError("retarget takes its rig as TARGET_RIG and its mapping as --map, not -w")
     if args.no_ik:

@@ -12,7 +12,7 @@ from ..batch import Job
 from ..errors import MotionConvError
 from ..io.plugins import registry
 from ..io.registry import Option
-from .common import parse_pairs, run, say_done
+from .common import add_ground_flag, parse_pairs, run, say_done, writing_options
 
 
 def add_option_flags(parser: Any, options: Sequence[Option], dest_prefix: str) -> None:
@@ -61,6 +61,7 @@ def _parser(prog: str, description: str) -> argparse.ArgumentParser:
     parser.add_argument(
         "-w", dest="write_option", action="append", metavar="KEY=VALUE", help="writer option"
     )
+    add_ground_flag(parser)
     return parser
 
 
@@ -99,7 +100,7 @@ def convert_script(
 
         def job() -> int:
             read_opts = parse_pairs(args.read_option, "-r") | collect_flags(args, "r_")
-            write_opts = parse_pairs(args.write_option, "-w") | collect_flags(args, "w_")
+            write_opts = writing_options(args) | collect_flags(args, "w_")
             done = Job(
                 args.input, args.output, from_format, to_format, read_opts, write_opts, args.force
             ).run()

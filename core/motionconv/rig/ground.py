@@ -24,6 +24,8 @@ from .schemes import HUMANOID_KEY
 
 BLEND = 0.1  # s: a planted leg eases into and out of its spot over this
 MONOCULAR_KEY = "capture:monocular"  # meta a reader sets on one-camera captures
+GROUND_REPORT_KEY = "ground:report"  # meta: the report's line, for the command line
+STUDIO_SLIDE = 0.025  # m: a studio take's planted foot moving less than this is left alone
 
 
 @dataclass(frozen=True)
@@ -153,6 +155,9 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         return motion, GroundReport(skipped="no foot bears weight anywhere in the take")
     height = support.lift(lowest, found, fps, floor)
     off, planted = _slides(legs, found)
+    if floor is None:  # a studio take's planted feet pivot and roll a little: left so
+        size = np.linalg.norm(off, axis=-1, keepdims=True)
+        off = off * (support.dead_band(size, STUDIO_SLIDE) / np.maximum(size, 1e-12))
     count = planted.sum(axis=0)
     frames = np.flatnonzero(count)
     agreed = (off * planted[..., None]).sum(axis=0)[frames] / count[frames, None]
@@ -178,7 +183,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
     slide = float(np.linalg.norm(off, axis=-1).max())
     report = GroundReport(found.count, float(np.abs(height).max()), slide, turned)
-    meta = {**motion.meta, "ground:report": report.line()}
+    meta = {**motion.meta, GROUND_REPORT_KEY: report.line()}
     return motion.replace(rotations=rotations, translations=translations, meta=meta), report
 
 

@@ -39,7 +39,8 @@ def positions_of(motion: motionconv.Motion, names: list[str]) -> np.ndarray:
 def test_recorded_joints_land_on_the_recorded_world_positions(tmp_path, perf, version):
     path = tmp_path / "motcap.json"
     take = write_motcap(path, perf, 6.0, version=version)
-    motion = convert(tmp_path, path, "--origin", "world")
+    # what the app recorded, as it recorded it: grounding (the default) moves the figure
+    motion = convert(tmp_path, path, "--origin", "world", "--ground", "off")
     assert motion.fps == 24
     samples = (
         np.arange(motion.frame_count)

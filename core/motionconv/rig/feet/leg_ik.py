@@ -1,8 +1,8 @@
 """Two-bone leg IK on whole takes: the ankle brought to a goal by turning the thigh and the
 shin, the knee kept in the plane the leg already bends in, never straighter than REACH of
-thigh plus shin. Returns the turns (world-space quaternions, per frame) to apply, so the
-caller composes them into its own joints; the foot's own world rotation is the caller's to
-keep. Arrays over all frames; no loop."""
+thigh plus shin (or than the leg already is). Returns the turns (world-space quaternions,
+per frame) to apply, so the caller composes them into its own joints; the foot's own world
+rotation is the caller's to keep. Arrays over all frames; no loop."""
 
 from __future__ import annotations
 
@@ -34,7 +34,10 @@ def reach(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, goal: np.ndarray
     to_goal = goal - hip
     dist = np.linalg.norm(to_goal, axis=-1)
     shortest = np.abs(thigh_len - shin_len) + 1e-6
-    dist_c = np.clip(dist, shortest, REACH * (thigh_len + shin_len))
+    # Never straighter than REACH, unless the leg already is: a goal where the ankle
+    # stands leaves the leg as it is.
+    longest = np.maximum(REACH * (thigh_len + shin_len), np.linalg.norm(ankle - hip, axis=-1))
+    dist_c = np.clip(dist, shortest, longest)
     u = to_goal / np.maximum(dist, 1e-12)[:, None]
     # The bend direction: the knee's offset from the hip-goal line, as it is now.
     bend = knee - hip

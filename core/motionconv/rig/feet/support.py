@@ -28,6 +28,7 @@ MIN_CONTACT = 0.1  # s
 MIN_GAP = 0.06  # s
 DEAD_BAND = 0.01  # m: vertical corrections this small are a studio take's variation: left
 EASE = 0.04  # s: the corrections are smoothed over this (a Gaussian's sigma)
+STUDIO_TREND = 4.0  # s: a studio take's floor follows only the median of its contacts over this
 
 
 @dataclass(frozen=True)
@@ -133,6 +134,9 @@ def lift(lowest: np.ndarray, support: Support, fps: float, floor: float | None =
         return np.zeros(len(lowest))
     heights = np.where(masks, lowest, 0.0).sum(axis=1)[frames] / masks[frames].sum(axis=1)
     typical = float(np.median(heights))
-    level = typical if floor is None else floor
-    kept = (level - typical) + dead_band(typical - heights, DEAD_BAND)
+    if floor is None:  # a studio take: its floor kept, only a drift of it corrected
+        drift = rolling_median(typical - heights, round(STUDIO_TREND * fps))
+        kept = dead_band(drift, DEAD_BAND)
+    else:  # a monocular take: every contact on the floor, the jitter eased out
+        kept = floor - heights
     return fill_between(frames, kept, len(lowest), fps)
