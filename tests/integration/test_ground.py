@@ -1,0 +1,158 @@
+"""Grounding (issue 29, in part): clean takes made monocular by moving their root alone
+(floating, bobbing, dipping, jittering, wandering, as iPhone takes do) come back standing on
+the floor with their planted feet still; clean studio takes stay where they are; the
+command line grounds ARKit captures by default and ``--ground off`` changes nothing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import motionconv
+from motionconv.model.signals import runs
+from motionconv.rig.ground import MONOCULAR_KEY
+from motionconv.rig.roles import match_roles
+
+from ..support import CMU, CORPUS, EXAMPLE, feet, read, threejs_positions, world_positions
+
+WALK01 = CORPUS / "bvh-toolbox" / "walk01.bvh"
+# Each source, how many contacts grounding must find in it (both feet) and how many still
+# ankle runs the test must check: a check that finds none fails instead of passing on nothing.
+CLEAN = {"cmu 01_01": (CMU, 20, 20), "walk01": (WALK01, 6, 1)}
+
+
+def monocular(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
+    """``motion`` with only its root moved as a one-camera capture moves it: a float of
+    10-35 cm, a bob of 3-6 cm at 0.2-0.7 Hz, a dip of 10-35 cm for 0.2-0.5 s every few
+    seconds, 5 mm of jitter up and 6 mm across, and a wander of 1-2.5 cm."""
+    rng = np.random.default_rng(seed)
+    frames = motion.frame_count
+    t = np.arange(frames) / motion.fps
+    up = rng.uniform(0.10, 0.35) + rng.uniform(0.03, 0.06) * np.sin(
+        2 * np.pi * rng.uniform(0.2, 0.7) * t + rng.uniform(0, 2 * np.pi)
+    )
+    for _ in range(max(1, int(t[-1] // 4))):
+        middle, width = rng.uniform(0.5, max(0.6, t[-1] - 0.5)), rng.uniform(0.2, 0.5)
+        up -= rng.uniform(0.10, 0.35) * np.sqrt(np.clip(1 - np.abs(t - middle) / (width / 2), 0, 1))
+    up += rng.normal(0, 0.005, frames)
+    phase = rng.uniform(0, 2 * np.pi, 2)
+    across = rng.normal(0, 0.006, (frames, 2)) + rng.uniform(0.01, 0.025) * np.sin(
+        2 * np.pi * 0.15 * t[:, None] + phase
+    )
+    moved = motion.translations.copy()
+    moved[:, 0] += np.stack([across[:, 0], up, across[:, 1]], axis=-1)
+    return motion.replace(translations=moved, meta={**motion.meta, MONOCULAR_KEY: True})
+
+
+def resting_level(motion: motionconv.Motion) -> float:
+    """Where a clean take's planted feet rest: its own floor (measured here, from the
+    lower foot's lowest point)."""
+    lower = np.minimum(*(f["lowest"] for f in feet(motion).values()))
+    return float(np.percentile(lower, 30))
+
+
+def planted_ankle_runs(motion: motionconv.Motion, side: str) -> list[tuple[int, int]]:
+    """Runs of at least 0.2 s where the clean take's ankle is still (under 0.1 m/s)."""
+    ankle = world_positions(motion)[:, match_roles(motion.skeleton).roles[f"{side}Foot"]]
+    speed = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * motion.fps
+    still = np.concatenate([[False], speed < 0.1])
+    return [(a, b) for a, b in runs(still) if b - a >= 0.2 * motion.fps]
+
+
+@pytest.mark.parametrize("name", sorted(CLEAN))
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_take_made_monocular_stands_again(name, seed):
+    path, contacts, still_runs = CLEAN[name]
+    clean = read(path)
+    grounded, report = motionconv.ground(monocular(clean, seed))
+    assert report.contacts >= contacts, report
+    level = resting_level(clean)
+    truth = clean.translations[:, 0, 1] - level  # the clean take, its floor at y = 0
+    error = np.abs(grounded.translations[:, 0, 1] - truth)
+    assert np.percentile(error, 95) < 0.04  # the root's height, overall
+    # planted ankles stay with the clean take's, every still run of either foot
+    ours, theirs = world_positions(grounded), world_positions(clean) - [0.0, level, 0.0]
+    checked = 0
+    for side in ("left", "right"):
+        ankle = match_roles(clean.skeleton).roles[f"{side}Foot"]
+        for a, b in planted_ankle_runs(clean, side):
+            assert np.linalg.norm(ours[a:b, ankle] - theirs[a:b, ankle], axis=-1).max() < 0.05
+            checked += 1
+    assert checked >= still_runs
+    # everything above the hips keeps its local rotation; only legs near contacts turn
+    legs = {
+        match_roles(clean.skeleton).roles[f"{s}{p}"]
+        for s in ("left", "right")
+        for p in ("UpperLeg", "LowerLeg", "Foot")
+    }
+    others = [j for j in range(clean.skeleton.joint_count) if j not in legs]
+    assert np.array_equal(grounded.rotations[:, others], clean.rotations[:, others])
+    assert report.legs <= 15.0
+
+
+@pytest.mark.parametrize("name", sorted(CLEAN))
+def test_a_studio_take_stays_where_it_is(name):
+    path, contacts, _ = CLEAN[name]
+    clean = read(path)
+    grounded, report = motionconv.ground(clean)  # on: not monocular, so its own floor kept
+    assert report.contacts >= contacts
+    moved = np.linalg.norm(world_positions(grounded) - world_positions(clean), axis=-1)
+    assert moved.max() < 0.015
+
+
+def test_auto_grounds_only_monocular_captures_and_off_nothing():
+    clean = read(WALK01)
+    assert motionconv.ground(clean, "auto") == (clean, motionconv.ground(clean, "auto")[1])
+    assert motionconv.ground(clean, "auto")[1].skipped == "not monocular"
+    capture = read(EXAMPLE)
+    assert capture.meta[MONOCULAR_KEY] is True
+    grounded, report = motionconv.ground(capture, "auto")
+    assert grounded is not capture and report.contacts > 0
+    assert motionconv.ground(capture, "off")[0] is capture
+    with pytest.raises(motionconv.OptionError):
+        motionconv.ground(capture, "sometimes")
+
+
+def test_the_command_line_grounds_captures_and_off_is_byte_for_byte(tmp_path, capsys):
+    from motionconv.commands.main import main
+    from motionconv_arkit.cli import main as arkit2bvh
+
+    plain = tmp_path / "library.bvh"
+    motionconv.write(read(EXAMPLE), plain)  # the library writes what it is given
+    off = tmp_path / "off.bvh"
+    assert arkit2bvh([str(EXAMPLE), str(off), "--ground", "off"]) == 0
+    assert off.read_bytes() == plain.read_bytes()
+    assert "grounded:" not in capsys.readouterr().err
+    on = tmp_path / "on.bvh"
+    assert main(["convert", str(EXAMPLE), str(on)]) == 0  # auto: an ARKit capture
+    said = capsys.readouterr().err
+    assert "grounded: " in said and " contacts, height corrected by up to " in said
+    assert on.read_bytes() != plain.read_bytes()
+    lowest = np.minimum(*(f["lowest"] for f in feet(read(on)).values()))
+    assert abs(np.median(lowest)) < 0.03  # the lower foot on the floor, not 8 cm above it
+    assert main(["convert", str(EXAMPLE), str(tmp_path / "w.bvh"), "-w", "ground=off"]) == 0
+    assert (tmp_path / "w.bvh").read_bytes() == plain.read_bytes()
+
+
+def test_a_grounded_capture_retargets_and_plays_in_three_js(tmp_path, capsys):
+    from motionconv.commands.main import main
+
+    out = tmp_path / "on_rig.bvh"
+    take = monocular(read(CMU), 3)
+    source = tmp_path / "mono.bvh"
+    motionconv.write(take, source)
+    assert main(["retarget", str(source), str(WALK01), str(out), "--ground", "on"]) == 0
+    said = capsys.readouterr().err
+    assert "grounded: " in said and "mapped" in said
+    on_rig = read(out)
+    lowest = np.minimum(*(f["lowest"] for f in feet(on_rig).values()))
+    floating = np.minimum(*(f["lowest"] for f in feet(read(source)).values()))
+    assert np.median(np.abs(lowest - np.median(lowest))) < 0.5 * np.median(
+        np.abs(floating - np.median(floating))
+    )  # the float and bob are gone from the target's feet too
+    names, played, _ = threejs_positions(out, on_rig.fps)
+    ours = world_positions(on_rig)[:, [on_rig.skeleton.index(n) for n in names]]
+    unit = motionconv.ops.UNIT_METRES[on_rig.meta["units"]]
+    assert np.abs(played * unit - ours).max() < 1e-4 * motionconv.ops.skeleton_height(
+        on_rig.skeleton
+    )
