@@ -156,3 +156,32 @@ def test_a_grounded_capture_retargets_and_plays_in_three_js(tmp_path, capsys):
     assert np.abs(played * unit - ours).max() < 1e-4 * motionconv.ops.skeleton_height(
         on_rig.skeleton
     )
+
+
+def test_the_preview_draws_a_dot_under_each_planted_foot(tmp_path):
+    """Green dots on the floor line where a foot bears weight, none where none does."""
+    from PIL import Image
+
+    from motionconv.commands.main import main
+    from motionconv.render.preview import PLANT_COLOUR
+    from motionconv.rig.ground import planted_feet
+
+    green = np.array([int(PLANT_COLOUR[i : i + 2], 16) for i in (1, 3, 5)])
+
+    def dots(path) -> int:
+        pixels = np.asarray(Image.open(path).convert("RGB"), dtype=int)
+        return int((np.abs(pixels - green).sum(axis=-1) < 30).sum())
+
+    assert main(["preview", str(CMU), "-o", str(tmp_path / "cmu.png")]) == 0
+    assert dots(tmp_path / "cmu.png") > 200
+    planted = planted_feet(read(CMU))
+    assert planted.shape == (read(CMU).frame_count, 2, 3)
+    assert 0.3 < np.mean(~np.isnan(planted[..., 0])) < 0.95  # feet planted, and raised
+    still = read(CMU).replace(meta={})  # no legs named: nothing to mark
+    renamed = still.skeleton.replace(
+        names=tuple(f"j{k}" for k in range(still.skeleton.joint_count))
+    )
+    shown = tmp_path / "nameless.bvh"
+    motionconv.write(still.replace(skeleton=renamed), shown)
+    assert main(["preview", str(shown), "-o", str(tmp_path / "nameless.png")]) == 0
+    assert dots(tmp_path / "nameless.png") == 0

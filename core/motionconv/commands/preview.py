@@ -7,11 +7,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..api import read
+from ..api import ground, read
 from ..errors import WriteError
 from ..io.atomic import atomic_path, check_output
-from ..render.preview import preview
-from .common import add_reading_flags, parse_pairs
+from ..render.preview import Feet, preview
+from ..rig.ground import MONOCULAR_KEY, planted_feet
+from .common import add_ground_flag, add_reading_flags, parse_pairs
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -49,6 +50,7 @@ def add_command(sub: Any, common: argparse.ArgumentParser) -> None:
         help=".png: a second motion (a retargeted result, say) drawn below IN, same frames",
     )
     prev.add_argument("--force", action="store_true", help="replace an existing OUT")
+    add_ground_flag(prev)
     prev.set_defaults(func=run_preview)
 
 
@@ -60,10 +62,22 @@ def run_preview(args: argparse.Namespace) -> int:
         raise WriteError(out, "--beside draws on a .png contact sheet only")
     check_output(out, force=args.force, inputs=(src,))
     motion = read(src, args.from_format, **parse_pairs(args.read_option, "-r"))
+    # As the other commands would write it (grounded, for a monocular capture), with the
+    # floor drawn and a dot under each planted foot.
+    motion, report = ground(motion, args.ground)
+    on_zero = not report.skipped and bool(motion.meta.get(MONOCULAR_KEY))
+    feet = Feet(0.0 if on_zero else None, planted_feet(motion))
     beside = (read(args.beside), Path(args.beside).name) if args.beside else None
     with atomic_path(out) as tmp:
         preview(
-            motion, tmp, src.name, fps=args.fps, size=args.size, count=args.frames, beside=beside
+            motion,
+            tmp,
+            src.name,
+            fps=args.fps,
+            size=args.size,
+            count=args.frames,
+            beside=beside,
+            feet=feet,
         )
     if not args.quiet:
         print(f"{out}: preview of {motion.frame_count} frames", file=sys.stderr)

@@ -7,6 +7,7 @@ display) is imported only here, and only when a preview is made.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from ..model import Motion, ops
 
 FIGURE_COLOUR = "#c0641e"
 PATH_COLOUR = "#3b7dd8"
+PLANT_COLOUR = "#2a9d4b"  # a dot on the floor under each planted foot
 MIN_SIZE = (256, 256)  # thumbnails and up
 
 
@@ -68,6 +70,21 @@ def _fit(ax, limits, horizontal: int):
     return (x0, x1), (y0, y1)
 
 
+@dataclass(frozen=True)
+class Feet:
+    """What the preview marks of a take's feet: the floor's height (None: the lowest point
+    of the take) and (F, K, 3) where planted feet stand (NaN while a foot is raised)."""
+
+    floor: float | None
+    planted: np.ndarray
+
+
+def _floor(pos: np.ndarray, feet: Feet | None) -> tuple[float, np.ndarray | None]:
+    if feet is None or feet.floor is None:
+        return float(pos[..., 1].min()), None if feet is None else feet.planted
+    return feet.floor, feet.planted
+
+
 def _draw(
     ax,
     segments: np.ndarray,
@@ -76,6 +93,7 @@ def _draw(
     limits,
     floor: float,
     path: np.ndarray | None = None,
+    planted: np.ndarray | None = None,
 ) -> list:
     from matplotlib.collections import LineCollection  # lazy: optional, see _pyplot
 
@@ -89,9 +107,18 @@ def _draw(
     lines = LineCollection(segments[:, :, [horizontal, 1]], colors=FIGURE_COLOUR, linewidths=2)
     ax.add_collection(lines)
     dots = ax.scatter(pos[:, horizontal], pos[:, 1], s=3, color="#202020", zorder=3)
+    marks = ax.scatter(*_marks(planted, horizontal, floor).T, s=40, color=PLANT_COLOUR, zorder=4)
     ax.set_xticks([])
     ax.set_yticks([])
-    return [lines, dots]
+    return [lines, dots, marks]
+
+
+def _marks(planted: np.ndarray | None, horizontal: int, floor: float) -> np.ndarray:
+    """(N, 2) where a planted foot's dot goes on the floor line, in one view."""
+    if planted is None or not planted.size:
+        return np.zeros((0, 2))
+    here = planted[~np.isnan(planted[:, 0])]
+    return np.stack([here[:, horizontal], np.full(len(here), floor)], axis=-1)
 
 
 def _check_size(size: tuple[int, int], minimum: tuple[int, int], path: Path) -> None:
@@ -109,10 +136,12 @@ def contact_sheet(
     size: tuple[int, int] = (1600, 800),
     count: int = 8,
     beside: tuple[Motion, str] | None = None,
+    feet: Feet | None = None,
 ) -> None:
     """Evenly spaced frames, front view above side view, with frame numbers and times;
     with ``beside`` (a second motion and its title, such as a retargeted result), its
-    front and side views of the same frames below."""
+    front and side views of the same frames below; ``feet``: the first motion's floor and
+    planted feet."""
     _check_size(size, MIN_SIZE, path)
     figures = [(motion, title)] + ([beside] if beside is not None else [])
     if any(m.frame_count == 0 for m, _ in figures):
@@ -135,7 +164,7 @@ def contact_sheet(
     top = 0.88 if len(figures) == 1 else 0.92
     fig.subplots_adjust(left=0.04, right=0.99, top=top, bottom=0.02, wspace=0.06, hspace=0.08)
     for k, ((shown, name), (pos, segments)) in enumerate(zip(figures, drawn)):
-        floor = float(pos[..., 1].min())
+        floor, planted = _floor(pos, feet if k == 0 else None)
         # Each panel centred on its frame's figure, all at one scale (the largest pose).
         extent = float(np.max(np.ptp(pos[picks], axis=1))) * 0.6 + 1e-3
         for col, frame in enumerate(picks):
@@ -143,7 +172,8 @@ def contact_sheet(
             limits = tuple((float(mid[a] - extent), float(mid[a] + extent)) for a in range(3))
             for row, horizontal in enumerate((0, 2)):
                 ax = axes[2 * k + row, col]
-                _draw(ax, segments[frame], pos[frame], horizontal, limits, floor)
+                marks = None if planted is None else planted[frame]
+                _draw(ax, segments[frame], pos[frame], horizontal, limits, floor, None, marks)
                 if k == 0 and row == 0:
                     ax.set_title(
                         f"frame {frame}\n{frame / shown.fps:.2f} s", fontsize=max(5.0, 9 * text)
@@ -171,9 +201,11 @@ def animation(
     title: str,
     fps: float | None = None,
     size: tuple[int, int] = (960, 540),
+    feet: Feet | None = None,
 ) -> None:
     """The motion played at ``fps`` (default: its own rate) as GIF (Pillow) or MP4
-    (ffmpeg from imageio-ffmpeg), front and side views with the floor and the root path."""
+    (ffmpeg from imageio-ffmpeg), front and side views with the floor and the root path,
+    and (``feet``) a dot under each planted foot."""
     _check_size(size, MIN_SIZE, path)
     if motion.frame_count == 0:
         raise WriteError(path, "the motion has no frames to show")
@@ -187,13 +219,22 @@ def animation(
     frames = frames[frames < motion.frame_count]
     pos, segments = _segments(motion)
     limits = _limits(pos)
-    floor = float(pos[..., 1].min())
+    floor, planted = _floor(pos, feet)
     root_path = pos[:, motion.skeleton.roots[0]]
     dpi = 100
     fig, axes = plt.subplots(1, 2, figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
     fig.subplots_adjust(left=0.02, right=0.98, top=0.88, bottom=0.02, wspace=0.05)
     artists = [
-        _draw(ax, segments[frames[0]], pos[frames[0]], h, limits, floor, root_path)
+        _draw(
+            ax,
+            segments[frames[0]],
+            pos[frames[0]],
+            h,
+            limits,
+            floor,
+            root_path,
+            None if planted is None else planted[frames[0]],
+        )
         for ax, h in zip(axes, (0, 2))
     ]
     axes[0].set_title("front")
@@ -202,9 +243,10 @@ def animation(
 
     def update(k: int):
         f = frames[k]
-        for (lines, dots), h in zip(artists, (0, 2)):
+        for (lines, dots, marks), h in zip(artists, (0, 2)):
             lines.set_segments(segments[f][:, :, [h, 1]])
             dots.set_offsets(pos[f][:, [h, 1]])
+            marks.set_offsets(_marks(None if planted is None else planted[f], h, floor))
         caption.set_text(f"{title}   frame {f}   {f / motion.fps:.2f} s")
         return [a for pair in artists for a in pair] + [caption]
 
@@ -238,16 +280,18 @@ def preview(
     size: tuple[int, int] | None = None,
     count: int = 8,
     beside: tuple[Motion, str] | None = None,
+    feet: Feet | None = None,
 ) -> None:
     """A PNG contact sheet, or a GIF / MP4 animation, chosen by the extension; a second
-    motion ``beside`` the first is drawn below it on a contact sheet."""
+    motion ``beside`` the first is drawn below it on a contact sheet; ``feet`` marks the
+    first motion's floor and planted feet."""
     suffix = path.suffix.lower()
     if suffix == ".png":
         default = (1600, 800) if beside is None else (1600, 1400)
-        contact_sheet(motion, path, title, size or default, count, beside)
+        contact_sheet(motion, path, title, size or default, count, beside, feet)
     elif beside is not None:
         raise WriteError(path, "--beside draws on a .png contact sheet only")
     elif suffix in (".gif", ".mp4"):
-        animation(motion, path, title, fps, size or (960, 540))
+        animation(motion, path, title, fps, size or (960, 540), feet)
     else:
         raise WriteError(path, "a preview must end in .png, .gif or .mp4")

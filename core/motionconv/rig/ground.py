@@ -133,6 +133,30 @@ def _eased(off: np.ndarray, contact_runs, frames: int, fps: float) -> np.ndarray
     return out
 
 
+def planted_feet(motion: Motion) -> np.ndarray:
+    """(F, 2, 3) where each foot's ankle stands while the foot bears weight (NaN while it
+    does not), for drawing; (F, 0, 3) when the motion has no pair of legs."""
+    empty = np.zeros((motion.frame_count, 0, 3))
+    if motion.frame_count < 2:
+        return empty
+    pos, rots = ops.forward_kinematics(motion)
+    legs = _legs(motion, pos, rots)
+    if not legs:
+        return empty
+    found = _support(legs, motion.fps)
+    ankles = np.stack([leg.ankle for leg in legs], axis=1)
+    return np.where(np.stack(found.contact, axis=1)[..., None], ankles, np.nan)
+
+
+def _support(legs: list[Leg], fps: float) -> support.Support:
+    return support.find_support(
+        np.stack([leg.lowest for leg in legs], 1),
+        np.stack([leg.ankle for leg in legs], 1),
+        np.stack([leg.ball for leg in legs], 1),
+        fps,
+    )
+
+
 def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundReport]:
     """``motion`` standing on its floor, and what was done. ``floor``: the height planted
     soles go to (None: the level they typically rest at, so a studio take keeps its own
@@ -145,12 +169,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         return motion, GroundReport(skipped="no pair of legs found (upper leg, lower leg, foot)")
     fps = motion.fps
     lowest = np.stack([leg.lowest for leg in legs], axis=1)
-    found = support.find_support(
-        lowest,
-        np.stack([leg.ankle for leg in legs], 1),
-        np.stack([leg.ball for leg in legs], 1),
-        fps,
-    )
+    found = _support(legs, fps)
     if not found.count:
         return motion, GroundReport(skipped="no foot bears weight anywhere in the take")
     height = support.lift(lowest, found, fps, floor)
