@@ -340,6 +340,19 @@ def main() -> int:
         "<= 1.5x",
         t_rfbx <= 1.5 * t_rbvh,
     )
+    # Grounding (feet on the floor, planted feet held) of the same take, beside its BVH read.
+    t_gbvh, t_ground = best_side_by_side(
+        lambda: motionconv.read(out / "t.bvh"),
+        lambda: motionconv.ground(take),
+        repeat=min(args.repeat, 3),
+    )
+    row(
+        f"ground the {label} vs its BVH read",
+        t_ground,
+        t_gbvh,
+        "<= 0.5x",
+        t_ground <= 0.5 * t_gbvh,
+    )
     take = None  # free the long take before the memory rows
 
     if not args.quick:

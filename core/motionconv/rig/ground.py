@@ -62,29 +62,67 @@ class Leg:
     ball: np.ndarray  # (F, 3)
 
 
-def _legs(motion: Motion, pos: np.ndarray, rots: np.ndarray) -> list[Leg]:
-    sk = motion.skeleton
-    roles = match_roles(sk, motion.meta.get(HUMANOID_KEY)).roles
+@dataclass(frozen=True)
+class Posed:
+    """World positions and rotations (F, ., 3 / 4) of the joints the legs need and their
+    ancestors, composed once (a 91-joint capture has 20 such joints): ``pos(j)``,
+    ``rot(j)`` by the skeleton's joint index (or an array of them)."""
+
+    remap: np.ndarray
+    world_pos: np.ndarray
+    world_rot: np.ndarray
+
+    def pos(self, joints) -> np.ndarray:
+        return self.world_pos[:, self.remap[joints]]
+
+    def rot(self, joints) -> np.ndarray:
+        return self.world_rot[:, self.remap[joints]]
+
+
+def _leg_joints(motion: Motion) -> list[tuple[int, int, int, int | None]]:
+    """(thigh, shin, foot, toes) per side, from the humanoid roles; [] without both legs."""
+    roles = match_roles(motion.skeleton, motion.meta.get(HUMANOID_KEY)).roles
     out = []
     for side in ("left", "right"):
         joints = [roles.get(f"{side}{part}") for part in ("UpperLeg", "LowerLeg", "Foot")]
         if None in joints:
             return []
-        foot = joints[2]
-        under = ops.subtree_mask(sk, [foot])
-        points = [pos[:, under]]
-        tips = np.flatnonzero(under[sk.tip_parents]) if len(sk.tip_parents) else []
+        out.append((joints[0], joints[1], joints[2], roles.get(f"{side}Toes")))
+    return out
+
+
+def _pose(motion: Motion, joints: list[tuple[int, int, int, int | None]]) -> Posed:
+    """The world transforms of the legs (feet with everything under them) and their
+    ancestors, composing only those chains."""
+    sk = motion.skeleton
+    needed = set(np.flatnonzero(ops.subtree_mask(sk, [j[2] for j in joints])).tolist())
+    needed |= {int(p) for leg in joints for p in sk.parents[list(leg[:3])] if p >= 0}
+    chain, sub_parents, remap = ops.joint_chain(sk.parents, sorted(needed))
+    world_rot, world_pos = ops.compose_world(
+        sub_parents, motion.rotations[:, chain], motion.translations[:, chain]
+    )
+    return Posed(remap, world_pos, world_rot)
+
+
+def _legs(motion: Motion, posed: Posed, joints) -> list[Leg]:
+    sk = motion.skeleton
+    out = []
+    for thigh, shin, foot, toes in joints:
+        under = np.flatnonzero(ops.subtree_mask(sk, [foot]))
+        points = [posed.pos(under)]
+        tips = np.flatnonzero(np.isin(sk.tip_parents, under)) if len(sk.tip_parents) else []
         if len(tips):
             parents = sk.tip_parents[tips]
-            points.append(pos[:, parents] + rot.quat_apply(rots[:, parents], sk.tip_offsets[tips]))
+            ends = rot.quat_apply(posed.rot(parents), sk.tip_offsets[tips])
+            points.append(posed.pos(parents) + ends)
         cloud = np.concatenate(points, axis=1)
-        toes = roles.get(f"{side}Toes")
+        ankle = posed.pos(foot)
         if toes is not None:
-            ball = pos[:, toes]
+            ball = posed.pos(toes)
         else:  # the foot's point farthest from the ankle: its tip, or the ankle alone
-            reach = np.linalg.norm(cloud[0] - pos[0, foot], axis=-1)
+            reach = np.linalg.norm(cloud[0] - ankle[0], axis=-1)
             ball = cloud[:, int(np.argmax(reach))]
-        out.append(Leg(joints[0], joints[1], foot, cloud[..., 1].min(axis=1), pos[:, foot], ball))
+        out.append(Leg(thigh, shin, foot, cloud[..., 1].min(axis=1), ankle, ball))
     return out
 
 
@@ -139,10 +177,10 @@ def planted_feet(motion: Motion) -> np.ndarray:
     empty = np.zeros((motion.frame_count, 0, 3))
     if motion.frame_count < 2:
         return empty
-    pos, rots = ops.forward_kinematics(motion)
-    legs = _legs(motion, pos, rots)
-    if not legs:
+    joints = _leg_joints(motion)
+    if not joints:
         return empty
+    legs = _legs(motion, _pose(motion, joints), joints)
     found = _support(legs, motion.fps)
     ankles = np.stack([leg.ankle for leg in legs], axis=1)
     return np.where(np.stack(found.contact, axis=1)[..., None], ankles, np.nan)
@@ -163,10 +201,11 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     floor and only what strays past the dead band is corrected)."""
     if motion.frame_count < 2:
         return motion, GroundReport(skipped="fewer than two frames")
-    pos, rots = ops.forward_kinematics(motion)
-    legs = _legs(motion, pos, rots)
-    if not legs:
+    joints = _leg_joints(motion)
+    if not joints:
         return motion, GroundReport(skipped="no pair of legs found (upper leg, lower leg, foot)")
+    posed = _pose(motion, joints)
+    legs = _legs(motion, posed, joints)
     fps = motion.fps
     lowest = np.stack([leg.lowest for leg in legs], axis=1)
     found = _support(legs, fps)
@@ -192,13 +231,11 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         residual = _eased(own, found.runs[k], motion.frame_count, fps)
         if not np.any(residual):
             continue
-        shifted = pos + move[:, None]
-        goal = shifted[:, leg.foot].copy()
+        hip, knee, ankle = (posed.pos(j) + move for j in (leg.thigh, leg.shin, leg.foot))
+        goal = ankle.copy()
         goal[:, [0, 2]] += residual
-        turns = leg_ik.reach(
-            shifted[:, leg.thigh], shifted[:, leg.shin], shifted[:, leg.foot], goal
-        )
-        _turn_leg(motion, rots, rotations, leg, turns)
+        turns = leg_ik.reach(hip, knee, ankle, goal)
+        _turn_leg(motion, posed, rotations, leg, turns)
         turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
     slide = float(np.linalg.norm(off, axis=-1).max())
     report = GroundReport(found.count, float(np.abs(height).max()), slide, turned)
@@ -211,20 +248,21 @@ def _degrees(turn: np.ndarray) -> float:
     return float(np.degrees(2 * np.arccos(np.clip(np.abs(turn[:, 3]), 0.0, 1.0))).max())
 
 
-def _turn_leg(motion: Motion, world: np.ndarray, out: np.ndarray, leg: Leg, turns) -> None:
+def _turn_leg(motion: Motion, posed: Posed, out: np.ndarray, leg: Leg, turns) -> None:
     """``out`` (F, J, 4) local rotations: the thigh turned by ``turns.thigh`` about the hip,
     the shin by ``turns.shin`` after it, the foot keeping its world rotation."""
     parents = motion.skeleton.parents
     thigh_turn, shin_turn = turns.thigh, rot.quat_multiply(turns.shin, turns.thigh)
 
     def local(joint: int, new_world: np.ndarray, parent_turn) -> np.ndarray:
-        parent = world[:, parents[joint]]
+        parent = posed.rot(parents[joint])
         if parent_turn is not None:
             parent = rot.quat_multiply(parent_turn, parent)
         return rot.normalize(rot.quat_multiply(rot.quat_conjugate(parent), new_world))
 
-    out[:, leg.thigh] = local(leg.thigh, rot.quat_multiply(thigh_turn, world[:, leg.thigh]), None)
+    thigh_world = rot.quat_multiply(thigh_turn, posed.rot(leg.thigh))
+    out[:, leg.thigh] = local(leg.thigh, thigh_world, None)
     # The shin hangs from the thigh (or a twist joint under it), the foot from the shin.
-    shin_world = rot.quat_multiply(shin_turn, world[:, leg.shin])
+    shin_world = rot.quat_multiply(shin_turn, posed.rot(leg.shin))
     out[:, leg.shin] = local(leg.shin, shin_world, thigh_turn)
-    out[:, leg.foot] = local(leg.foot, world[:, leg.foot], shin_turn)
+    out[:, leg.foot] = local(leg.foot, posed.rot(leg.foot), shin_turn)
