@@ -247,6 +247,20 @@ def sources() -> list[tuple[str, object]]:
     ]
 
 
+# What each source must give the checks below, so that none passes on nothing: plants
+# (slides measured), frames with a flat foot on the floor, and frames away from any plant
+# (where the legs are held to the source's). The example capture's synthetic walk plants
+# no foot (its feet skate: issue 29 asks the generator to walk), so it is checked away
+# from plants only; Boxing and the Mixamo takes have no frame away from a plant.
+MUST_HAVE = {
+    "boxing": (30, 1000, 0),
+    "cmu": (16, 100, 200),
+    "mixamo-names": (9, 30, 0),
+    "mixamo": (5, 60, 0),
+    "arkit": (0, 0, 181),
+}
+
+
 def rigs() -> list[tuple[str, object]]:
     return [
         ("mixamo", lambda: read(corpus_file(MIXAMO_SHARED)).skeleton),
@@ -272,6 +286,8 @@ def test_real_sources_onto_mixamo_rigs(src_name, src, rig_name, rig):
     angles = chord_angles(source, out)
     assert len(angles) >= 10, sorted(angles)
     near = near_plants(source)
+    need_plants, need_flat, need_free = MUST_HAVE[src_name]
+    assert (~near).sum() >= need_free
     for name, angle in angles.items():
         if name.split("->")[0] in LEG_CHORDS:
             assert angle[~near].max(initial=0) < LEGS_OUTSIDE, (name, angle[~near].max())
@@ -279,10 +295,11 @@ def test_real_sources_onto_mixamo_rigs(src_name, src, rig_name, rig):
         else:
             assert angle.max() < 2.0, (name, angle.max())
     slides = plant_slides(source, out)
-    if len(slides):
-        assert slides.max() < SLIDE_MAX, slides
+    assert len(slides) >= need_plants
+    assert slides.max(initial=0) < SLIDE_MAX, slides
     heights = ball_heights_where_flat(source, out)
-    if len(heights) >= 20:
+    assert len(heights) >= need_flat
+    if need_flat:
         assert np.median(np.abs(heights)) < BALL_MEDIAN and np.percentile(heights, 95) < BALL_P95
     report = out.meta["retarget:report"]
     assert "feet:" in report
