@@ -25,6 +25,7 @@ import numpy as np
 from motionconv.plugin_api import Skeleton, ops
 from motionconv.plugin_api import rotations as rot
 
+from . import gait
 from .skeleton import builtin
 
 
@@ -124,20 +125,52 @@ class Performance:
 
 
 class Walk(Performance):
-    """A person walking and turning, for the example capture: the legs alternate, the arms
-    hang and swing against them, the torso stays upright, the head level, the feet reach the
-    floor each step. Every joint's turn is given in model axes (+Y up, facing +Z, left hand
-    +X) and carried into its own rest frame."""
+    """A person walking and turning, for the example capture: each foot planted on a
+    footprint for 60% of its stride (heel, flat, then ball) and swung to the next
+    (``gait``), the arms hanging and swinging against the legs, the torso upright, the head
+    level. Every joint's turn is given in model axes (+Y up, facing +Z, left hand +X) and
+    carried into its own rest frame."""
 
     stride_hz: float = 0.9
-    speed: float = 1.15  # metres a second along the heading
+    speed: float = 0.9  # metres a second along the heading
     turn_rate: float = 0.35  # radians a second of heading
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        self._rest_world = ops.rest_world(self.skeleton_rest())[0]
+        self._rest_world, rest_pos = ops.rest_world(self.skeleton_rest())
         self.moving = builtin().tracked.copy()
         self.moving[0] = False
+        self._legs = {}
+        for side in ("left", "right"):
+            hip, knee, ankle, toes = (
+                rest_pos[self.names.index(f"{side}_{part}_joint")]
+                for part in ("upLeg", "leg", "foot", "toes")
+            )
+            self._legs[side] = gait.LegShape(
+                hip,
+                float(np.linalg.norm(knee - hip)),
+                float(np.linalg.norm(ankle - knee)),
+                float(np.hypot(*(toes - ankle)[[0, 2]])),
+            )
+
+    def _path(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The body's heading and its position across the floor (x, z) at seconds ``s``:
+        along the heading at a steady speed, turning at a steady rate."""
+        heading = 0.3 + self.turn_rate * s
+        k = self.turn_rate
+        x = 1.2 + self.speed / k * (np.cos(0.3) - np.cos(heading))
+        z = -2.1 + self.speed / k * (np.sin(heading) - np.sin(0.3))
+        return heading, np.stack([x, z], axis=-1)
+
+    def _gait(self, s: np.ndarray) -> dict[str, gait.LegAngles]:
+        # Heel strikes a quarter of a stride in (left) and three quarters (right): the arms'
+        # swing (below) stays against the legs'.
+        offsets = {"left": -0.25, "right": 0.25}
+        period = 1.0 / self.stride_hz
+        return {
+            side: gait.leg_angles(s, leg, period, offsets[side], self._path)
+            for side, leg in self._legs.items()
+        }
 
     def skeleton_rest(self):
         return Skeleton(
@@ -159,13 +192,13 @@ class Walk(Performance):
             return rot.quat_multiply(q1, q2)
 
         out: dict[str, np.ndarray] = {}
+        legs = self._gait(s)
         for side, sign in (("left", 1.0), ("right", -1.0)):
             p = phase if side == "left" else phase + np.pi
-            swing = -0.42 * np.sin(p)  # about +X: negative swings the leg forward
-            knee = 0.08 + 0.55 * np.clip(np.sin(p - 0.9), 0, None) ** 1.5
-            out[f"{side}_upLeg_joint"] = turn(x, swing)
-            out[f"{side}_leg_joint"] = turn(x, knee)
-            out[f"{side}_foot_joint"] = turn(x, -0.12 * np.clip(np.sin(p - 0.9), 0, None))
+            leg = legs[side]
+            out[f"{side}_upLeg_joint"] = both(turn(z, leg.abduct), turn(x, leg.thigh))
+            out[f"{side}_leg_joint"] = turn(x, leg.knee)
+            out[f"{side}_foot_joint"] = turn(x, leg.foot)
             # Arms hang (about Z), then swing against the same side's leg (about X).
             out[f"{side}_shoulder_1_joint"] = turn(z, -sign * 0.12 + 0 * s)
             out[f"{side}_arm_joint"] = both(
@@ -190,18 +223,15 @@ class Walk(Performance):
 
     def anchor(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = np.asarray(t, dtype=np.float64) - self.start
-        heading = 0.3 + self.turn_rate * s
+        heading, xz = self._path(s)
         q = rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), heading)
-        # Along the heading: integrate (sin, cos) of heading at constant speed.
-        k = self.turn_rate
-        x = 1.2 + self.speed / k * (np.cos(0.3) - np.cos(heading))
-        z = -2.1 + self.speed / k * (np.sin(heading) - np.sin(0.3))
-        # The hips ride at the height that puts the lower ankle 9 cm above the floor: the
-        # standing foot stays on the ground (the body only turns about +Y).
-        model = Performance.model(self, t)[1]
-        feet = [self.names.index("left_foot_joint"), self.names.index("right_foot_joint")]
-        y = 0.09 - model[:, feet, 1].min(axis=1)
-        return q, np.stack([x, y, z], axis=1)
+        # The hips ride at the height that puts the planted ankle 9 cm above the floor (its
+        # height before the heel rises): the standing foot stays on the ground, and the
+        # hips rise and fall over each step as a walker's do.
+        hip = self._legs["left"].hip[1]
+        base = np.minimum(*(leg.base for leg in self._gait(s).values()))
+        y = 0.09 - (hip + base)
+        return q, np.stack([xz[:, 0], y, xz[:, 1]], axis=1)
 
 
 def timestamps(

@@ -44,8 +44,13 @@ def test_the_retarget_command_writes_the_rig_with_the_sources_motion(tmp_path, c
     assert np.allclose(written.skeleton.rest_translations[1:], rig.skeleton.rest_translations[1:])
     assert written.frame_count == source.frame_count
     assert np.allclose(written.frame_times(), source.frame_times())
-    angles = bone_angles(source, written)
-    assert len(angles) >= 11 and max(angles.values()) < 2.0, angles
+    # The capture is grounded first (--ground auto); its planted legs may bend by the leg
+    # IK near plants (test_retarget_feet holds them to it), every other bone is exact.
+    angles = bone_angles(motionconv.ground(source)[0], written)
+    legs = {k: v for k, v in angles.items() if "Leg" in k.split("->")[0] or "Foot" in k}
+    assert len(angles) >= 11 and legs, angles
+    assert max(a for k, a in angles.items() if k not in legs) < 2.0, angles
+    assert max(legs.values()) < 15.0, legs
 
 
 def test_convert_with_a_rig_write_option_and_the_library(tmp_path, capsys):

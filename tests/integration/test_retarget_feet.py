@@ -249,15 +249,15 @@ def sources() -> list[tuple[str, object]]:
 
 # What each source must give the checks below, so that none passes on nothing: plants
 # (slides measured), frames with a flat foot on the floor, and frames away from any plant
-# (where the legs are held to the source's). The example capture's synthetic walk plants
-# no foot (its feet skate: issue 29 asks the generator to walk), so it is checked away
-# from plants only; Boxing and the Mixamo takes have no frame away from a plant.
+# (where the legs are held to the source's). Boxing, the Mixamo takes and the example
+# capture (a walk that plants each foot for 60% of its stride) have no frame away from a
+# plant.
 MUST_HAVE = {
     "boxing": (30, 1000, 0),
     "cmu": (16, 100, 200),
     "mixamo-names": (9, 30, 0),
     "mixamo": (5, 60, 0),
-    "arkit": (0, 0, 181),
+    "arkit": (6, 90, 0),
 }
 
 

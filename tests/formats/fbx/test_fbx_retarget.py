@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+import motionconv
 from motionconv.commands.main import main
 
 from ...support import (
@@ -38,7 +39,8 @@ def test_retarget_a_capture_onto_an_fbx_character(tmp_path, capsys):
     rig_file, out = character(tmp_path), tmp_path / "take.fbx"
     assert main(["retarget", str(EXAMPLE), str(rig_file), str(out), "--no-ik"]) == 0  # bones alone
     assert "retarget: 19 of 21 roles mapped" in capsys.readouterr().err
-    take, rig, source = read(out), read(rig_file), read(EXAMPLE)
+    # the command grounds the capture first (--ground auto), then sets the bones' directions
+    take, rig, source = read(out), read(rig_file), motionconv.ground(read(EXAMPLE))[0]
     assert take.skeleton.names == rig.skeleton.names
     assert take.frame_count == source.frame_count and take.fps == source.fps
     assert max(bone_angles(source, take).values()) < 2.0
