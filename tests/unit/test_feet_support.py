@@ -23,9 +23,15 @@ def test_ik_reaches_the_goal_with_the_knee_in_its_plane():
     assert np.abs(turns.ankle - goal).max() < 1e-9  # every goal within reach is met
     thigh = np.linalg.norm(knee - hip, axis=-1)
     assert np.allclose(np.linalg.norm(turns.knee - hip, axis=-1), thigh)
-    # the knee stays in the plane of hip, old knee and goal: it bends the way it bent
-    normal = np.cross(knee - hip, goal - hip)
+    # the knee stays in the leg's plane (hip, knee, ankle), turned to hold the goal
+    u = (goal - hip) / np.linalg.norm(goal - hip, axis=-1, keepdims=True)
+    normal = np.cross(knee - hip, ankle - knee)
+    normal -= np.sum(normal * u, axis=-1, keepdims=True) * u
     assert np.abs(np.sum(normal * (turns.knee - hip), axis=-1)).max() < 1e-9
+    # and bends the way it bent: the same side of the hip-goal line as before
+    before = np.sum(np.cross(u, knee - hip) * normal, axis=-1)
+    after = np.sum(np.cross(u, turns.knee - hip) * normal, axis=-1)
+    assert np.all(np.sign(before) == np.sign(after))
     # and the turns carry the bones there
     from motionconv.model import rotations as rot
 

@@ -25,3 +25,12 @@ def test_smoothing_keeps_constants_and_ramps_and_calms_noise():
     noise = np.random.default_rng(0).normal(size=(2000, 3))
     assert smooth(noise, 4.0).std() < 0.3 * noise.std()
     assert np.array_equal(smooth(noise, 0.0), noise)  # no width: a copy
+
+
+def test_short_gaps_close_and_short_runs_drop():
+    from motionconv.model.signals import closed_runs
+
+    mask = np.array([0, 1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 0], dtype=bool)
+    # the one-frame gap closes; the lone frame at the end is too short; the start's gap
+    # and the three-frame gap stay
+    assert closed_runs(mask, 2, 2).astype(int).tolist() == [0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0]

@@ -26,3 +26,16 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """(start, stop) of each run of True."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
     return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def closed_runs(mask: np.ndarray, shortest_gap: float, shortest_run: float) -> np.ndarray:
+    """``mask`` with gaps shorter than ``shortest_gap`` frames (inside it, not at its ends)
+    closed, then runs shorter than ``shortest_run`` frames dropped."""
+    out = mask.copy()
+    for start, stop in runs(~out):
+        if 0 < start and stop < len(out) and stop - start < shortest_gap:
+            out[start:stop] = True
+    for start, stop in runs(out):
+        if stop - start < shortest_run:
+            out[start:stop] = False
+    return out

@@ -22,7 +22,7 @@ from ..model import rotations as rot
 from ..model.signals import smooth
 from . import footholds
 from . import stance as stance_
-from .feet import contact
+from .feet import contact, leg_ik
 from .feet import geometry as feet
 from .feet import toes as toes_
 from .plan import RetargetPlan
@@ -259,40 +259,25 @@ def _reach(
     world_rot: dict,
     world_pos: dict,
 ) -> float:
-    """Two-bone IK toward ``goal`` blended by ``weight``: the thigh and shin (and the
-    joints between) turn, the foot keeps its world orientation. ``forward`` (F, 3): the
-    way the foot points, for a straight leg's bend plane. Returns the largest turn of the
-    thigh's or the shin's chord, in degrees."""
+    """Two-bone IK (``feet.leg_ik``) toward ``goal`` blended by ``weight``: the thigh and
+    shin (and the joints between) turn, the foot keeps its world orientation. ``forward``
+    (F, 3): the way the foot points, for a straight leg's bend plane. A blending foot
+    reaches as far as the leg goes (the hips keep planted legs within REACH). Returns the
+    largest turn of the thigh's or the shin's chord, in degrees."""
     hip, knee, ankle = (world_pos[j] for j in (leg.upper, leg.lower, leg.foot))
     target = ankle + weight[:, None] * (goal - ankle)
-    thigh, shin = knee - hip, ankle - knee
-    l1 = np.linalg.norm(thigh, axis=-1)
-    l2 = np.linalg.norm(shin, axis=-1)
-    to_goal = target - hip
-    d = np.linalg.norm(to_goal, axis=-1)
-    g = to_goal / np.maximum(d, 1e-12)[:, None]
-    d = np.clip(d, np.abs(l1 - l2) + 1e-9, (l1 + l2) * (1 - 1e-9))
-    # the plane the leg bends in: the knee's own; for a straight leg, the one holding the
-    # foot's forward direction (the knee bends forward over the foot)
-    normal = np.cross(thigh, shin) + 1e-3 * (l1 * l2)[:, None] * rot.unit(np.cross(forward, thigh))
-    normal = rot.unit(normal - np.sum(normal * g, -1, keepdims=True) * g)
-    side = np.cross(g, normal)
-    cos_a = np.clip((l1**2 + d**2 - l2**2) / (2 * l1 * d), -1.0, 1.0)
-    new_knee = hip + l1[:, None] * (cos_a[:, None] * g + np.sqrt(1 - cos_a**2)[:, None] * side)
+    turns = leg_ik.reach(hip, knee, ankle, target, forward, straightest=1 - 1e-9)
     active = weight > 0
-    swing_thigh = rot.shortest_arc(thigh, new_knee - hip)
-    turned_shin = rot.quat_apply(swing_thigh, shin)
-    swing_shin = rot.quat_multiply(rot.shortest_arc(turned_shin, target - new_knee), swing_thigh)
     identity = rot.identity_quaternions((len(weight),))
-    swing_thigh = np.where(active[:, None], swing_thigh, identity)
-    swing_shin = np.where(active[:, None], swing_shin, identity)
+    swing_thigh = np.where(active[:, None], turns.thigh, identity)
+    swing_shin = np.where(active[:, None], rot.quat_multiply(turns.shin, turns.thigh), identity)
     for j in [leg.upper, *leg.thigh]:
         world_rot[j] = rot.quat_multiply(swing_thigh, world_rot[j])
     for j in [leg.lower, *leg.shin]:
         world_rot[j] = rot.quat_multiply(swing_shin, world_rot[j])
     turned = [
-        _angle(thigh, new_knee - hip),
-        _angle(shin, target - new_knee),
+        _angle(knee - hip, turns.knee - hip),
+        _angle(ankle - knee, turns.ankle - turns.knee),
     ]
     return float(max(np.where(active, t, 0.0).max() for t in turned))
 

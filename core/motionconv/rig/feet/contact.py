@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import runs, smooth
+from ...model.signals import closed_runs, runs, smooth
 
 # A still foot: within this height of the floor and slower than this (before the take's
 # own jitter is added), for at least MIN_PLANT seconds; gaps shorter than MIN_GAP close.
@@ -27,15 +27,7 @@ BLEND = 0.15  # s: how long a foot takes to blend into and out of its plant
 
 def _clean(mask: np.ndarray, fps: float) -> np.ndarray:
     """Close short gaps, then drop short plants."""
-    out = mask.copy()
-    found = runs(~out)
-    for start, stop in found:
-        if 0 < start and stop < len(out) and stop - start < MIN_GAP * fps:
-            out[start:stop] = True
-    for start, stop in runs(out):
-        if stop - start < MIN_PLANT * fps:
-            out[start:stop] = False
-    return out
+    return closed_runs(mask, MIN_GAP * fps, MIN_PLANT * fps)
 
 
 def _rejoin(mask: np.ndarray, path: np.ndarray, fps: float, radius: float) -> np.ndarray:

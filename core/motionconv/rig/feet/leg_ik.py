@@ -26,26 +26,34 @@ class LegTurns:
     ankle: np.ndarray
 
 
-def reach(hip: np.ndarray, knee: np.ndarray, ankle: np.ndarray, goal: np.ndarray) -> LegTurns:
+def reach(
+    hip: np.ndarray,
+    knee: np.ndarray,
+    ankle: np.ndarray,
+    goal: np.ndarray,
+    forward: np.ndarray | None = None,
+    straightest: float = REACH,
+) -> LegTurns:
     """The turns that bring ``ankle`` to ``goal`` (all (F, 3) world positions), the knee
-    bending in the plane of hip, knee and ankle (its bend direction kept)."""
+    bending in the plane it bends in now (for a straight leg, toward ``forward``, the way
+    the foot points, when given). The leg never stretches past ``straightest`` of thigh
+    plus shin, unless it already does: a goal where the ankle stands leaves it as it is."""
     thigh_len = np.linalg.norm(knee - hip, axis=-1)
     shin_len = np.linalg.norm(ankle - knee, axis=-1)
     to_goal = goal - hip
     dist = np.linalg.norm(to_goal, axis=-1)
     shortest = np.abs(thigh_len - shin_len) + 1e-6
-    # Never straighter than REACH, unless the leg already is: a goal where the ankle
-    # stands leaves the leg as it is.
-    longest = np.maximum(REACH * (thigh_len + shin_len), np.linalg.norm(ankle - hip, axis=-1))
+    longest = np.maximum(straightest * (thigh_len + shin_len), np.linalg.norm(ankle - hip, axis=-1))
     dist_c = np.clip(dist, shortest, longest)
     u = to_goal / np.maximum(dist, 1e-12)[:, None]
-    # The bend direction: the knee's offset from the hip-goal line, as it is now.
-    bend = knee - hip
-    bend = bend - np.sum(bend * u, axis=-1, keepdims=True) * u
-    bend_len = np.linalg.norm(bend, axis=-1, keepdims=True)
-    fallback = np.cross(u, ankle - hip)  # a straight leg: any side, the current one's
-    fallback = np.cross(fallback, u)
-    bend = np.where(bend_len > 1e-9, bend / np.maximum(bend_len, 1e-12), rot.unit(fallback))
+    # The bend plane: the knee's own (hip, knee, ankle), seen across the line to the goal;
+    # a straight leg's bends toward ``forward``.
+    normal = np.cross(knee - hip, ankle - knee)
+    if forward is not None:
+        scale = (thigh_len * shin_len)[:, None]
+        normal = normal + 1e-3 * scale * rot.unit(np.cross(forward, knee - hip))
+    normal = rot.unit(normal - np.sum(normal * u, axis=-1, keepdims=True) * u)
+    bend = np.cross(u, normal)
     cos_hip = (thigh_len**2 + dist_c**2 - shin_len**2) / (2 * thigh_len * dist_c)
     cos_hip = np.clip(cos_hip, -1.0, 1.0)
     sin_hip = np.sqrt(1.0 - cos_hip**2)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import runs, smooth
+from ...model.signals import closed_runs, runs, smooth
 
 SPEED = 0.15  # m/s across the floor: a foot slower than this (plus the jitter's share) is still
 LOWER_BY = 0.04  # m: a foot this much above the other one is raised, not bearing weight
@@ -78,14 +78,7 @@ def rolling_median(values: np.ndarray, width: int) -> np.ndarray:
 
 def clean(mask: np.ndarray, fps: float) -> np.ndarray:
     """Gaps shorter than MIN_GAP closed, then contacts shorter than MIN_CONTACT dropped."""
-    out = mask.copy()
-    for start, stop in runs(~out):
-        if 0 < start and stop < len(out) and stop - start < MIN_GAP * fps:
-            out[start:stop] = True
-    for start, stop in runs(out):
-        if stop - start < MIN_CONTACT * fps:
-            out[start:stop] = False
-    return out
+    return closed_runs(mask, MIN_GAP * fps, MIN_CONTACT * fps)
 
 
 def find_support(lowest: np.ndarray, ankles: np.ndarray, balls: np.ndarray, fps: float) -> Support:
