@@ -16,9 +16,16 @@ from motionconv.rig.roles import match_roles
 from ..support import CMU, CORPUS, EXAMPLE, feet, read, threejs_positions, world_positions
 
 WALK01 = CORPUS / "bvh-toolbox" / "walk01.bvh"
-# Each source, how many contacts grounding must find in it (both feet) and how many still
-# ankle runs the test must check: a check that finds none fails instead of passing on nothing.
-CLEAN = {"cmu 01_01": (CMU, 20, 20), "walk01": (WALK01, 6, 1)}
+# Each source, how many contacts grounding must find in it (both feet), how many still
+# ankle runs the test must check (a check that finds none fails instead of passing on
+# nothing), and how far (m) a planted ankle may be from the clean take's: what grounding
+# achieves today, short of issue 29's 1.5 cm (the clean takes' own step-to-step
+# variation of 1-2 cm counts in it).
+CLEAN = {
+    "cmu 01_01": (CMU, 20, 20, 0.05),
+    "walk01": (WALK01, 6, 1, 0.05),
+    "the synthetic walk": (EXAMPLE, 4, 2, 0.06),
+}
 
 
 def monocular(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
@@ -62,8 +69,8 @@ def planted_ankle_runs(motion: motionconv.Motion, side: str) -> list[tuple[int, 
 @pytest.mark.parametrize("name", sorted(CLEAN))
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_take_made_monocular_stands_again(name, seed):
-    path, contacts, still_runs = CLEAN[name]
-    clean = read(path)
+    path, contacts, still_runs, ankle_off = CLEAN[name]
+    clean = studio(read(path))
     grounded, report = motionconv.ground(monocular(clean, seed))
     assert report.contacts >= contacts, report
     level = resting_level(clean)
@@ -76,7 +83,8 @@ def test_a_take_made_monocular_stands_again(name, seed):
     for side in ("left", "right"):
         ankle = match_roles(clean.skeleton).roles[f"{side}Foot"]
         for a, b in planted_ankle_runs(clean, side):
-            assert np.linalg.norm(ours[a:b, ankle] - theirs[a:b, ankle], axis=-1).max() < 0.05
+            apart = np.linalg.norm(ours[a:b, ankle] - theirs[a:b, ankle], axis=-1)
+            assert apart.max() < ankle_off
             checked += 1
     assert checked >= still_runs
     # everything above the hips keeps its local rotation; only legs near contacts turn
@@ -90,10 +98,15 @@ def test_a_take_made_monocular_stands_again(name, seed):
     assert report.legs <= 15.0
 
 
+def studio(motion: motionconv.Motion) -> motionconv.Motion:
+    """``motion`` as a clean take (the synthetic walk is exact, not a phone's guess)."""
+    return motion.replace(meta={k: v for k, v in motion.meta.items() if k != MONOCULAR_KEY})
+
+
 @pytest.mark.parametrize("name", sorted(CLEAN))
 def test_a_studio_take_stays_where_it_is(name):
-    path, contacts, _ = CLEAN[name]
-    clean = read(path)
+    path, contacts, _, _ = CLEAN[name]
+    clean = studio(read(path))
     grounded, report = motionconv.ground(clean)  # on: not monocular, so its own floor kept
     assert report.contacts >= contacts
     moved = np.linalg.norm(world_positions(grounded) - world_positions(clean), axis=-1)
