@@ -248,3 +248,17 @@ def test_blender_plays_planted_feet_where_we_put_them(source_rel, tmp_path):
     ours = motionconv.read(out)
     assert compare(ours, out, tmp_path, ours.meta["units"]) < 1e-5
     assert len(plant_slides(source, ours)) > 0  # there were plants to keep
+
+
+def test_blender_plays_a_grounded_capture_with_its_feet_where_we_put_them(tmp_path):
+    """The example capture, grounded (the command line's default): Blender's importer puts
+    every bone head, the planted feet included, where our forward kinematics does."""
+    from motionconv.commands.main import main
+
+    from ...support import EXAMPLE
+
+    out = tmp_path / "grounded.bvh"
+    assert main(["-q", "convert", str(EXAMPLE), str(out), "--ground", "on"]) == 0
+    ours = motionconv.read(out)
+    assert motionconv.ground(motionconv.read(EXAMPLE))[1].contacts > 0
+    assert compare(ours, out, tmp_path, ours.meta["units"]) < 1e-5
