@@ -198,3 +198,22 @@ def test_the_preview_draws_a_dot_under_each_planted_foot(tmp_path):
     motionconv.write(still.replace(skeleton=renamed), shown)
     assert main(["preview", str(shown), "-o", str(tmp_path / "nameless.png")]) == 0
     assert dots(tmp_path / "nameless.png") == 0
+
+
+@pytest.mark.parametrize("name", sorted(CLEAN))
+def test_the_retarget_finds_the_grounded_sources_contacts(name):
+    """Grounded first, a monocular take gives the retarget its plants: as many as the
+    grounding found contacts, where the raw take (floating, dipping) has next to none on
+    the floor for a plant finder to see."""
+    from ..support import plants
+
+    path, contacts, _, _ = CLEAN[name]
+    raw = monocular(studio(read(path)), 0)
+    grounded, report = motionconv.ground(raw)
+    on_rig = motionconv.retarget(grounded, WALK01)
+    assert on_rig.meta["retarget:feet"]["plants"] == report.contacts >= contacts
+    seen = {
+        label: sum(len(plants(take, side)) for side in ("left", "right"))
+        for label, take in (("raw", raw), ("grounded", grounded))
+    }
+    assert seen["grounded"] >= max(contacts, 2 * seen["raw"]), seen
