@@ -27,7 +27,9 @@ RESTING = 1.2  # s: the rolling median's window for that level
 MIN_CONTACT = 0.1  # s
 MIN_GAP = 0.06  # s
 DEAD_BAND = 0.01  # m: vertical corrections this small are a studio take's variation: left
-EASE = 0.04  # s: the corrections are smoothed over this (a Gaussian's sigma)
+# s: the corrections are smoothed over this (a Gaussian's sigma); little, since a planted
+# foot's jitter is the root's, and following it takes it out
+EASE = 0.02
 STUDIO_TREND = 4.0  # s: a studio take's floor follows only the median of its contacts over this
 
 
