@@ -136,6 +136,21 @@ def stance(
     return found
 
 
+@dataclass
+class FootPlant:
+    """One target foot's state while planting: its leg, its points and lowest point as the
+    figure moves (F, 3) and (F,), the source's plants it keeps, the way it points (its
+    heading, kept by the IK), whether its plants rest on the floor, and its ankle's goal."""
+
+    leg: Leg
+    points: np.ndarray
+    lowest: np.ndarray
+    plants: contact.Plants
+    on_floor: np.ndarray
+    heading: np.ndarray
+    goal: np.ndarray | None = None
+
+
 def plant_feet(
     plan: RetargetPlan,
     legs: list[Leg],
@@ -146,8 +161,7 @@ def plant_feet(
 ) -> Planting:
     """Put the target on the floor (the source's, scaled) and keep its planted feet
     planted, as the source's ``stand`` says they are; the toes bend at the floor."""
-    found = stand.plants
-    if not any(p.runs for p in found):
+    if not any(p.runs for p in stand.plants):
         return Planting(0, 0.0)
     place_all(plan, world_rot, world_pos)
     points = [feet.place(leg.points, world_rot, world_pos) for leg in legs]
@@ -156,36 +170,39 @@ def plant_feet(
         for k, (leg, pts) in enumerate(zip(legs, points))
     ]
     floor, lift, held, on_floor = footholds.standing(plan.scale, stand, lowest)
-    pinned = [on[h] for on, h in zip(on_floor, held)]  # of the plants kept, those on the floor
-    found = [contact.keep_runs(p, h, fps) for p, h in zip(found, held)]
     _shift(world_pos, lift)
-    headings = [_heading(leg, world_rot) for leg in legs]  # the IK keeps the feet's turn
-    for pts, lo in zip(points, lowest):  # the feet moved with the figure
-        pts[..., 1] += lift
-        lo += lift
-    goals = [
-        world_pos[leg.foot]
-        + footholds.goal(
-            footholds.ball_of(leg.points, pts, stand, k, plan.scale),
-            lo,
-            p,
+    planted = [
+        FootPlant(
+            leg,
+            points[k] + np.array([0.0, lift, 0.0]),  # lift: one height for the take
+            lowest[k] + lift,  # the feet moved with the figure
+            contact.keep_runs(stand.plants[k], held[k], fps),
+            on_floor[k][held[k]],  # of the plants kept, those on the floor
+            _heading(leg, world_rot),  # the IK keeps the feet's turn
+        )
+        for k, leg in enumerate(legs)
+    ]
+    for k, foot in enumerate(planted):
+        foot.goal = world_pos[foot.leg.foot] + footholds.goal(
+            footholds.ball_of(foot.leg.points, foot.points, stand, k, plan.scale),
+            foot.lowest,
+            foot.plants,
             floor,
             plan.scale * stand.balls[k],
-            headings[k],
-            pinned[k],
+            foot.heading,
+            foot.on_floor,
         )
-        for k, (leg, pts, lo, p) in enumerate(zip(legs, points, lowest, found))
-    ]
-    _shift(world_pos, _hips_follow(legs, goals, found, world_pos, fps))
-    _shift(world_pos, -_hips_drop(legs, goals, found, world_pos, fps))
+    _shift(world_pos, _hips_follow(planted, world_pos, fps))
+    _shift(world_pos, -_hips_drop(planted, world_pos, fps))
     degrees = 0.0
-    for leg, goal, p, forward in zip(legs, goals, found, headings, strict=True):
-        degrees = max(degrees, _reach(leg, goal, p.weight, forward, world_rot, world_pos))
+    for foot in planted:
+        turned = _reach(foot.leg, foot.goal, foot.plants.weight, foot.heading, world_rot, world_pos)
+        degrees = max(degrees, turned)
     for leg in legs:
         if leg.toes is not None:
             toes_.keep_above(plan.target, leg.foot, leg.toes, floor, world_rot, world_pos)
     place_all(plan, world_rot, world_pos)
-    return Planting(sum(len(p.runs) for p in found), degrees)
+    return Planting(sum(len(foot.plants.runs) for foot in planted), degrees)
 
 
 def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
@@ -195,45 +212,34 @@ def _shift(world_pos: dict, dy: float | np.ndarray) -> None:
         world_pos[j] = world_pos[j] + lift
 
 
-def _hips_follow(
-    legs: list[Leg],
-    goals: list[np.ndarray],
-    found: list[contact.Plants],
-    world_pos: dict,
-    fps: float,
-) -> np.ndarray:
+def _hips_follow(planted: list[FootPlant], world_pos: dict, fps: float) -> np.ndarray:
     """(F,) how far the hips move up or down so the planted legs keep the length the
     source's pose gives them (a straight leg stays straight): the figure moves, not the
     knees. Weighted by the plants' blends; a tenth of a second of smoothing."""
-    total = np.zeros(len(goals[0]))
-    weights = np.zeros(len(goals[0]))
-    for leg, goal, plants in zip(legs, goals, found, strict=True):
-        hip, ankle = world_pos[leg.upper], world_pos[leg.foot]
-        height = _hip_height(hip, goal, np.linalg.norm(ankle - hip, axis=-1))
-        total += plants.weight * (goal[:, 1] + height - hip[:, 1])
-        weights += plants.weight
+    frames = len(planted[0].goal)
+    total, weights = np.zeros(frames), np.zeros(frames)
+    for foot in planted:
+        hip, ankle = world_pos[foot.leg.upper], world_pos[foot.leg.foot]
+        height = _hip_height(hip, foot.goal, np.linalg.norm(ankle - hip, axis=-1))
+        total += foot.plants.weight * (foot.goal[:, 1] + height - hip[:, 1])
+        weights += foot.plants.weight
     follow = np.where(weights > 0, total / np.maximum(weights, 1e-12), 0.0) * np.minimum(weights, 1)
     return smooth(follow, max(1.0, 0.05 * fps))
 
 
-def _hips_drop(
-    legs: list[Leg],
-    goals: list[np.ndarray],
-    found: list[contact.Plants],
-    world_pos: dict,
-    fps: float,
-) -> np.ndarray:
+def _hips_drop(planted: list[FootPlant], world_pos: dict, fps: float) -> np.ndarray:
     """(F,) how far the hips come down so no planted leg stretches past REACH: the most
     either leg needs, spread over a tenth of a second either side so nothing pops. Only a
     foot on its plant counts: one blending in or out reaches as far as it can, rather
     than pull the hips (and the other, planted, leg) down with it at a stiff heel strike."""
-    need = np.zeros(len(goals[0]))
-    for leg, goal, plants in zip(legs, goals, found, strict=True):
+    need = np.zeros(len(planted[0].goal))
+    for foot in planted:
+        leg, plants = foot.leg, foot.plants
         hip, knee, ankle = (world_pos[j] for j in (leg.upper, leg.lower, leg.foot))
         reach = REACH * (
             np.linalg.norm(knee - hip, axis=-1) + np.linalg.norm(ankle - knee, axis=-1)
         )
-        target = ankle + plants.weight[:, None] * (goal - ankle)
+        target = ankle + plants.weight[:, None] * (foot.goal - ankle)
         lower = hip[:, 1] - target[:, 1] - _hip_height(hip, target, reach)
         need = np.maximum(need, np.where(plants.mask, np.maximum(lower, 0.0), 0.0))
     if not need.any():
