@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Motion
+from ..model import Motion, Skeleton
 from ..model import rotations as rot
 from ..model.signals import smooth
 from . import footholds
@@ -100,13 +100,18 @@ def _heading(leg: Leg, world_rot: dict) -> np.ndarray:
     return rot.unit(ahead)
 
 
+def place_joint(skeleton: Skeleton, j: int, world_rot: dict, world_pos: dict) -> None:
+    """Joint ``j``'s world position from its parent's (placed already) and its bone: the
+    one place a joint is put where its parent carries it."""
+    p = int(skeleton.parents[j])
+    world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], skeleton.rest_translations[j])
+
+
 def place_all(plan: RetargetPlan, world_rot: dict, world_pos: dict) -> None:
     """World positions of every driven joint from the hips down (parents first)."""
-    parents, offsets = plan.target.parents, plan.target.rest_translations
     for j in sorted(world_rot):
         if j != plan.hips:
-            p = int(parents[j])
-            world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], offsets[j])
+            place_joint(plan.target, j, world_rot, world_pos)
 
 
 def stance(

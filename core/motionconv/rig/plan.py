@@ -160,21 +160,11 @@ class RetargetPlan:
             out[t] = b
         for t, label in self.label.items():  # parents first: a foot before its toes
             if label.endswith("Foot"):
-                out[t] = self._standing(t, out[t])
+                out[t] = feet.standing_turn(self.target, t, self.source, self.s_of[t], out[t])
             elif label.endswith("Toes"):
                 up = self.parent_pair.get(t)
                 out[t] = out[up] if up is not None and self.label[up].endswith("Foot") else out[t]
         return out
-
-    def _standing(self, t: int, fallback: np.ndarray) -> np.ndarray:
-        """A foot's alignment: the turn about the vertical from the target's rest foot
-        onto the source's (both stand flat), so a flat foot stays flat; the bone rule for
-        a foot that points nowhere ahead."""
-        ahead_t = feet.forward(self.target, t)
-        ahead_s = feet.forward(self.source, self.s_of[t])
-        if ahead_t is None or ahead_s is None:
-            return fallback
-        return feet.yaw_between(ahead_t, ahead_s)
 
     def _scale(self) -> float:
         """Target leg length over source leg length (1 for a copy). Without paired legs

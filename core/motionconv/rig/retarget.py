@@ -89,8 +89,7 @@ def solve(plan: RetargetPlan, motion: Motion, ik: bool = True) -> Motion:
         if j == plan.hips:
             world_pos[j] = plan.scale * source.position(plan.s_of[j])
         else:
-            p = int(target.parents[j])
-            world_pos[j] = world_pos[p] + rot.quat_apply(world_rot[p], target.rest_translations[j])
+            legs.place_joint(target, j, world_rot, world_pos)
         if j in plan.swings:
             _swing(plan, source, j, world_rot)
         if j in plan.parent_pair:

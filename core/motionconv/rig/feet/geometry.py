@@ -76,6 +76,18 @@ def yaw_between(target_forward: np.ndarray, source_forward: np.ndarray) -> np.nd
     return rot.axis_angle_to_quat(UP, np.asarray(angle))
 
 
+def standing_turn(
+    target: Skeleton, t_foot: int, source: Skeleton, s_foot: int, fallback: np.ndarray
+) -> np.ndarray:
+    """A paired foot's alignment: the turn about the vertical from the target's rest foot
+    onto the source's (both stand flat), so a flat foot stays flat; ``fallback`` (the bone
+    rule's) for a foot that points nowhere ahead."""
+    ahead_t, ahead_s = forward(target, t_foot), forward(source, s_foot)
+    if ahead_t is None or ahead_s is None:
+        return fallback
+    return yaw_between(ahead_t, ahead_s)
+
+
 @dataclass
 class FootPoints:
     """A foot's points in the frames of the driven joints they move with: ``anchors``
