@@ -155,7 +155,7 @@ def rigid_fit_residuals(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("version", ["1.3", "1.4"])
 def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path, version):
-    """``arkit2bvh motcap.json take.bvh`` as a user runs it (floor origin, 28 joints): in
+    """``arkit2bvh motcap.json take.bvh --ground off`` (floor origin, 28 joints): in
     Blender the 15 recorded joints lie on the recorded world positions after one rigid
     alignment of the whole take."""
     from motionconv_arkit.cli import main as arkit2bvh
@@ -169,7 +169,8 @@ def test_blender_puts_a_motcap_takes_recorded_joints_on_their_positions(tmp_path
         take_path, Performance(seed=0, hips_still=True, hinges=True), 20.0, version=version
     )
     out = tmp_path / "take.bvh"
-    assert arkit2bvh([str(take_path), str(out)]) == 0
+    # as the app recorded it: grounding (the default) would move the figure
+    assert arkit2bvh([str(take_path), str(out), "--ground", "off"]) == 0
     names, heads, fps = blender_bone_heads(out, tmp_path)
     assert fps == 24
     count = len(take.times) if take.frames is None else take.frames[-1] + 1
