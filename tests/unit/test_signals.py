@@ -34,3 +34,15 @@ def test_short_gaps_close_and_short_runs_drop():
     # the one-frame gap closes; the lone frame at the end is too short; the start's gap
     # and the three-frame gap stay
     assert closed_runs(mask, 2, 2).astype(int).tolist() == [0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0]
+
+
+def test_speed_and_wobble_of_a_path():
+    from motionconv.model.signals import speed, wobble
+
+    t = np.arange(100) / 50.0
+    path = np.stack([1.5 * t, np.zeros_like(t), np.zeros_like(t)], axis=-1)  # 1.5 m/s
+    assert np.allclose(speed(path, 50.0), 1.5)
+    assert wobble(path, 3.0) < 1e-3  # a straight line does not stray from itself
+    noisy = path + np.random.default_rng(1).normal(0, 0.01, path.shape)
+    assert 0.005 < wobble(noisy, 3.0) < 0.03  # about the noise's size
+    assert speed(path[:2], 50.0).tolist() == [0.0, 0.0] and wobble(path[:2], 3.0) == 0.0

@@ -39,3 +39,21 @@ def closed_runs(mask: np.ndarray, shortest_gap: float, shortest_run: float) -> n
         if stop - start < shortest_run:
             out[start:stop] = False
     return out
+
+
+def speed(path: np.ndarray, fps: float) -> np.ndarray:
+    """(F,) how fast a path (F, D) moves, by central differences (the ends take their
+    neighbours' speed); zeros for fewer than three frames."""
+    out = np.zeros(len(path))
+    if len(path) > 2:
+        out[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
+        out[0], out[-1] = out[1], out[-2]
+    return out
+
+
+def wobble(path: np.ndarray, sigma_frames: float) -> float:
+    """How far (the median distance) a path (F, D) strays from itself smoothed over
+    ``sigma_frames``: its noise; 0 for fewer than three frames."""
+    if len(path) < 3:
+        return 0.0
+    return float(np.median(np.linalg.norm(path - smooth(path, sigma_frames), axis=-1)))

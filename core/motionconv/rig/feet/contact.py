@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import closed_runs, runs, smooth
+from ...model.signals import closed_runs, runs, smooth, speed, wobble
 
 # A still foot: within this height of the floor and slower than this (before the take's
 # own jitter is added), for at least MIN_PLANT seconds; gaps shorter than MIN_GAP close.
@@ -70,19 +70,12 @@ class Plants:
 
 def jitter(ball: np.ndarray, fps: float) -> float:
     """How far (m) the ball of the foot strays from its smoothed path: the take's noise."""
-    if len(ball) < 3:
-        return 0.0
-    wobble = np.linalg.norm(ball - smooth(ball, 0.05 * fps), axis=-1)
-    return float(np.median(wobble))
+    return wobble(ball, 0.05 * fps)
 
 
 def _is_still(path: np.ndarray, fps: float, noise: float) -> np.ndarray:
     """(F,) where a smoothed path (F, 3) moves slower than a still foot may."""
-    speed = np.zeros(len(path))
-    if len(path) > 2:
-        speed[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
-        speed[0], speed[-1] = speed[1], speed[-2]
-    return speed < SPEED + 10 * noise
+    return speed(path, fps) < SPEED + 10 * noise
 
 
 def find_plants(height: np.ndarray, ball: np.ndarray, fps: float, noise: float) -> Plants:

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import closed_runs, runs, smooth
+from ...model.signals import closed_runs, runs, smooth, speed, wobble
 
 SPEED = 0.15  # m/s across the floor: a foot slower than this (plus the jitter's share) is still
 LOWER_BY = 0.04  # m: a foot this much above the other one is raised, not bearing weight
@@ -54,19 +54,12 @@ class Support:
 
 def jitter(points: np.ndarray, fps: float) -> float:
     """How far (m) points (F, 3) stray from their own smoothed path: the take's noise."""
-    if len(points) < 5:
-        return 0.0
-    return float(np.median(np.linalg.norm(points - smooth(points, 0.05 * fps), axis=-1)))
+    return wobble(points, 0.05 * fps)
 
 
 def floor_speed(points: np.ndarray, fps: float) -> np.ndarray:
     """(F,) speed across the floor (x, z) of a smoothed path (F, 3)."""
-    path = smooth(points[:, [0, 2]], max(1.0, 0.03 * fps))
-    speed = np.zeros(len(points))
-    if len(points) > 2:
-        speed[1:-1] = np.linalg.norm(path[2:] - path[:-2], axis=-1) * fps / 2
-        speed[0], speed[-1] = speed[1], speed[-2]
-    return speed
+    return speed(smooth(points[:, [0, 2]], max(1.0, 0.03 * fps)), fps)
 
 
 def rolling_median(values: np.ndarray, width: int) -> np.ndarray:
