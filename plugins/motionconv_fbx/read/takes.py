@@ -46,16 +46,19 @@ class Take:
         channels = self.animated.get(model, {})
         return any(isinstance(c, Curve) for parts in channels.values() for c in parts)
 
-    def most_keys(self) -> int:
-        """The most keys any of the take's curves has."""
-        counts = [
-            len(c.times)
+    def curves(self) -> list[Curve]:
+        """Every curve the take has on the skeleton (constant components left out)."""
+        return [
+            c
             for channels in self.animated.values()
             for parts in channels.values()
             for c in parts
             if isinstance(c, Curve)
         ]
-        return max(counts, default=0)
+
+    def most_keys(self) -> int:
+        """The most keys any of the take's curves has."""
+        return max((len(c.times) for c in self.curves()), default=0)
 
     @property
     def frame_count(self) -> int:
@@ -147,13 +150,7 @@ def _read_layer(scene: Scene, layer: FbxObject, models: set[int], take: Take) ->
 def _span(scene: Scene, stack: FbxObject, take: Take) -> None:
     """The take's span: from the first to the last key of the curves on the skeleton
     (what Blender and three.js play), else the stack's local time, else the scene's."""
-    keys = [
-        c.times
-        for channels in take.animated.values()
-        for parts in channels.values()
-        for c in parts
-        if isinstance(c, Curve)
-    ]
+    keys = [c.times for c in take.curves()]
     if keys:
         start, stop = min(k[0] for k in keys), max(k[-1] for k in keys)
     else:
