@@ -144,10 +144,16 @@ def test_weighted_cubic_keys_follow_their_bezier(right, left):
     ``left`` of the span inside it: checked against the Bezier drawn densely and read off
     at the sample times (the SDK's evaluation; Blender and three.js drop the weights)."""
     t0, t1, v0, v1, s0, s1 = 0.2, 1.4, -3.0, 5.0, 12.0, -4.0
+    keys = {
+        "times": np.array([t0, t1]),
+        "values": np.array([v0, v1]),
+        "flags": np.array([CUBIC, CUBIC]),
+        "right_slope": np.array([s0, 0.0]),
+        "next_left_slope": np.array([s1, 0.0]),
+    }
     curve = Curve(
-        np.array([t0, t1]), np.array([v0, v1]), np.array([CUBIC, CUBIC]),
-        np.array([s0, 0.0]), np.array([s1, 0.0]), np.array([right, 0.0]), np.array([left, 0.0]),
-    )  # fmt: skip
+        **keys, right_weight=np.array([right, 0.0]), next_left_weight=np.array([left, 0.0])
+    )
     u = np.linspace(0, 1, 200_001)
     span = t1 - t0
     xs = [t0, t0 + right * span, t1 - left * span, t1]
@@ -157,8 +163,7 @@ def test_weighted_cubic_keys_follow_their_bezier(right, left):
     samples = np.linspace(t0, t1, 37)
     assert np.allclose(curve.at(samples), np.interp(samples, x, y), atol=1e-6)
     if (right, left) != (1.0, 1.0):
-        unweighted = Curve(*[getattr(curve, f) for f in ("times", "values", "flags")],
-                           curve.right_slope, curve.next_left_slope)  # fmt: skip
+        unweighted = Curve(**keys)
         assert np.abs(unweighted.at(samples) - curve.at(samples)).max() > 1e-4
 
 
