@@ -217,3 +217,22 @@ def test_the_retarget_finds_the_grounded_sources_contacts(name):
         for label, take in (("raw", raw), ("grounded", grounded))
     }
     assert seen["grounded"] >= max(contacts, 2 * seen["raw"]), seen
+
+
+def test_every_corpus_file_grounds_or_says_why_not():
+    """Grounding any take the corpus holds (no legs, one frame, feet never still, a boxer,
+    a trailing-text file) finishes with finite transforms or a reason it did nothing."""
+    from ..support import corpus_files
+
+    reasons = set()
+    for path in corpus_files():
+        if path.name in ("nan_inf_values.bvh", "msvc_nan_tokens.bvh", "zero_frame_time.bvh"):
+            continue  # these read only with options of their own
+        motion = read(path)
+        grounded, report = motionconv.ground(motion, "on")
+        assert np.all(np.isfinite(grounded.rotations)) and np.all(
+            np.isfinite(grounded.translations)
+        )
+        assert (report.contacts > 0) != bool(report.skipped), (path.name, report)
+        reasons.add(report.skipped)
+    assert {"", "fewer than two frames"} <= reasons and any("legs" in r for r in reasons)
