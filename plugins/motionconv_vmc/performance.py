@@ -4,9 +4,12 @@ frame by frame, in Unity's axes.
 The humanoid is the VRM avatar given (its own bones and rest: a receiver holding the same
 avatar shows the source's pose exactly), or, without one, a VRM 0.x-style normalized
 humanoid made from the source's own proportions: one joint per humanoid bone the source
-has, at the source's rest positions, every rest rotation the identity (the source's rest
-is taken as the avatar's T-pose). The source is retargeted onto it, fingers, toes and eyes
-included. Arrays over all frames; loops run over the bones.
+has, at the source's rest positions straightened into a T-pose (arms and hands straight
+out to the sides, legs straight down), every rest rotation the identity. A receiver's
+avatar stands in a T-pose when it is sent no rotation, so a source whose rest is an A-pose
+(or has bent knees) still shows its arms and legs where the source has them. The source is
+retargeted onto it, fingers, toes and eyes included. Arrays over all frames; loops run over
+the bones.
 """
 
 from __future__ import annotations
@@ -47,21 +50,39 @@ class Performance:
         return len(self.positions)
 
 
+# The bones a VRM T-pose holds straight: (role, the role it points at, which way).
+T_POSE = tuple(
+    (f"{side}{bone}", f"{side}{toward}", way)
+    for side in ("left", "right")
+    for bone, toward, way in (
+        ("UpperArm", "LowerArm", "out"),
+        ("LowerArm", "Hand", "out"),
+        ("Hand", "MiddleProximal", "out"),
+        ("UpperLeg", "LowerLeg", "down"),
+        ("LowerLeg", "Foot", "down"),
+    )
+)
+
+
+DOWN = np.array([0.0, -1.0, 0.0])
+
+
 def normalized_humanoid(motion: Motion) -> Skeleton:
     """A VRM 0.x-style humanoid with the source's proportions: its humanoid bones at the
-    source's rest positions, named as HumanBodyBones, every rest rotation the identity."""
+    source's rest positions in a T-pose, named as HumanBodyBones, every rest rotation the
+    identity."""
     roles = humanoid_roles(motion.skeleton, motion.meta)
     if "hips" not in roles:
         raise motionconv.MotionConvError(
             f"{motion.meta.get('source_path', 'the motion')}: no humanoid hips found; "
             "play needs a humanoid (give --rig, or a mapping the retargeter knows)"
         )
-    rest = ops.rest_world(motion.skeleton)[1]
+    rest, tips = t_posed(motion.skeleton, roles)
     order = list(roles)
     parents = np.array([-1 if r == "hips" else order.index(parent_role(r, roles)) for r in order])
     at = rest[[roles[r] for r in order]]
     offsets = at - np.where(parents[:, None] >= 0, at[np.maximum(parents, 0)], 0.0)
-    tip_parents, tip_offsets = _ends(motion.skeleton, [roles[r] for r in order], at)
+    tip_parents, tip_offsets = _ends(motion.skeleton, [roles[r] for r in order], at, rest, tips)
     return Skeleton(
         names=tuple(BONE_OF_ROLE[r] for r in order),
         parents=parents,
@@ -72,16 +93,44 @@ def normalized_humanoid(motion: Motion) -> Skeleton:
     )
 
 
-def _ends(source: Skeleton, joints: list[int], at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def t_posed(source: Skeleton, roles: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+    """The source's rest positions (J, 3) and end sites (T, 3), every T_POSE bone the
+    source has turned (with everything under it) to point straight out to its side or
+    straight down: the body's sides are from its upper legs (or upper arms), up is +Y."""
+    r0, rest = ops.rest_world(source)
+    rest = rest.copy()
+    tips = rest[source.tip_parents] + rot.quat_apply(r0[source.tip_parents], source.tip_offsets)
+    sides = [p for p in ("UpperLeg", "UpperArm") if {f"left{p}", f"right{p}"} <= set(roles)]
+    if not sides:
+        return rest, tips
+    pair = sides[0]
+    left = rest[roles[f"left{pair}"]] - rest[roles[f"right{pair}"]]
+    left[1] = 0.0
+    if np.linalg.norm(left) < 1e-9:
+        return rest, tips
+    left /= np.linalg.norm(left)
+    for bone, toward, way in T_POSE:
+        if bone not in roles or toward not in roles:
+            continue
+        joint, target = roles[bone], roles[toward]
+        aim = DOWN if way == "down" else (left if bone.startswith("left") else -left)
+        turn = rot.shortest_arc(rest[target] - rest[joint], aim)
+        moved = ops.subtree_mask(source, [joint])
+        rest[moved] = rest[joint] + rot.quat_apply(turn, rest[moved] - rest[joint])
+        carried = moved[source.tip_parents]
+        tips[carried] = rest[joint] + rot.quat_apply(turn, tips[carried] - rest[joint])
+    return rest, tips
+
+
+def _ends(
+    source: Skeleton, joints: list[int], at: np.ndarray, rest: np.ndarray, tips: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """End sites for the humanoid's bones: under each, the source's farthest and lowest
-    rest points (joints and end sites) that no other humanoid bone carries (a foot's toes
-    and toe tip where the humanoid has no toes, the head's top), so the humanoid's feet
-    reach the floor and its bones their ends as the source's do."""
-    rest = ops.rest_world(source)[1]
+    rest points (``rest`` joints and ``tips`` end sites, T-posed) that no other humanoid
+    bone carries (a foot's toes and toe tip where the humanoid has no toes, the head's top),
+    so the humanoid's feet reach the floor and its bones their ends as the source's do."""
     points, owners = [rest], [np.arange(source.joint_count)]
     if len(source.tip_parents):
-        r0 = ops.rest_world(source)[0]
-        tips = rest[source.tip_parents] + rot.quat_apply(r0[source.tip_parents], source.tip_offsets)
         points.append(tips)
         owners.append(source.tip_parents)
     cloud, owner = np.concatenate(points), np.concatenate(owners)

@@ -18,7 +18,6 @@ from hypothesis import strategies as st
 
 import motionconv
 from motionconv import ops, retarget
-from motionconv import rotations as rot
 from motionconv.rig.roles import match_roles
 
 from ..support import (
@@ -27,40 +26,17 @@ from ..support import (
     EXAMPLE,
     MIXAMO_NAMED,
     MIXAMO_SHARED,
+    below_hips,
     bone_angles,
     corpus_file,
     first_frames,
+    on_skeleton,
     read,
     reshaped,
     reshaped_with_turns,
     rest_pose,
     subtree,
 )
-
-
-def on_skeleton(
-    motion: motionconv.Motion, skeleton: motionconv.Skeleton, turns: np.ndarray
-) -> motionconv.Motion:
-    """The same world motion on a reshaped copy of its skeleton: each joint's world
-    rotation is the original one from the rest, undoing the rest's ``turns``, then the new
-    rest rotation; world positions are unchanged."""
-    world_rot, world_pos = ops.forward_kinematics(motion)[::-1]
-    r0, _ = ops.rest_world(motion.skeleton)
-    r1, _ = ops.rest_world(skeleton)
-    delta = rot.quat_multiply(world_rot, rot.quat_conjugate(r0)[None])
-    world = rot.quat_multiply(rot.quat_multiply(delta, rot.quat_conjugate(turns)[None]), r1[None])
-    local_r, local_t = ops.local_from_world(skeleton.parents, world, world_pos)
-    # a rigid skeleton still: under the hips, bones keep their rest offsets
-    still = below_hips(skeleton)
-    still[match_roles(skeleton).roles["hips"]] = False
-    assert np.abs(local_t[:, still] - skeleton.rest_translations[still]).max() < 1e-9
-    return motion.replace(skeleton=skeleton, rotations=local_r, translations=local_t)
-
-
-def below_hips(skeleton: motionconv.Skeleton) -> np.ndarray:
-    """The hips and everything under them (a root above the hips keeps its rest)."""
-    return subtree(skeleton, match_roles(skeleton).roles["hips"])
-
 
 # ---- synthetic truth ---------------------------------------------------------------
 
