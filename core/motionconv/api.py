@@ -66,13 +66,16 @@ RIG_OPTIONS = (
 )
 _RIG_NAMES = tuple(o.name for o in RIG_OPTIONS)
 _IK = RIG_OPTIONS[-1]
+GROUND_MODES = ("auto", "monocular", "on", "off")
 GROUND_OPTION = Option(
     "ground",
     str,
     "off",
     "stand the figure on the floor first (planted feet held): auto grounds monocular "
-    "captures (ARKit's), on any take, off none; the command line's default is auto",
-    ("auto", "on", "off"),
+    "captures (ARKit's) as monocular and leaves other takes; monocular treats any take as a "
+    "one-camera capture (video mocap, pose estimators); on grounds any take as a studio take "
+    "(its own floor kept); off none; the command line's default is auto",
+    GROUND_MODES,
 )
 # What every writer takes, beside its format's own options.
 EVERY_WRITER = RIG_OPTIONS + (GROUND_OPTION,)
@@ -84,13 +87,19 @@ def ground(motion: Motion, mode: str = "on") -> tuple[Motion, GroundReport]:
     A foot bears weight where it is still across the floor and lowest; there the sole goes
     on the floor, between such contacts the correction is interpolated (a jump keeps its
     height), and a planted foot stays where it landed (the root moves where the feet
-    agree, two-bone leg IK where they do not). A monocular capture (``meta
-    ["capture:monocular"]``, set by the ARKit reader) is put on y = 0; any other take
-    keeps its own floor and only what strays from it is corrected. ``mode``: ``on``;
-    ``auto`` grounds monocular captures only; ``off`` returns the motion as it is.
+    agree, two-bone leg IK where they do not). A monocular take is put on y = 0, its
+    height corrected frame by frame and its wander across the floor taken out; a studio
+    take keeps its own floor and only what strays from it is corrected. ``mode``:
+
+    - ``auto``: monocular captures (``meta["capture:monocular"]``, which the ARKit reader
+      sets) as monocular; any other take is left as it is;
+    - ``monocular``: any take as a one-camera capture (a video mocap app's or a pose
+      estimator's BVH or FBX, which no reader can tell from a studio take);
+    - ``on``: a take marked monocular as monocular, any other as a studio take;
+    - ``off``: the motion as it is.
     """
     mode = GROUND_OPTION.coerce(mode, "ground")
-    monocular = bool(motion.meta.get(MONOCULAR_KEY))
+    monocular = mode == "monocular" or bool(motion.meta.get(MONOCULAR_KEY))
     if mode == "off" or (mode == "auto" and not monocular):
         return motion, GroundReport(skipped="not asked" if mode == "off" else "not monocular")
     return rig_ground.ground(motion, 0.0 if monocular else None)
@@ -256,12 +265,36 @@ def convert(
     when the write options name a ``rig``, read with ``rig_read_options``)."""
     dst_path = Path(dst)
     # Fail on the output (and the rig's files) before reading a possibly long input.
-    spec = registry().for_writing(dst_path, to_format)
+    spec = check_write(
+        dst_path, to_format, force=force, inputs=(Path(src),), **(write_options or {})
+    )
     rig_options, own = split_rig_options(write_options or {})
     mode = _ground_mode(own)
-    spec.check_options(own, "write")
-    check_output(dst_path, force=force, inputs=(Path(src),) + _rig_inputs(rig_options))
     rig_options = load_rig_options(rig_options, rig_read_options)
     motion = _prepared(read(src, from_format, **(read_options or {})), mode, rig_options)
     write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **own)
     return motion
+
+
+def check_write(
+    path: os.PathLike | str,
+    format: str | None = None,
+    *,
+    force: bool = False,
+    inputs: tuple[os.PathLike | str, ...] = (),
+    **options: Any,
+) -> FormatSpec:
+    """Everything ``write`` would refuse, checked before there is a motion to write: the
+    format, its options (``ground``, ``rig`` and the writer's own), the rig's files and
+    the output (which ``force`` allows to be replaced, and which must not be one of
+    ``inputs``). A take that can only be had once (a live stream) is checked so before it
+    is recorded; returns the writer's format."""
+    path = Path(path)
+    spec = registry().for_writing(path, format)
+    rig_options, own = split_rig_options(dict(options))
+    _ground_mode(own)
+    spec.check_options(own, "write")
+    check_output(
+        path, force=force, inputs=tuple(Path(p) for p in inputs) + _rig_inputs(rig_options)
+    )
+    return spec

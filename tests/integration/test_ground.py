@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import motionconv
-from motionconv.model.signals import runs
 from motionconv.rig.ground import MONOCULAR_KEY
 from motionconv.rig.roles import match_roles
 
+from ..monocular import monocular, planted_ankle_runs, resting_level, studio
 from ..support import CMU, CORPUS, EXAMPLE, feet, read, threejs_positions, world_positions
 
 WALK01 = CORPUS / "bvh-toolbox" / "walk01.bvh"
@@ -32,48 +32,6 @@ CLEAN = {
     "the synthetic walk": (EXAMPLE, 4, 4, 0.03, 0.04),
     "the pymo walk": (PYMO, 16, 1, 0.025, 0.045),
 }
-
-
-def monocular(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
-    """``motion`` with only its root moved as a one-camera capture moves it: a float of
-    10-35 cm, a bob of 3-6 cm at 0.2-0.7 Hz, a dip of 10-35 cm for 0.2-0.5 s every few
-    seconds, 5 mm of jitter up and 6 mm across, and a wander of 1-2.5 cm."""
-    rng = np.random.default_rng(seed)
-    frames = motion.frame_count
-    t = np.arange(frames) / motion.fps
-    up = rng.uniform(0.10, 0.35) + rng.uniform(0.03, 0.06) * np.sin(
-        2 * np.pi * rng.uniform(0.2, 0.7) * t + rng.uniform(0, 2 * np.pi)
-    )
-    for _ in range(max(1, int(t[-1] // 4))):
-        middle, width = rng.uniform(0.5, max(0.6, t[-1] - 0.5)), rng.uniform(0.2, 0.5)
-        up -= rng.uniform(0.10, 0.35) * np.sqrt(np.clip(1 - np.abs(t - middle) / (width / 2), 0, 1))
-    up += rng.normal(0, 0.005, frames)
-    phase = rng.uniform(0, 2 * np.pi, 2)
-    across = rng.normal(0, 0.006, (frames, 2)) + rng.uniform(0.01, 0.025) * np.sin(
-        2 * np.pi * 0.15 * t[:, None] + phase
-    )
-    moved = motion.translations.copy()
-    moved[:, 0] += np.stack([across[:, 0], up, across[:, 1]], axis=-1)
-    return motion.replace(translations=moved, meta={**motion.meta, MONOCULAR_KEY: True})
-
-
-def resting_level(motion: motionconv.Motion) -> float:
-    """Where a clean take's planted feet rest: its own floor, the median height of each
-    foot's lowest point over the runs where its ankle is still (measured here)."""
-    heights = [
-        f["lowest"][a:b]
-        for side, f in feet(motion).items()
-        for a, b in planted_ankle_runs(motion, side)
-    ]
-    return float(np.median(np.concatenate(heights)))
-
-
-def planted_ankle_runs(motion: motionconv.Motion, side: str) -> list[tuple[int, int]]:
-    """Runs of at least 0.2 s where the clean take's ankle is still (under 0.1 m/s)."""
-    ankle = world_positions(motion)[:, match_roles(motion.skeleton).roles[f"{side}Foot"]]
-    speed = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * motion.fps
-    still = np.concatenate([[False], speed < 0.1])
-    return [(a, b) for a, b in runs(still) if b - a >= 0.2 * motion.fps]
 
 
 @pytest.mark.parametrize("name", sorted(CLEAN))
@@ -141,11 +99,6 @@ def stands_again(
     assert report.legs <= 15.0
 
 
-def studio(motion: motionconv.Motion) -> motionconv.Motion:
-    """``motion`` as a clean take (the synthetic walk is exact, not a phone's guess)."""
-    return motion.replace(meta={k: v for k, v in motion.meta.items() if k != MONOCULAR_KEY})
-
-
 @pytest.mark.parametrize("name", sorted(CLEAN))
 def test_a_studio_take_stays_where_it_is(name):
     path, contacts, *_ = CLEAN[name]
@@ -158,8 +111,8 @@ def test_a_studio_take_stays_where_it_is(name):
 
 def test_auto_grounds_only_monocular_captures_and_off_nothing():
     clean = read(WALK01)
-    assert motionconv.ground(clean, "auto") == (clean, motionconv.ground(clean, "auto")[1])
-    assert motionconv.ground(clean, "auto")[1].skipped == "not monocular"
+    kept, report = motionconv.ground(clean, "auto")
+    assert kept is clean and report.skipped == "not monocular"
     capture = read(EXAMPLE)
     assert capture.meta[MONOCULAR_KEY] is True
     grounded, report = motionconv.ground(capture, "auto")
@@ -178,11 +131,11 @@ def test_the_command_line_grounds_captures_and_off_is_byte_for_byte(tmp_path, ca
     off = tmp_path / "off.bvh"
     assert arkit2bvh([str(EXAMPLE), str(off), "--ground", "off"]) == 0
     assert off.read_bytes() == plain.read_bytes()
-    assert "grounded:" not in capsys.readouterr().err
+    assert "grounded" not in capsys.readouterr().err
     on = tmp_path / "on.bvh"
     assert main(["convert", str(EXAMPLE), str(on)]) == 0  # auto: an ARKit capture
     said = capsys.readouterr().err
-    assert "grounded: " in said and " contacts, height corrected by up to " in said
+    assert "grounded (monocular): " in said and " contacts, height corrected by up to " in said
     assert on.read_bytes() != plain.read_bytes()
     lowest = np.minimum(*(f["lowest"] for f in feet(read(on)).values()))
     assert abs(np.median(lowest)) < 0.03  # the lower foot on the floor, not 8 cm above it
@@ -197,9 +150,9 @@ def test_a_grounded_capture_retargets_and_plays_in_three_js(tmp_path, capsys):
     take = monocular(read(CMU), 3)
     source = tmp_path / "mono.bvh"
     motionconv.write(take, source)
-    assert main(["retarget", str(source), str(WALK01), str(out), "--ground", "on"]) == 0
+    assert main(["retarget", str(source), str(WALK01), str(out), "--ground", "monocular"]) == 0
     said = capsys.readouterr().err
-    assert "grounded: " in said and "mapped" in said
+    assert "grounded (monocular): " in said and "mapped" in said
     on_rig = read(out)
     lowest = np.minimum(*(f["lowest"] for f in feet(on_rig).values()))
     floating = np.minimum(*(f["lowest"] for f in feet(read(source)).values()))

@@ -275,5 +275,7 @@ def test_a_dip_in_mid_air_never_puts_a_foot_through_the_floor():
     height = support.lift(lowest, found, FPS)
     assert (lowest.min(1) + height)[mid_air].min() < -0.05  # interpolated, a foot goes under
     lifted = support.above_floor(height, lowest, found.noise, FPS)
-    assert (lowest.min(1) + lifted).min() >= -(support.BELOW_FLOOR + 3 * found.noise) - 1e-9
+    # no deeper than 1.5 cm and three times the jitter the take was made with (3 mm), a
+    # bound of the test's own, not the code's estimate of the jitter
+    assert (lowest.min(1) + lifted).min() >= -(0.015 + 3 * 0.003)
     assert np.abs(lifted - height)[np.abs(t - 2.2) > 0.2].max() == 0.0  # nowhere else

@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..api import GROUND_MODES
 from ..batch import success_line
 from ..errors import MotionConvError, MotionConvWarning, OptionError, command_line
 from ..io import progress
@@ -141,14 +142,16 @@ def add_writing_flags(parser: argparse.ArgumentParser, output: str = "OUT") -> N
 
 
 def add_ground_flag(parser: Any) -> None:
-    """``--ground auto|on|off``: every command that writes a motion grounds monocular
-    captures by default (the same as ``-w ground=...``)."""
+    """``--ground auto|monocular|on|off``: every command that writes a motion grounds
+    monocular captures by default (the same as ``-w ground=...``)."""
     parser.add_argument(
         "--ground",
-        choices=("auto", "on", "off"),
+        choices=GROUND_MODES,
         default="auto",
         help="stand the figure on the floor, planted feet held (docs/arkit.md): auto (the "
-        "default) grounds monocular captures such as ARKit's, on any take, off none",
+        "default) grounds monocular captures such as ARKit's; monocular grounds any take as "
+        "a one-camera capture (video mocap apps, pose estimators); on grounds any take, a "
+        "studio take on its own floor; off none",
     )
 
 

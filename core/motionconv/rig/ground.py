@@ -30,21 +30,23 @@ STUDIO_SLIDE = 0.025  # m: a studio take's planted foot moving less than this is
 
 @dataclass(frozen=True)
 class GroundReport:
-    """What grounding did: contacts found, the largest height correction (m), the largest
-    slide removed (m) and the largest leg change (degrees); ``skipped`` says why nothing
-    was done."""
+    """What grounding did: the mode it ran in (``monocular``: the floor at y = 0, the
+    root's height per frame and its wander; ``studio``: the take's own floor kept), the
+    contacts found, the largest height correction (m), the largest slide removed (m) and
+    the largest leg change (degrees); ``skipped`` says why nothing was done."""
 
     contacts: int = 0
     lift: float = 0.0
     slide: float = 0.0
     legs: float = 0.0
     skipped: str = ""
+    mode: str = ""
 
     def line(self) -> str:
         if self.skipped:
             return f"not grounded: {self.skipped}"
         return (
-            f"grounded: {self.contacts} contacts, height corrected by up to "
+            f"grounded ({self.mode}): {self.contacts} contacts, height corrected by up to "
             f"{self.lift * 100:.1f} cm, slides of up to {self.slide * 100:.1f} cm removed, "
             f"legs turned by up to {self.legs:.1f} degrees"
         )
@@ -263,7 +265,8 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
             rotations[:, joint] = local
         turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
     slide = float(np.linalg.norm(off, axis=-1).max())
-    report = GroundReport(found.count, float(np.abs(height).max()), slide, turned)
+    mode = "studio" if floor is None else "monocular"
+    report = GroundReport(found.count, float(np.abs(height).max()), slide, turned, mode=mode)
     meta = {**motion.meta, GROUND_REPORT_KEY: report.line()}
     return motion.replace(rotations=rotations, translations=translations, meta=meta), report
 
