@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from importlib import metadata
 
-from .api import convert, formats, ground, read, retarget, write
+from .api import check_write, convert, formats, ground, read, retarget, write
 from .errors import (
     ModelError,
     MotionConvError,
@@ -46,6 +46,7 @@ __all__ = [
     "Skeleton",
     "UnknownFormatError",
     "WriteError",
+    "check_write",
     "convert",
     "formats",
     "ground",

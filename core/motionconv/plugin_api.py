@@ -7,6 +7,13 @@ its reader and writer work on the neutral model with the helpers below.
 
 from __future__ import annotations
 
+from .commands.common import (
+    add_ground_flag,
+    add_reading_flags,
+    add_writing_flags,
+    parse_pairs,
+    writing_options,
+)
 from .commands.script import convert_script
 from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
 from .io import progress
@@ -45,6 +52,9 @@ __all__ = [
     "ReadError",
     "Skeleton",
     "WriteError",
+    "add_ground_flag",
+    "add_reading_flags",
+    "add_writing_flags",
     "all_finite",
     "bone_mesh",
     "convert_script",
@@ -54,6 +64,7 @@ __all__ = [
     "ops",
     "memory_cap",
     "parent_role",
+    "parse_pairs",
     "progress",
     "read_isolated",
     "read_head",
@@ -63,4 +74,5 @@ __all__ = [
     "solve_rotations",
     "unique_names",
     "warn",
+    "writing_options",
 ]

@@ -13,11 +13,18 @@ import numpy as np
 
 import motionconv
 from motionconv import MotionConvError
-from motionconv.plugin_api import warn
+from motionconv.plugin_api import (
+    add_ground_flag,
+    add_reading_flags,
+    add_writing_flags,
+    parse_pairs,
+    warn,
+    writing_options,
+)
 
 from .protocol import DEFAULT_PORT, is_vmc_url, parse_url
 
-GROUND_CHOICES = ("auto", "on", "off")
+RESCUE_SUFFIX = ".recovered.bvh"  # beside OUT: what arrived, when OUT cannot be written
 
 
 def add_commands(sub) -> None:
@@ -36,10 +43,7 @@ def add_commands(sub) -> None:
     rec.add_argument("--idle", type=float, default=3.0, help="stop after this many idle seconds")
     rec.add_argument("--fps", type=float, help="frame rate to write (default: the stream's)")
     rec.add_argument("--max-gap", type=float, default=0.25, help="seconds of gap to fill")
-    rec.add_argument("--to", dest="to", help="output format (default: from OUT's extension)")
-    rec.add_argument("-w", dest="write", action="append", default=[], metavar="KEY=VALUE")
-    rec.add_argument("--ground", choices=GROUND_CHOICES, default="auto")
-    rec.add_argument("--force", action="store_true", help="replace an existing OUT")
+    add_writing_flags(rec)
     rec.set_defaults(func=run_record)
     play = sub.add_parser(
         "play",
@@ -54,19 +58,9 @@ def add_commands(sub) -> None:
     play.add_argument("--rig", type=Path, help="the receiver's avatar (.vrm, or any humanoid)")
     play.add_argument("--loop", action="store_true", help="play over and over until Ctrl-C")
     play.add_argument("--speed", type=float, default=1.0, help="times the take's own rate")
-    play.add_argument("--ground", choices=GROUND_CHOICES, default="auto")
-    play.add_argument("-r", dest="read", action="append", default=[], metavar="KEY=VALUE")
+    add_reading_flags(play)
+    add_ground_flag(play)
     play.set_defaults(func=run_play)
-
-
-def _options(pairs: list[str], flag: str) -> dict[str, str]:
-    out = {}
-    for pair in pairs:
-        key, sep, value = pair.partition("=")
-        if not sep or not key:
-            raise MotionConvError(f"{flag} {pair!r}: expected KEY=VALUE")
-        out[key.strip()] = value.strip()
-    return out
 
 
 def _needs_python_osc() -> None:
@@ -85,8 +79,9 @@ def run_record(args: argparse.Namespace) -> int:
     if not is_vmc_url(args.source):
         raise MotionConvError(f"{args.source}: record listens on vmc://HOST:PORT")
     address = parse_url(args.source, "0.0.0.0")
-    if args.output.exists() and not args.force:
-        raise MotionConvError(f"{args.output}: already exists (--force replaces it)")
+    options = writing_options(args)
+    # A stream cannot be had again: every option is checked before listening.
+    motionconv.check_write(args.output, args.to_format, force=args.force, **options)
     live = sys.stderr.isatty() and not args.quiet
     start = time.monotonic()
 
@@ -116,10 +111,7 @@ def run_record(args: argparse.Namespace) -> int:
     motion = to_motion(recording, address, fps=args.fps, max_gap=args.max_gap)
     if recording.skipped():
         warn(f"skipped: {recording.skipped()}", str(address))
-    options = _options(args.write, "-w")
-    written = motionconv.write(
-        motion, args.output, args.to, force=args.force, ground=args.ground, **options
-    )
+    written = _write_or_rescue(motion, args.output, args.to_format, args.force, options)
     if not args.quiet:
         print(
             f"{written}: {recording.frame_count} frames received, {len(recording.bones)} "
@@ -137,7 +129,7 @@ def run_play(args: argparse.Namespace) -> int:
     if not is_vmc_url(args.target):
         raise MotionConvError(f"{args.target}: play sends to vmc://HOST:PORT")
     to = parse_url(args.target, "127.0.0.1")
-    motion = motionconv.read(args.input, **_options(args.read, "-r"))
+    motion = motionconv.read(args.input, args.from_format, **parse_pairs(args.read_option, "-r"))
     grounded, report = motionconv.ground(motion, args.ground)
     if not args.quiet and not report.skipped:
         print(report.line(), file=sys.stderr)
@@ -154,3 +146,24 @@ def run_play(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(done.line(to), file=sys.stderr)
     return 0
+
+
+def _write_or_rescue(motion, output: Path, to_format, force: bool, options: dict) -> Path:
+    """``motion`` written to ``output``; if that fails, what arrived is kept: written as
+    it came (not grounded, not retargeted) to a BVH file beside ``output``, which the
+    error names."""
+    try:
+        return motionconv.write(motion, output, to_format, force=force, **options)
+    except Exception as exc:  # noqa: BLE001 - whatever failed, the take must not be lost
+        rescue = output.with_name(output.name + RESCUE_SUFFIX)
+        try:
+            motionconv.write(motion, rescue, "bvh", force=True)
+        except Exception as again:  # noqa: BLE001
+            raise MotionConvError(
+                f"{output}: cannot be written ({exc}), and neither can the recording be kept "
+                f"at {rescue} ({again})"
+            ) from exc
+        raise MotionConvError(
+            f"{output}: cannot be written ({exc}); the {motion.frame_count} frames recorded "
+            f"are kept in {rescue}"
+        ) from exc

@@ -9,10 +9,11 @@ import socket
 import threading
 
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
-pytest.importorskip("pythonosc")
+from ...support import require_module
+
+require_module("pythonosc")
 
 from motionconv_vmc.protocol import Address  # noqa: E402
 from motionconv_vmc.recorder import Recording, record  # noqa: E402
@@ -90,6 +91,24 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def wait_until_bound(port: int, thread: threading.Thread, timeout: float = 10.0) -> None:
+    """Return once something listens on UDP ``port`` of loopback (binding it fails), or
+    fail when ``thread`` ended first or ``timeout`` passed: no fixed sleep to guess by."""
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                return
+        if not thread.is_alive():
+            raise AssertionError("the command ended before it listened")
+        time.sleep(0.01)
+    raise AssertionError(f"nothing listened on port {port} within {timeout:g} s")
+
+
 class Listening:
     """A recorder on a free loopback port, in a thread: ``with Listening() as rec:`` send
     to ``rec.address``; after the block, ``rec.recording`` holds what arrived."""
@@ -130,10 +149,11 @@ class RecordCommand:
     ``with RecordCommand(out) as url:`` play to ``url``; after the block ``code`` is its
     exit status."""
 
-    def __init__(self, out, idle: float = 0.6) -> None:
-        self.url = f"vmc://127.0.0.1:{free_port()}"
+    def __init__(self, out, idle: float = 0.6, extra: tuple[str, ...] = ()) -> None:
+        self.port = free_port()
+        self.url = f"vmc://127.0.0.1:{self.port}"
         self.code: int | None = None
-        self._args = ["record", self.url, str(out), "--idle", str(idle)]
+        self._args = ["record", self.url, str(out), "--idle", str(idle), *extra]
 
     def _run(self) -> None:
         from motionconv.commands.main import main
@@ -141,11 +161,9 @@ class RecordCommand:
         self.code = main(self._args)
 
     def __enter__(self) -> str:
-        import time
-
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
-        time.sleep(0.5)  # bound by then
+        wait_until_bound(self.port, self._thread)
         return self.url
 
     def __exit__(self, *exc) -> None:
