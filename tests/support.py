@@ -4,6 +4,7 @@ measures the retarget and recorder-app tests use. No test module imports another
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 import os
@@ -167,6 +168,17 @@ def require(package: str) -> str:
             pytest.fail(f"{package} is not installed (npm ci --prefix tests/node)")
         pytest.skip(f"{package} not installed: npm ci --prefix tests/node")
     return NODE
+
+
+def require_module(module: str):
+    """The Python module ``module``, imported; else skip (fail under CI, which installs
+    every extra the tests need: pip install -e '.[test]')."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        if os.environ.get("CI"):
+            pytest.fail(f"{module} is not installed (pip install -e '.[test]')")
+        pytest.skip(f"{module} not installed: pip install -e '.[test]'")
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,7 @@ def normalized_humanoid(motion: Motion) -> Skeleton:
             f"{motion.meta.get('source_path', 'the motion')}: no humanoid hips found; "
             "play needs a humanoid (give --rig, or a mapping the retargeter knows)"
         )
-    rest, tips = t_posed(motion.skeleton, roles)
+    rest, tips, _ = t_posed(motion.skeleton, roles)
     order = list(roles)
     parents = np.array([-1 if r == "hips" else order.index(parent_role(r, roles)) for r in order])
     at = rest[[roles[r] for r in order]]
@@ -93,21 +93,23 @@ def normalized_humanoid(motion: Motion) -> Skeleton:
     )
 
 
-def t_posed(source: Skeleton, roles: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+def t_posed(source: Skeleton, roles: dict[str, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The source's rest positions (J, 3) and end sites (T, 3), every T_POSE bone the
     source has turned (with everything under it) to point straight out to its side or
-    straight down: the body's sides are from its upper legs (or upper arms), up is +Y."""
+    straight down: the body's sides are from its upper legs (or upper arms), up is +Y.
+    And per joint (J, 4) how its bones were turned: the turns at it and above it."""
     r0, rest = ops.rest_world(source)
     rest = rest.copy()
     tips = rest[source.tip_parents] + rot.quat_apply(r0[source.tip_parents], source.tip_offsets)
+    turned = rot.identity_quaternions((source.joint_count,))
     sides = [p for p in ("UpperLeg", "UpperArm") if {f"left{p}", f"right{p}"} <= set(roles)]
     if not sides:
-        return rest, tips
+        return rest, tips, turned
     pair = sides[0]
     left = rest[roles[f"left{pair}"]] - rest[roles[f"right{pair}"]]
     left[1] = 0.0
     if np.linalg.norm(left) < 1e-9:
-        return rest, tips
+        return rest, tips, turned
     left /= np.linalg.norm(left)
     for bone, toward, way in T_POSE:
         if bone not in roles or toward not in roles:
@@ -117,9 +119,10 @@ def t_posed(source: Skeleton, roles: dict[str, int]) -> tuple[np.ndarray, np.nda
         turn = rot.shortest_arc(rest[target] - rest[joint], aim)
         moved = ops.subtree_mask(source, [joint])
         rest[moved] = rest[joint] + rot.quat_apply(turn, rest[moved] - rest[joint])
+        turned[moved] = rot.quat_multiply(turn, turned[moved])
         carried = moved[source.tip_parents]
         tips[carried] = rest[joint] + rot.quat_apply(turn, tips[carried] - rest[joint])
-    return rest, tips
+    return rest, tips, turned
 
 
 def _ends(
@@ -153,17 +156,12 @@ def _ends(
 
 def on_humanoid(motion: Motion, rig: Motion | None = None) -> Motion:
     """``motion`` retargeted onto the avatar ``rig`` (a Motion read from a VRM, or any
-    humanoid rig), or onto its own normalized humanoid; every humanoid bone both have is
-    paired (fingers, toes, eyes), not only the retargeter's body roles."""
+    humanoid rig: its planted feet held by the retarget's leg IK), or onto its own
+    normalized humanoid (bone directions alone: the source's joint positions exactly);
+    every humanoid bone both have is paired (fingers, toes, eyes), not only the
+    retargeter's body roles."""
     if rig is None:
-        skeleton = normalized_humanoid(motion)
-        rig = Motion(
-            skeleton=skeleton,
-            fps=motion.fps,
-            rotations=skeleton.rest_rotations[None].copy(),
-            translations=skeleton.rest_translations[None].copy(),
-            meta={**humanoid_meta(skeleton.names), "units": motion.meta.get("units", "m")},
-        )
+        return own_humanoid(motion)
     ours = humanoid_roles(motion.skeleton, motion.meta)
     theirs = humanoid_roles(rig.skeleton, rig.meta)
     pairs = {
@@ -173,6 +171,51 @@ def on_humanoid(motion: Motion, rig: Motion | None = None) -> Motion:
     }
     out = motionconv.retarget(motion, rig, pairs or None)
     return out.replace(meta={**out.meta, **_declared(rig)})
+
+
+def own_humanoid(motion: Motion) -> Motion:
+    """``motion`` on its own normalized humanoid, as it is: each humanoid bone takes its
+    source joint's world turn from rest (less the T-pose's turn of its bones), and the
+    hips the source's hips' position, so every humanoid joint stands where the source's
+    does (exactly, where the source's joints between two humanoid bones hold their rest:
+    a Mixamo rig's). Where they do not (ARKit's seven spine joints under three humanoid
+    ones), a bone with one humanoid child is swung onto the source's chord to it. No
+    retarget, and no planted-foot IK, which would only move the feet."""
+    source = motion.skeleton
+    skeleton = normalized_humanoid(motion)
+    roles = humanoid_roles(source, motion.meta)
+    _, _, turned = t_posed(source, roles)
+    joints = np.array(list(roles.values()))
+    world_pos, world_rot = ops.forward_kinematics(motion)
+    r0 = ops.rest_world(source)[0]
+    world = rot.quat_multiply(
+        world_rot[:, joints], rot.quat_conjugate(rot.quat_multiply(turned[joints], r0[joints]))
+    )
+    at = world_pos[:, joints]
+    parents = skeleton.parents
+    for k in range(len(joints)):
+        children = np.flatnonzero(parents == k)
+        if len(children) != 1:
+            continue
+        c = int(children[0])
+        carried = rot.quat_apply(world[:, k], skeleton.rest_translations[c])
+        world[:, k] = rot.quat_multiply(rot.shortest_arc(carried, at[:, c] - at[:, k]), world[:, k])
+    up = np.maximum(parents, 0)
+    local = rot.quat_multiply(rot.quat_conjugate(world[:, up]), world)
+    local[:, parents < 0] = world[:, parents < 0]
+    translations = np.broadcast_to(skeleton.rest_translations, at.shape).copy()
+    translations[:, parents < 0] = at[:, parents < 0]
+    valid = None if motion.valid is None else motion.valid[:, joints]
+    meta = {**humanoid_meta(skeleton.names), "units": motion.meta.get("units", "m")}
+    return Motion(
+        skeleton=skeleton,
+        fps=motion.fps,
+        rotations=rot.normalize(local),
+        translations=translations,
+        times=motion.times,
+        valid=valid,
+        meta=meta,
+    )
 
 
 def _declared(rig: Motion) -> dict:

@@ -13,14 +13,14 @@ import struct
 import time
 
 import numpy as np
-import pytest
 
 from motionconv import ops
 
+from ...support import require_module
 from .loopback import Listening, free_port
 from .test_vmc_independent import BONES, _message, expected_world, made_up_take
 
-pytest.importorskip("pythonosc")
+require_module("pythonosc")
 
 from motionconv_vmc import decode  # noqa: E402
 from motionconv_vmc.recorder import to_motion  # noqa: E402

@@ -22,10 +22,10 @@ from scipy.spatial.transform import Rotation
 import motionconv
 from motionconv import ops
 
-from ...support import MIXAMO_NAMED, read
+from ...support import MIXAMO_NAMED, read, require_module
 from .loopback import Listening, free_port, receiver_world, unity_parent, unity_to_model
 
-pytest.importorskip("pythonosc")
+require_module("pythonosc")
 
 from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402
 from motionconv_vmc.player import play  # noqa: E402

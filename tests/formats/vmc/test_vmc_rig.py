@@ -12,11 +12,11 @@ import pytest
 import motionconv
 from motionconv import Motion, Skeleton, ops
 
-from ...support import MIXAMO_NAMED, read
+from ...support import MIXAMO_NAMED, read, require_module
 from .loopback import RecordCommand, humanoid_world
 from .test_vmc_independent import BONES, FIGURE
 
-pytest.importorskip("pythonosc")
+require_module("pythonosc")
 pygltflib = pytest.importorskip("pygltflib")
 
 from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402

@@ -11,10 +11,10 @@ import time
 import numpy as np
 import pytest
 
-from ...support import MIXAMO_NAMED, read
+from ...support import MIXAMO_NAMED, read, require_module
 from .loopback import Listening, free_port
 
-pytest.importorskip("pythonosc")
+require_module("pythonosc")
 
 from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402
 from motionconv_vmc.player import play  # noqa: E402

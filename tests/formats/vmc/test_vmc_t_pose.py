@@ -13,10 +13,17 @@ from scipy.spatial.transform import Rotation
 from motionconv import ops
 from motionconv.plugin_api import humanoid_roles
 
-from ...support import MIXAMO_NAMED, first_frames, on_skeleton, read, reshaped_with_turns
+from ...support import (
+    MIXAMO_NAMED,
+    first_frames,
+    on_skeleton,
+    read,
+    require_module,
+    reshaped_with_turns,
+)
 from .loopback import unity_parent, unity_to_model
 
-pytest.importorskip("pythonosc")
+require_module("pythonosc")
 
 from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402
 
@@ -71,12 +78,12 @@ def test_a_t_pose_avatar_shows_the_sources_arms_and_legs_whatever_its_rest(arms_
     left /= np.linalg.norm(left)  # the avatar faces the way the source rests facing
     shown = t_pose_avatar_shows(perform(on_humanoid(source)), left)
     world = ops.forward_kinematics(source)[0]
-    for bone, toward, way in LIMBS:
+    for bone, toward, _way in LIMBS:
         role, end = (name[0].lower() + name[1:] for name in (bone, toward))
         held = world[:, roles[end]] - world[:, roles[role]]
         off = angles(shown[bone], held).max()
-        # the legs as the retarget's planted-foot IK turns them (walk01's feet kept flat
-        # and planted on the straightened legs: under 4 degrees); before the rest was
-        # straightened, walk01's own slightly bent knees showed 8-10 degrees off, its arms
-        # 3-6, and the A-pose's arms 40
-        assert off < (0.5 if way == "out" else 4.0), (bone, off)
+        # arms and legs alike, as the source holds them (no planted-foot IK moves the
+        # source's own humanoid: it moved the legs by up to 4 degrees); before the rest
+        # was straightened, walk01's own slightly bent knees showed 8-10 degrees off, its
+        # arms 3-6, and the A-pose's arms 40
+        assert off < 0.5, (bone, off)
