@@ -36,6 +36,10 @@ _TOKEN = re.compile(
     re.VERBOSE,
 )
 MAX_DEPTH = 64
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+# A run of numbers and commas (a long property list on one line): read in one go, not
+# token by token; what follows it goes through _TOKEN as usual.
+_NUMBER_RUN = re.compile(rf"{_NUMBER}(?:[ \t]*,[ \t]*{_NUMBER})+")
 
 
 def is_ascii(head: bytes) -> bool:
@@ -95,6 +99,8 @@ class _Parser:
                 self.open()
             elif kind == "close":
                 self.close()
+            elif kind == "number" and (run := self.number_run(match.start())) is not None:
+                pos = self.numbers(run)
             elif kind != "comma":
                 self.prop(kind, value)
         if len(self.stack) > 1:
@@ -120,6 +126,25 @@ class _Parser:
             raise self.fail("'}' closes nothing")
         _finish_array(self.path, self.stack.pop())
         self.current = None
+
+    def number_run(self, start: int) -> re.Match | None:
+        """The run of comma-separated numbers (two or more) of the current node's
+        properties that starts at ``start``, if there is one."""
+        if self.current is None:
+            return None
+        return _NUMBER_RUN.match(self.text, start)
+
+    def numbers(self, run: re.Match) -> int:
+        """A run of numbers as properties of the current node, each as ``_value`` reads
+        it; returns where the run ends."""
+        values = [v.strip() for v in run.group().split(",")]
+        longest = max(values, key=len)
+        if len(longest) > MAX_NUMBER_CHARS:
+            raise self.fail(f"a number of {len(longest)} characters")
+        self.current.props.extend(
+            float(v) if ("." in v or "e" in v or "E" in v) else int(v) for v in values
+        )
+        return run.end()
 
     def prop(self, kind: str, value: str) -> None:
         if self.current is None or kind == "other":
