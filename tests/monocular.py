@@ -5,6 +5,7 @@ against the clean take. No grounding code is used here."""
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 import motionconv
 from motionconv.model.signals import runs
@@ -61,7 +62,9 @@ def studio(motion: motionconv.Motion) -> motionconv.Motion:
     return motion.replace(meta={k: v for k, v in motion.meta.items() if k != MONOCULAR_KEY})
 
 
-def root_height_errors(clean: motionconv.Motion, grounded: motionconv.Motion) -> tuple[float, float]:
+def root_height_errors(
+    clean: motionconv.Motion, grounded: motionconv.Motion
+) -> tuple[float, float]:
     """How far (m) the grounded root's height is from the clean take's, its floor at
     y = 0: the 95th percentile over the clean take's still-ankle runs, and overall."""
     truth = clean.translations[:, 0, 1] - resting_level(clean)
@@ -71,3 +74,200 @@ def root_height_errors(clean: motionconv.Motion, grounded: motionconv.Motion) ->
         for a, b in planted_ankle_runs(clean, side):
             at_contacts[a:b] = True
     return float(np.percentile(error[at_contacts], 95)), float(np.percentile(error, 95))
+
+
+# ---- the feet as a phone sees them ----------------------------------------------------
+
+
+def _shortest_arc(u: np.ndarray, v: np.ndarray) -> Rotation:
+    """Per frame, the turn taking direction ``u`` (F, 3) onto ``v`` (F, 3)."""
+    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    axis = np.cross(u, v)
+    angle = np.arctan2(np.linalg.norm(axis, axis=-1), np.sum(u * v, axis=-1))
+    size = np.linalg.norm(axis, axis=-1, keepdims=True)
+    axis = np.where(size > 1e-12, axis / np.maximum(size, 1e-12), [1.0, 0.0, 0.0])
+    return Rotation.from_rotvec(axis * angle[:, None])
+
+
+def moved_feet(
+    motion: motionconv.Motion, shifts: dict[str, np.ndarray], yaws: dict[str, np.ndarray]
+) -> motionconv.Motion:
+    """``motion`` with each side's ankle moved by ``shifts[side]`` (F, 3, across the floor)
+    and its foot turned about the vertical by ``yaws[side]`` (F,, radians), the rest of
+    the figure as it was: the thigh swings about the hip to carry the ankle there (the
+    shin keeps its bend), and the foot keeps its world tilt."""
+    roles = match_roles(motion.skeleton).roles
+    parents = motion.skeleton.parents
+    pos, world = motionconv.ops.forward_kinematics(motion)
+    rotations = motion.rotations.copy()
+    for side in shifts:
+        hip, shin, foot = (roles[f"{side}{p}"] for p in ("UpperLeg", "LowerLeg", "Foot"))
+        swing = _shortest_arc(pos[:, foot] - pos[:, hip], pos[:, foot] + shifts[side] - pos[:, hip])
+        above = Rotation.from_quat(world[:, parents[hip]])
+        thigh = swing * Rotation.from_quat(world[:, hip])
+        rotations[:, hip] = (above.inv() * thigh).as_quat()
+        # the joints between the thigh and the foot keep their local turns: they swing too
+        carried = swing * Rotation.from_quat(world[:, parents[foot]])
+        turn = Rotation.from_rotvec(np.outer(yaws[side], [0.0, 1.0, 0.0]))
+        rotations[:, foot] = (carried.inv() * turn * Rotation.from_quat(world[:, foot])).as_quat()
+        assert shin in motion.skeleton.ancestors(foot)
+    return motion.replace(rotations=rotations)
+
+
+def _envelope(t: np.ndarray, start: float, stop: float, fade: float) -> np.ndarray:
+    """1 over [start, stop], easing to 0 over ``fade`` seconds either side."""
+    u = np.clip(1 - np.maximum(start - t, t - stop) / fade, 0.0, 1.0)
+    return np.where((t >= start) & (t <= stop), 1.0, u * u * (3 - 2 * u))
+
+
+def phone_feet(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
+    """``motion``'s feet as an iPhone tracks them (what the real takes show):
+
+    - drags of 2-6 cm along the floor at 0.15-0.25 m/s at the edges of a stance (its end
+      more often than its start), at the height the foot stands at, undone over the
+      swing;
+    - the foot's heading wandering over each stance by 1-10 degrees (a few near 10, most
+      near 2), turning about the ankle or about the ball (the ankle swinging round it);
+    - every couple of seconds, a frame or two where an ankle jumps 3-8 cm and comes back.
+    """
+    rng = np.random.default_rng(1000 + seed)
+    fps, frames = motion.fps, motion.frame_count
+    t = np.arange(frames) / fps
+    pos = motionconv.ops.forward_kinematics(motion)[0]
+    roles = match_roles(motion.skeleton).roles
+    shifts, yaws = {}, {}
+    for side in ("left", "right"):
+        shift, yaw = np.zeros((frames, 3)), np.zeros(frames)
+        ankle = pos[:, roles[f"{side}Foot"]]
+        toes = roles.get(f"{side}Toes")
+        ball = pos[:, toes] if toes is not None else ankle
+        for a, b in still_ankle_runs(motion, side):
+            start, stop = t[a], t[b - 1]
+            for edge, chance in ((stop, 0.7), (start, 0.4)):
+                if rng.uniform() > chance:
+                    continue
+                pace = rng.uniform(0.15, 0.25)  # a short stance drags less far, as slowly
+                dist = min(rng.uniform(0.02, 0.06), pace * 0.6 * (stop - start))
+                span = dist / pace
+                way = rng.uniform(0, 2 * np.pi)
+                direction = np.array([np.cos(way), 0.0, np.sin(way)])
+                if edge == stop:  # slides for ``span`` before lift-off, undone in the air
+                    inside = np.clip((t - (stop - span)) / span, 0, 1)
+                    after = _envelope(t, stop - span, stop, 0.25)
+                    amount = np.where(t <= stop, inside, after)
+                else:  # lands that far off and slides onto its spot
+                    inside = np.clip(1 - (t - start) / span, 0, 1)
+                    before = _envelope(t, start, start + span, 0.25)
+                    amount = np.where(t >= start, inside, before)
+                shift += dist * amount[:, None] * direction
+            amplitude = np.radians(min(10.0, rng.lognormal(np.log(2.0), 0.7)))
+            wobble = np.sin(2 * np.pi * (t - start) / rng.uniform(0.8, 2.0) + rng.uniform(0, 6.3))
+            turn = amplitude * wobble * _envelope(t, start, stop, 0.1)
+            yaw += turn
+            if rng.uniform() < 0.5:  # about the ball: the ankle swings round it
+                arm = (ankle - ball) * [1.0, 0.0, 1.0]
+                c, s = np.cos(turn)[:, None], np.sin(turn)[:, None]
+                turned = np.stack(
+                    [c[:, 0] * arm[:, 0] + s[:, 0] * arm[:, 2], arm[:, 1],
+                     -s[:, 0] * arm[:, 0] + c[:, 0] * arm[:, 2]], -1
+                )  # fmt: skip
+                shift += turned - arm
+        for _ in range(max(1, int(t[-1] // 2))):
+            k = int(rng.integers(1, frames - 3))
+            way = rng.uniform(0, 2 * np.pi)
+            jump = rng.uniform(0.03, 0.08) * np.array([np.cos(way), 0.0, np.sin(way)])
+            shift[k : k + int(rng.integers(1, 3))] += jump
+        shifts[side], yaws[side] = shift, yaw
+    return moved_feet(motion, shifts, yaws)
+
+
+def phone_take(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
+    """``motion`` as an iPhone records it: its feet (``phone_feet``), then its root
+    (``monocular``)."""
+    return monocular(phone_feet(motion, seed), seed)
+
+
+# ---- measures of the hold ---------------------------------------------------------------
+
+
+def still_ankle_runs(motion: motionconv.Motion, side: str) -> list[tuple[int, int]]:
+    """The clean take's own still frames (issue 35's truth check): its ankle slower than
+    0.1 m/s over both neighbouring frames, its foot's lowest point within 3 cm of its
+    floor, for 0.1 s or more."""
+    roles = match_roles(motion.skeleton).roles
+    ankle = world_positions(motion)[:, roles[f"{side}Foot"]]
+    step = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * motion.fps
+    slow = np.zeros(motion.frame_count, dtype=bool)
+    slow[1:-1] = (step[:-1] < 0.1) & (step[1:] < 0.1)
+    floor = _floor_level(motion)
+    low = feet(motion)[side]["lowest"] - floor < 0.03
+    return [(a, b) for a, b in runs(slow & low) if b - a >= 0.1 * motion.fps]
+
+
+def _floor_level(motion: motionconv.Motion) -> float:
+    lowest = np.minimum(*(f["lowest"] for f in feet(motion).values()))
+    return float(np.percentile(lowest, 5))
+
+
+def hold_drifts(clean: motionconv.Motion, out: motionconv.Motion) -> np.ndarray:
+    """Per still run of the clean take (``still_ankle_runs``, both feet): how far the
+    output's ankle drifts from the clean take's over the run, across the floor (twice the
+    largest distance of their difference from its mean). Where the output stands across
+    the floor is not judged, only that it holds as the clean take does."""
+    ours, theirs = world_positions(out), world_positions(clean)
+    roles = match_roles(clean.skeleton).roles
+    out_roles = match_roles(out.skeleton).roles
+    drifts = []
+    for side in ("left", "right"):
+        a_clean, a_out = roles[f"{side}Foot"], out_roles[f"{side}Foot"]
+        for a, b in still_ankle_runs(clean, side):
+            apart = (ours[a:b, a_out] - theirs[a:b, a_clean])[:, [0, 2]]
+            drifts.append(2 * np.linalg.norm(apart - apart.mean(axis=0), axis=-1).max())
+    return np.array(drifts)
+
+
+def planted_slides(out: motionconv.Motion) -> np.ndarray:
+    """The real takes' measure, with no truth: runs of 5 frames or more where an ankle moves
+    under 0.25 m/s (in 3D, frame to frame) and is no higher than 5 cm above the other
+    ankle; over each, the slide is twice the largest distance of the ankle (across the
+    floor) from its mean."""
+    both = feet(out)
+    slides = []
+    for side, other in (("left", "right"), ("right", "left")):
+        ankle = both[side]["ankle"]
+        step = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * out.fps
+        slow = np.concatenate([[False], step < 0.25])
+        low = ankle[:, 1] - both[other]["ankle"][:, 1] <= 0.05
+        for a, b in runs(slow & low):
+            if b - a >= 5:
+                across = ankle[a:b][:, [0, 2]]
+                slides.append(2 * np.linalg.norm(across - across.mean(axis=0), axis=-1).max())
+    return np.array(slides)
+
+
+def heading_drifts(clean: motionconv.Motion, out: motionconv.Motion) -> np.ndarray:
+    """Per still run of the clean take (``still_ankle_runs``, both feet): how far (degrees)
+    the output foot's heading (ankle to ball, across the floor) turns against the clean
+    take's over the run (the range of their difference)."""
+    ours, theirs = feet(out), feet(clean)
+    turns = []
+    for side in ("left", "right"):
+        apart = np.unwrap(_facing(ours[side]) - _facing(theirs[side]))
+        turns += [np.degrees(np.ptp(apart[a:b])) for a, b in still_ankle_runs(clean, side)]
+    return np.array(turns)
+
+
+def _facing(foot: dict[str, np.ndarray]) -> np.ndarray:
+    """A foot's heading across the floor (radians about +Y), from its ankle to its ball."""
+    ahead = foot["ball"] - foot["ankle"]
+    return np.arctan2(ahead[:, 0], ahead[:, 2])
+
+
+def planted_lowest(clean: motionconv.Motion, out: motionconv.Motion) -> np.ndarray:
+    """The output's lowest foot point (joints and end sites) over the clean take's still
+    runs, both feet: where a planted foot stands against the floor (y = 0)."""
+    ours = feet(out)
+    return np.concatenate(
+        [ours[side]["lowest"][a:b] for side in ours for a, b in still_ankle_runs(clean, side)]
+    )

@@ -61,3 +61,56 @@ def wobble(path: np.ndarray, sigma_frames: float) -> float:
     if len(path) < 3:
         return 0.0
     return float(np.median(np.linalg.norm(path - smooth(path, sigma_frames), axis=-1)))
+
+
+def rolling_median(values: np.ndarray, width: int) -> np.ndarray:
+    """(F,) the median of ``values`` over ``width`` frames centred on each (edges held)."""
+    return np.median(_windows(values, width), axis=-1)
+
+
+def rolling_max(values: np.ndarray, width: int) -> np.ndarray:
+    """(F,) the largest of ``values`` over ``width`` frames centred on each."""
+    return _windows(values, width).max(axis=-1)
+
+
+def _windows(values: np.ndarray, width: int) -> np.ndarray:
+    """(F, W) the W (``width``, made odd, at most the take's length) frames centred on
+    each, the first and last values held past the ends."""
+    width = max(1, min(int(width) | 1, (len(values) - 1) | 1))
+    half = width // 2
+    padded = np.concatenate([np.repeat(values[:1], half), values, np.repeat(values[-1:], half)])
+    return np.lib.stride_tricks.sliding_window_view(padded, width)
+
+
+def smoothstep(u: np.ndarray) -> np.ndarray:
+    """0 at 0 rising to 1 at 1 with no slope at either end (``u`` clipped to [0, 1])."""
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (3 - 2 * u)
+
+
+def edge_weights(mask: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) weights, 1 where ``mask`` holds and falling (``smoothstep``) to 0 over ``width``
+    frames either side of it, and (F,) the nearest frame where it holds (-1 where the mask
+    never does)."""
+    frames = len(mask)
+    where = np.flatnonzero(mask)
+    if not len(where):
+        return np.zeros(frames), np.full(frames, -1)
+    index = np.arange(frames)
+    i = np.searchsorted(where, index)
+    ahead = where[np.minimum(i, len(where) - 1)]
+    behind = where[np.maximum(i - 1, 0)]
+    gap_ahead = np.where(i < len(where), ahead - index, np.inf)
+    gap_behind = np.where(i > 0, index - behind, np.inf)
+    nearest = np.where(gap_ahead <= gap_behind, ahead, behind)
+    gap = np.minimum(gap_ahead, gap_behind)
+    return smoothstep(1.0 - gap / (max(1.0, width) + 1.0)), nearest
+
+
+def edge_ease(values: np.ndarray, mask: np.ndarray, width: float) -> np.ndarray:
+    """(F, D) ``values`` where ``mask`` holds and, outside it, the nearest such frame's
+    value eased to nothing over ``width`` frames (``edge_weights``): a correction made
+    over runs that starts and ends without a jump."""
+    weight, nearest = edge_weights(mask, width)
+    out = np.where(mask[:, None], values, values[np.maximum(nearest, 0)] * weight[:, None])
+    return np.where((nearest >= 0)[:, None], out, 0.0)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..model import Motion, ops
 from ..model import rotations as rot
-from .feet import leg_ik, support
+from .feet import hold, leg_ik, support
 from .roles import match_roles
 from .schemes import HUMANOID_KEY
 
@@ -206,6 +206,26 @@ def planted_feet(motion: Motion) -> np.ndarray:
     return np.where(np.stack(found.contact, axis=1)[..., None], ankles, np.nan)
 
 
+def _holds(
+    legs: list[Leg], found: support.Support, height: np.ndarray, fps: float
+) -> list[hold.FootHold]:
+    """Each foot's hold over its whole stances, from its points as the corrected take puts
+    them (its wander taken out, ``height`` added)."""
+    up = np.stack([np.zeros_like(height), height, np.zeros_like(height)], -1)
+    return [
+        hold.hold_foot(
+            leg.ankle + up,
+            leg.ball + up,
+            leg.lowest + height,
+            found.contact[k],
+            found.flight,
+            found.noise,
+            fps,
+        )
+        for k, leg in enumerate(legs)
+    ]
+
+
 def _support(legs: list[Leg], fps: float) -> support.Support:
     return support.find_support(
         np.stack([leg.lowest for leg in legs], 1),
@@ -233,13 +253,17 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         return motion, GroundReport(skipped="no foot bears weight anywhere in the take")
     height = support.lift(lowest, found, fps, floor)
     drift = np.zeros((motion.frame_count, 2))
+    holds: list[hold.FootHold] = []
     if floor is not None:  # a monocular take: no foot through the floor; its wander taken out
         height = support.above_floor(height, lowest, found.noise, fps, floor)
         headings = [(leg.ball - leg.ankle)[:, [0, 2]] for leg in legs]
         drift = support.wander(_pinned_paths(legs, found), found.runs, fps, headings)
         legs = [_shifted(leg, drift) for leg in legs]
-    off, planted = _slides(legs, found)
-    if floor is None:  # a studio take's planted feet pivot and roll a little: left so
+        holds = _holds(legs, found, height, fps)
+        planted = np.stack(found.contact)
+        off = np.stack([h.move[:, [0, 2]] for h in holds]) * planted[..., None]
+    else:  # a studio take's planted feet pivot and roll a little: left so
+        off, planted = _slides(legs, found)
         size = np.linalg.norm(off, axis=-1, keepdims=True)
         off = off * (support.dead_band(size, STUDIO_SLIDE) / np.maximum(size, 1e-12))
     count = planted.sum(axis=0)
@@ -253,15 +277,19 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     rotations = motion.rotations.copy()
     turned = 0.0
     for k, leg in enumerate(legs):
-        own = np.where(planted[k][:, None], off[k] - across, 0.0)
-        residual = _eased(own, found.runs[k], motion.frame_count, fps)
-        if not np.any(residual):
+        if holds:  # held over its whole stance, whole while flat
+            left = holds[k].move - np.stack([across[:, 0], np.zeros(len(across)), across[:, 1]], -1)
+            residual, yaw = hold.eased(holds[k], left, fps)
+        else:
+            own = np.where(planted[k][:, None], off[k] - across, 0.0)
+            flat = _eased(own, found.runs[k], motion.frame_count, fps)
+            residual = np.stack([flat[:, 0], np.zeros(len(flat)), flat[:, 1]], -1)
+            yaw = np.zeros(len(flat))
+        if not np.any(residual) and not np.any(yaw):
             continue
         hip, knee, ankle = (posed.pos(j) + move for j in (leg.thigh, leg.shin, leg.foot))
-        goal = ankle.copy()
-        goal[:, [0, 2]] += residual
-        turns = leg_ik.reach(hip, knee, ankle, goal)
-        for joint, local in _turned_leg(motion, posed, leg, turns).items():
+        turns = leg_ik.reach(hip, knee, ankle, ankle + residual)
+        for joint, local in _turned_leg(motion, posed, leg, turns, yaw).items():
             rotations[:, joint] = local
         turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
     slide = float(np.linalg.norm(off, axis=-1).max())
@@ -276,12 +304,15 @@ def _degrees(turn: np.ndarray) -> float:
     return float(np.degrees(2 * np.arccos(np.clip(np.abs(turn[:, 3]), 0.0, 1.0))).max())
 
 
-def _turned_leg(motion: Motion, posed: Posed, leg: Leg, turns) -> dict[int, np.ndarray]:
+def _turned_leg(
+    motion: Motion, posed: Posed, leg: Leg, turns, yaw: np.ndarray
+) -> dict[int, np.ndarray]:
     """The leg's new local rotations (F, 4) by joint: the thigh turned by ``turns.thigh``
     about the hip, the shin by ``turns.shin`` after it, the foot keeping its world
-    rotation."""
+    rotation but for a turn of ``yaw`` (F,, radians) about the vertical."""
     parents = motion.skeleton.parents
     thigh_turn, shin_turn = turns.thigh, rot.quat_multiply(turns.shin, turns.thigh)
+    heading = rot.axis_angle_to_quat(np.array([0.0, 1.0, 0.0]), yaw)
 
     def local(joint: int, new_world: np.ndarray, parent_turn) -> np.ndarray:
         parent = posed.rot(parents[joint])
@@ -293,5 +324,5 @@ def _turned_leg(motion: Motion, posed: Posed, leg: Leg, turns) -> dict[int, np.n
     return {
         leg.thigh: local(leg.thigh, rot.quat_multiply(thigh_turn, posed.rot(leg.thigh)), None),
         leg.shin: local(leg.shin, rot.quat_multiply(shin_turn, posed.rot(leg.shin)), thigh_turn),
-        leg.foot: local(leg.foot, posed.rot(leg.foot), shin_turn),
+        leg.foot: local(leg.foot, rot.quat_multiply(heading, posed.rot(leg.foot)), shin_turn),
     }

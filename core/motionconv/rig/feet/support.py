@@ -20,7 +20,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import closed_runs, runs, smooth, speed, wobble
+from ...model.signals import (
+    closed_runs,
+    rolling_max,
+    rolling_median,
+    runs,
+    smooth,
+    speed,
+    wobble,
+)
 
 SPEED = 0.15  # m/s across the floor: a foot slower than this (plus the jitter's share) is still
 TOUCH_SPEED = 0.8  # m/s: the lower foot sliding slower (pivoting, pushing off) still touches
@@ -89,25 +97,6 @@ def leaps(points: np.ndarray, noise: float) -> np.ndarray:
     out[:-1] |= step
     out[1:] |= step
     return out
-
-
-def rolling_median(values: np.ndarray, width: int) -> np.ndarray:
-    """(F,) the median of ``values`` over ``width`` frames centred on each (edges held)."""
-    return np.median(_windows(values, width), axis=-1)
-
-
-def rolling_max(values: np.ndarray, width: int) -> np.ndarray:
-    """(F,) the largest of ``values`` over ``width`` frames centred on each."""
-    return _windows(values, width).max(axis=-1)
-
-
-def _windows(values: np.ndarray, width: int) -> np.ndarray:
-    """(F, W) the W (``width``, made odd, at most the take's length) frames centred on
-    each, the first and last values held past the ends."""
-    width = max(1, min(int(width) | 1, (len(values) - 1) | 1))
-    half = width // 2
-    padded = np.concatenate([np.repeat(values[:1], half), values, np.repeat(values[-1:], half)])
-    return np.lib.stride_tricks.sliding_window_view(padded, width)
 
 
 def clean(mask: np.ndarray, fps: float) -> np.ndarray:
