@@ -80,7 +80,11 @@ def test_fuzz_findings_stay_fixed_in_little_memory(name):
         f"    motionconv.read({str(FINDINGS / name)!r})\n"
         "except motionconv.MotionConvError as exc:\n"
         "    print('error:', exc)\n"
-        "print('rss', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        # the peak of this process's own memory: getrusage's ru_maxrss carries the
+        # parent's peak across exec on Linux, so a large pytest process would count
+        "peak = [l for l in open('/proc/self/status') if l.startswith('VmHWM')]\n"
+        "print('rss', peak[0].split()[1] if peak else "
+        "resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
     )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr[-500:]

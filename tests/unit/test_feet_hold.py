@@ -180,8 +180,9 @@ def test_edge_weights_fall_from_the_runs_over_their_width():
     mask = np.zeros(30, dtype=bool)
     mask[10:15] = True
     weight, nearest = edge_weights(mask, 4)
-    assert (weight[mask] == 1).all() and weight[:5].max() == 0 and weight[20:].max() == 0
-    assert np.all(np.diff(weight[5:11]) > 0) and np.all(np.diff(weight[14:20]) < 0)
+    # nothing from ``width`` frames out, rising strictly to the run
+    assert (weight[mask] == 1).all() and weight[:7].max() == 0 and weight[18:].max() == 0
+    assert np.all(np.diff(weight[6:11]) > 0) and np.all(np.diff(weight[14:19]) < 0)
     assert nearest[7] == 10 and nearest[17] == 14
     assert (edge_weights(np.zeros(5, bool), 3)[1] == -1).all()
 

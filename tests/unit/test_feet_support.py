@@ -81,7 +81,7 @@ def test_contacts_are_found_on_a_floating_bobbing_gait():
     lowest, ankles, balls, planted, _ = gait()
     found = support.find_support(lowest, ankles, balls, FPS)
     for k in range(2):
-        got = found.contact[k]
+        got = found.feet[k].contact
         inner = planted[:, k] & np.roll(planted[:, k], 8) & np.roll(planted[:, k], -8)
         assert got[inner].mean() > 0.95  # the middle of every stance is a contact
         assert not np.any(got & ~planted[:, k])  # a swinging foot never is
@@ -94,7 +94,7 @@ def test_a_raised_foot_held_still_is_not_a_contact():
     balls[:, 1] = ankles[:, 1] + np.array([0.15, -0.06, 0.0])
     lowest[:, 1] = lowest[:, 0].max() + 0.25
     found = support.find_support(lowest, ankles, balls, FPS)
-    assert not found.contact[1].any()
+    assert not found.feet[1].contact.any()
 
 
 def test_the_floor_goes_under_the_contacts_and_a_jump_keeps_its_height():
@@ -108,7 +108,7 @@ def test_the_floor_goes_under_the_contacts_and_a_jump_keeps_its_height():
     lift = support.lift(lowest, found, FPS)
     # at contacts the floating, bobbing soles come to the floor (within the dead band)
     contact = found.any_contact
-    soles = np.where(np.stack(found.contact, 1), lowest + lift[:, None], np.nan)
+    soles = np.where(found.contacts.T, lowest + lift[:, None], np.nan)
     assert np.nanmedian(np.abs(soles[contact])) <= support.DEAD_BAND + 0.002
     # the hop stays: the lowest foot at the apex is still about 25 cm up
     apex = np.argmin(np.abs(t - 3.0))
@@ -142,7 +142,7 @@ def test_the_wander_is_read_off_the_planted_feet():
     lowest, ankles, balls, planted, sway = wandering()
     found = support.find_support(lowest, ankles, balls, FPS)
     paths = [ankles[:, k][:, [0, 2]] for k in range(2)]
-    taken = support.wander(paths, found.runs, FPS)
+    taken = support.wander(paths, [f.runs for f in found.feet], FPS)
     left = sway + taken - np.mean(sway + taken, axis=0)  # what stays, up to one offset
     edge = int(support.WANDER_SPAN * FPS)  # the ends are held, not followed
     assert np.percentile(np.abs(left[edge:-edge]), 95) < 0.006
@@ -157,7 +157,9 @@ def test_a_creeping_foot_cannot_walk_the_figure_away():
     creep = 0.02 * t
     ankles = ankles + (creep[:, None, None] * np.array([0, 0, 1]))
     found = support.find_support(lowest, ankles, balls, FPS)
-    taken = support.wander([ankles[:, k][:, [0, 2]] for k in range(2)], found.runs, FPS)
+    taken = support.wander(
+        [ankles[:, k][:, [0, 2]] for k in range(2)], [f.runs for f in found.feet], FPS
+    )
     assert creep[-1] > 0.5 and np.abs(taken).max() < 0.15
 
 
@@ -170,8 +172,8 @@ def test_the_jitter_is_taken_out_at_contacts_without_a_step():
     lowest[:, 1] += 0.02  # the right sole rests 2 cm higher: a change of feet must not pop
     found = support.find_support(lowest, ankles, balls, FPS)
     lift = support.lift(lowest, found, FPS)
-    single = np.stack(found.contact, 1).sum(1) == 1
-    sole = np.where(np.stack(found.contact, 1), lowest + lift[:, None], np.nan)
+    single = found.contacts.T.sum(1) == 1
+    sole = np.where(found.contacts.T, lowest + lift[:, None], np.nan)
     assert np.nanpercentile(np.abs(np.nanmin(sole[single], 1)), 95) < 0.012
     jitter = offset - support.smooth(offset, 0.05 * FPS)
     shook = lift - support.smooth(lift, 0.05 * FPS)
@@ -219,9 +221,9 @@ def test_feet_rolling_forward_at_every_step_are_not_a_wander():
     paths = [rolled[:, k][:, [0, 2]] for k in range(2)]
     assert found.count >= support.ROLL_CONTACTS
     edge = int(support.WANDER_SPAN * FPS)
-    kept = support.wander(paths, found.runs, FPS, headings)[edge:-edge]
+    kept = support.wander(paths, [f.runs for f in found.feet], FPS, headings)[edge:-edge]
     assert np.percentile(np.abs(kept - kept.mean(axis=0)), 95) < 0.005
-    misread = support.wander(paths, found.runs, FPS)[edge:-edge]
+    misread = support.wander(paths, [f.runs for f in found.feet], FPS)[edge:-edge]
     assert np.percentile(np.abs(misread - misread.mean(axis=0)), 95) > 0.01
 
 
@@ -234,7 +236,7 @@ def test_a_foot_still_as_the_take_begins_is_planted_from_its_first_frame():
     jolt = np.zeros((len(ankles), 1, 3))
     jolt[0, 0, 0] = 0.03  # 3 cm across, the first frame only
     found = support.find_support(lowest, ankles + jolt, balls + jolt, FPS)
-    assert planted[:5, 0].all() and found.contact[0][:5].all()
+    assert planted[:5, 0].all() and found.feet[0].contact[:5].all()
 
 
 def test_a_cut_in_the_take_is_not_a_still_foot():
@@ -247,8 +249,8 @@ def test_a_cut_in_the_take_is_not_a_still_foot():
     cut[0, :, 2] = 0.15
     found = support.find_support(lowest, ankles + cut, balls + cut, fps)
     assert planted[:30, 0].all()
-    assert not found.contact[0][0]
-    assert found.contact[0][round(0.1 * fps) : 30].all()  # within a tenth of a second
+    assert not found.feet[0].contact[0]
+    assert found.feet[0].contact[round(0.1 * fps) : 30].all()  # within a tenth of a second
 
 
 def test_a_dip_in_mid_air_never_puts_a_foot_through_the_floor():

@@ -104,7 +104,7 @@ def edge_weights(mask: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray
     gap_behind = np.where(i > 0, index - behind, np.inf)
     nearest = np.where(gap_ahead <= gap_behind, ahead, behind)
     gap = np.minimum(gap_ahead, gap_behind)
-    return smoothstep(1.0 - gap / (max(1.0, width) + 1.0)), nearest
+    return smoothstep(1.0 - gap / max(1.0, width)), nearest
 
 
 def edge_ease(values: np.ndarray, mask: np.ndarray, width: float) -> np.ndarray:

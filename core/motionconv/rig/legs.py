@@ -25,11 +25,11 @@ from . import stance as stance_
 from .feet import contact, leg_ik
 from .feet import geometry as feet
 from .feet import toes as toes_
+from .feet.leg_ik import REACH
 from .plan import RetargetPlan
 from .pose import WorldPose
+from .roles import SIDES, leg_chain
 from .source_world import SourceWorld
-
-REACH = 0.995  # the farthest a planted leg stretches, of thigh plus shin
 
 
 @dataclass
@@ -59,10 +59,11 @@ def legs_of(plan: RetargetPlan) -> list[Leg]:
     """Both legs, when the upper legs, lower legs and feet are paired one below the other."""
     out = []
     driven = set(plan.s_of) | {j for path in plan.interior.values() for j in path}
-    for side in ("left", "right"):
-        upper, lower, foot = (plan.joint_of(f"{side}{p}") for p in ("UpperLeg", "LowerLeg", "Foot"))
-        if None in (upper, lower, foot):
+    for side in SIDES:
+        chain = leg_chain(plan.joint_of, side)
+        if chain is None:
             return []
+        upper, lower, foot = chain
         if plan.parent_pair.get(lower) != upper or plan.parent_pair.get(foot) != lower:
             return []
         toes = toes_.toe_joint(plan.target, foot, plan.joint_of(f"{side}Toes"))

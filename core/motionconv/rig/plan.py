@@ -18,6 +18,7 @@ from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from .feet import geometry as feet
 from .pairing import Pairing
+from .roles import SIDES, leg_chain
 
 # From the hips the alignment follows the spine; from the chest, the neck.
 _TOWARD = {"hips": ("spine", "chest", "neck", "head"), "chest": ("neck", "head")}
@@ -170,9 +171,9 @@ class RetargetPlan:
         """Target leg length over source leg length (1 for a copy). Without paired legs
         (an upper body), the torso's: hips to head, neck or chest; else standing heights."""
         ratios = []
-        for side in ("left", "right"):
-            found = [self.joint_of(f"{side}{part}") for part in ("UpperLeg", "LowerLeg", "Foot")]
-            if None in found:
+        for side in SIDES:
+            found = leg_chain(self.joint_of, side)
+            if found is None:
                 continue
             ls = leg_length(self.source, [self.s_of[t] for t in found])
             lt = leg_length(self.target, found)

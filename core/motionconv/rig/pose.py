@@ -51,6 +51,12 @@ class WorldPose:
         lift = np.zeros(3) + np.asarray(dy)[..., None] * np.array([0.0, 1.0, 0.0])
         return WorldPose(self.rot, {j: p + lift for j, p in self.pos.items()})
 
+    def local(self, skeleton: Skeleton, joint: int) -> np.ndarray:
+        """(F, 4) ``joint``'s rotation relative to its parent (both in this pose): what a
+        motion's channel holds."""
+        parent = self.rot[int(skeleton.parents[joint])]
+        return rot.normalize(rot.quat_multiply(rot.quat_conjugate(parent), self.rot[joint]))
+
     def placed(self, skeleton: Skeleton, joints: Iterable[int]) -> WorldPose:
         """This pose, ``joints`` (parents before children) put where their parents
         carry them."""

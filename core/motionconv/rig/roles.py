@@ -10,6 +10,7 @@ file names the joints of rigs no scheme knows.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -159,3 +160,15 @@ def _mapped_parent_role(role: str, roles: dict[str, int]) -> str | None:
     while up is not None and up not in roles:
         up = ROLE_PARENT[up]
     return up
+
+
+LEG_PARTS = ("UpperLeg", "LowerLeg", "Foot")  # a leg's roles, from the hip down
+SIDES = ("left", "right")
+
+
+def leg_chain(joint_of: Callable[[str], int | None], side: str) -> tuple[int, int, int] | None:
+    """(upper leg, lower leg, foot) of one side, by ``joint_of`` (role -> joint, or None);
+    None when any of them has no joint. Every leg lookup (grounding's, the retarget's,
+    its scale) goes through here."""
+    joints = tuple(joint_of(f"{side}{part}") for part in LEG_PARTS)
+    return None if None in joints else joints  # type: ignore[return-value]

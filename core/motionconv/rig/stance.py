@@ -17,7 +17,7 @@ import numpy as np
 
 from ..model import Motion, ops
 from ..model import rotations as rot
-from .feet import contact
+from .feet import contact, stillness
 from .feet import geometry as feet
 from .feet import toes as toes_
 from .source_world import SourceWorld
@@ -51,13 +51,14 @@ def find_stance(motion: Motion, source: SourceWorld, source_feet: list[int]) -> 
     fps = motion.fps
     lowest = np.stack([ops.lowest_under(motion, [f]) for f in source_feet], axis=1)
     balls = [source_ball(motion, source, f) for f in source_feet]
-    floor, noise = contact.floor_height(lowest, balls, fps)
+    ankles = [source.position(f) for f in source_feet]
+    still = stillness.analyse(np.stack(ankles, axis=1), np.stack(balls, axis=1), fps)
+    floor = contact.floor_height(lowest, balls, still, fps)
     plants = [
-        contact.find_plants(lowest[:, k] - floor, balls[k], fps, noise)
+        contact.find_plants(lowest[:, k] - floor, balls[k], still.feet[k], fps, still.noise)
         for k in range(len(source_feet))
     ]
-    ankles = [source.position(f) for f in source_feet]
-    return Stance(floor, noise, lowest, balls, plants, ankles)
+    return Stance(floor, still.noise, lowest, balls, plants, ankles)
 
 
 def source_ball(motion: Motion, source: SourceWorld, foot: int) -> np.ndarray:

@@ -113,7 +113,7 @@ class Listening:
     """A recorder on a free loopback port, in a thread: ``with Listening() as rec:`` send
     to ``rec.address``; after the block, ``rec.recording`` holds what arrived."""
 
-    def __init__(self, idle: float = 0.6, seconds: float | None = None) -> None:
+    def __init__(self, idle: float = 2.0, seconds: float | None = None) -> None:
         self.address = Address("127.0.0.1", free_port())
         self.recording: Recording | None = None
         self._ready = threading.Event()
@@ -147,9 +147,10 @@ class Listening:
 class RecordCommand:
     """``motionconv record vmc://127.0.0.1:PORT OUT`` in a thread, on a free port:
     ``with RecordCommand(out) as url:`` play to ``url``; after the block ``code`` is its
-    exit status."""
+    exit status. The recorder stops ``idle`` seconds after the last packet: long enough
+    that a sender the busy full suite holds up for a moment is not taken for finished."""
 
-    def __init__(self, out, idle: float = 0.6, extra: tuple[str, ...] = ()) -> None:
+    def __init__(self, out, idle: float = 2.0, extra: tuple[str, ...] = ()) -> None:
         self.port = free_port()
         self.url = f"vmc://127.0.0.1:{self.port}"
         self.code: int | None = None

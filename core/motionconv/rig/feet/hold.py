@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...model.signals import edge_ease, rolling_median, runs, wobble
-from .support import floor_speed, leaps
+from .stillness import floor_speed, leaps
 
 LIFT = 0.015  # m above the floor (and 3x the jitter): a foot's lowest point higher has left it
 DRAG_SPEED = 0.6  # m/s across the floor (and 10x the jitter): slower, a drag; faster, a swing

@@ -20,24 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import (
-    closed_runs,
-    rolling_max,
-    rolling_median,
-    runs,
-    smooth,
-    speed,
-    wobble,
-)
+from ...model.signals import rolling_max, rolling_median, runs, smooth, smoothstep
+from . import stillness
 
-SPEED = 0.15  # m/s across the floor: a foot slower than this (plus the jitter's share) is still
 TOUCH_SPEED = 0.8  # m/s: the lower foot sliding slower (pivoting, pushing off) still touches
-LEAP = 0.05  # m: a foot jumping this far across the floor in one frame is a cut in the take
 LOWER_BY = 0.04  # m: a foot this much above the other one is raised, not bearing weight
 RISE = 0.08  # m: the lower foot this far above its neighbourhood's resting level is in flight
 RESTING = 1.2  # s: the rolling median's window for that level
-MIN_CONTACT = 0.1  # s
-MIN_GAP = 0.06  # s
 DEAD_BAND = 0.01  # m: vertical corrections this small are a studio take's variation: left
 # s: the corrections are smoothed over this (a Gaussian's sigma); little, since a planted
 # foot's jitter is the root's, and following it takes it out
@@ -58,71 +47,79 @@ BELOW_FLOOR = 0.015
 
 
 @dataclass(frozen=True)
-class Support:
-    """The analysis of one take's feet: per foot (F,) contact masks and their runs, the
-    take's jitter (m), and (F,) flight frames (the lower foot well off the floor)."""
+class FootSupport:
+    """One foot's contacts: ``contact`` (F,) the frames it bears weight (still, low, not in
+    flight), ``runs`` their (start, stop), ``touch`` (F,) the frames it is on the floor
+    (still or sliding), and per run whether it is pinned at its ball (else its ankle): the
+    point of the foot that stays put over the contact, chosen once, from the take as read."""
 
-    contact: tuple[np.ndarray, ...]
-    runs: tuple[tuple[tuple[int, int], ...], ...]
+    contact: np.ndarray
+    runs: tuple[tuple[int, int], ...]
+    touch: np.ndarray
+    ball_pinned: tuple[bool, ...]
+
+    def pinned_path(self, ankle: np.ndarray, ball: np.ndarray) -> np.ndarray:
+        """(F, 2) the path across the floor of the pinned point over each contact (from the
+        foot's ankle and ball paths (F, 3), moved or not), zero elsewhere."""
+        out = np.zeros((len(ankle), 2))
+        for (start, stop), at_ball in zip(self.runs, self.ball_pinned, strict=True):
+            out[start:stop] = (ball if at_ball else ankle)[start:stop][:, [0, 2]]
+        return out
+
+
+@dataclass(frozen=True)
+class Support:
+    """The analysis of one take's feet: one record per foot, the take's jitter (m), and
+    (F,) flight frames (the lower foot well off the floor)."""
+
+    feet: tuple[FootSupport, ...]
     noise: float
     flight: np.ndarray
-    touch: tuple[np.ndarray, ...] = ()  # per foot (F,): on the floor, still or sliding
 
     @property
     def count(self) -> int:
-        return sum(len(r) for r in self.runs)
+        return sum(len(f.runs) for f in self.feet)
+
+    @property
+    def contacts(self) -> np.ndarray:
+        """(K, F) every foot's contact mask."""
+        return np.stack([f.contact for f in self.feet])
 
     @property
     def any_contact(self) -> np.ndarray:
-        return np.any(np.stack(self.contact), axis=0)
+        """(F,) the frames where some foot bears weight."""
+        return self.contacts.any(axis=0)
 
 
-def jitter(points: np.ndarray, fps: float) -> float:
-    """How far (m) points (F, 3) stray from their own smoothed path: the take's noise."""
-    return wobble(points, 0.05 * fps)
-
-
-def floor_speed(points: np.ndarray, fps: float) -> np.ndarray:
-    """(F,) speed across the floor (x, z) of a smoothed path (F, 3); mirrored at the ends,
-    so a foot standing still as the take begins or ends reads still there too."""
-    return speed(smooth(points[:, [0, 2]], max(1.0, 0.03 * fps), ends="mirror"), fps)
-
-
-def leaps(points: np.ndarray, noise: float) -> np.ndarray:
-    """(F,) the frames either side of a leap of ``points`` (F, 3) across the floor farther
-    than LEAP (plus the jitter's share) in one frame: a cut in the take (CMU's reference
-    pose on its first frame), which smoothing would hide, is not a still foot."""
-    step = np.linalg.norm(np.diff(points[:, [0, 2]], axis=0), axis=-1) > LEAP + 6 * noise
-    out = np.zeros(len(points), dtype=bool)
-    out[:-1] |= step
-    out[1:] |= step
-    return out
-
-
-def clean(mask: np.ndarray, fps: float) -> np.ndarray:
-    """Gaps shorter than MIN_GAP closed, then contacts shorter than MIN_CONTACT dropped."""
-    return closed_runs(mask, MIN_GAP * fps, MIN_CONTACT * fps)
+def pinned_at_ball(ankle: np.ndarray, ball: np.ndarray) -> bool:
+    """Whether a foot over one contact (its ankle and ball paths (N, 3)) stays put at its
+    ball rather than at its ankle: the one that strays less from where it stands (a foot
+    rolling onto its toes keeps its ball, a flat foot both)."""
+    spread = [
+        np.linalg.norm(p[:, [0, 2]] - np.median(p[:, [0, 2]], axis=0), axis=-1).max()
+        for p in (ankle, ball)
+    ]
+    return bool(spread[1] < spread[0])
 
 
 def find_support(lowest: np.ndarray, ankles: np.ndarray, balls: np.ndarray, fps: float) -> Support:
     """Contacts from each foot's lowest point height (F, K), ankle and ball paths
-    (F, K, 3), for K feet (two legs; one works too)."""
-    noise = float(np.median([jitter(ankles[:, k], fps) for k in range(ankles.shape[1])]))
+    (F, K, 3), for K feet (two legs; one works too), read off the one stillness analysis."""
+    still = stillness.analyse(ankles, balls, fps)
+    noise = still.noise
     lower = lowest.min(axis=1)
     resting = rolling_median(lower, round(RESTING * fps))
     flight = lower - resting > RISE + 3 * noise
-    limit = SPEED + 10 * noise
-    masks, found, touch = [], [], []
-    for k in range(lowest.shape[1]):
-        pace = np.minimum(floor_speed(ankles[:, k], fps), floor_speed(balls[:, k], fps))
-        pace = np.where(leaps(ankles[:, k], noise), np.inf, pace)
+    records = []
+    for k, foot in enumerate(still.feet):
         low = lowest[:, k] - lower < LOWER_BY + 3 * noise
-        mask = clean((pace < limit) & low & ~flight, fps)
-        masks.append(mask)
-        found.append(tuple(runs(mask)))
+        mask = stillness.clean(foot.still & low & ~flight, fps)
+        found = tuple(runs(mask))
         lowest_foot = lowest[:, k] - lower < 3 * noise + 1e-9
-        touch.append(mask | clean((pace < TOUCH_SPEED) & lowest_foot & ~flight, fps))
-    return Support(tuple(masks), tuple(found), noise, flight, tuple(touch))
+        touch = mask | stillness.clean((foot.pace < TOUCH_SPEED) & lowest_foot & ~flight, fps)
+        pins = tuple(pinned_at_ball(ankles[a:b, k], balls[a:b, k]) for a, b in found)
+        records.append(FootSupport(mask, found, touch, pins))
+    return Support(tuple(records), noise, flight)
 
 
 def above_floor(
@@ -160,7 +157,7 @@ def lift(lowest: np.ndarray, support: Support, fps: float, floor: float | None =
     ``floor`` (their mean; None: the level they typically rest at, a studio take's own
     floor), less the dead band around the take's typical correction; interpolated between
     contacts (swing, flight), so a jump keeps its height."""
-    masks = np.stack(support.touch or support.contact, axis=1)  # (F, K)
+    masks = np.stack([f.touch for f in support.feet], axis=1)  # (F, K)
     planted = masks.any(axis=1)
     frames = np.flatnonzero(planted)
     if not len(frames):
@@ -187,8 +184,8 @@ def _weights(masks: np.ndarray, fps: float) -> np.ndarray:
     for k in range(masks.shape[1]):
         for start, stop in runs(masks[:, k]):
             index = np.arange(start, stop)
-            u = np.clip(np.minimum(index - start + 1, stop - index) / width, 0.0, 1.0)
-            out[start:stop, k] = np.maximum(u * u * (3 - 2 * u), 1e-3)
+            u = np.minimum(index - start + 1, stop - index) / width
+            out[start:stop, k] = np.maximum(smoothstep(u), 1e-3)
     return out
 
 
@@ -197,7 +194,7 @@ def _shake(lowest: np.ndarray, support: Support, fps: float) -> np.ndarray:
     soles' common stray from their own smoothed heights over each contact (so a change of
     which feet are planted brings no step), zero off the contacts."""
     total, count = np.zeros(len(lowest)), np.zeros(len(lowest))
-    for k, mask in enumerate(support.touch or support.contact):
+    for k, mask in enumerate(f.touch for f in support.feet):
         for start, stop in runs(mask):
             part = lowest[start:stop, k]
             total[start:stop] += part - smooth(part, SHAKE * fps)
