@@ -19,7 +19,7 @@ import numpy as np
 
 from ..model import Motion
 from ..model import rotations as rot
-from ..model.signals import smooth
+from ..model.signals import rolling_max, smooth
 from . import footholds
 from . import stance as stance_
 from .feet import contact, leg_ik
@@ -239,9 +239,7 @@ def _hips_drop(planted: list[FootPlant], posed: WorldPose, fps: float) -> np.nda
     if not need.any():
         return need
     radius = max(1, round(0.1 * fps))
-    padded = np.pad(need, radius, mode="edge")
-    widest = np.lib.stride_tricks.sliding_window_view(padded, 2 * radius + 1).max(axis=1)
-    return smooth(widest, radius / 2)
+    return smooth(rolling_max(need, 2 * radius + 1), radius / 2)
 
 
 def _hip_height(hip: np.ndarray, ankle: np.ndarray, length: np.ndarray) -> np.ndarray:
