@@ -19,7 +19,16 @@ from ..monocular import (
     root_height_errors,
     studio,
 )
-from ..support import CMU, CORPUS, EXAMPLE, read
+from ..support import (
+    CMU,
+    CORPUS,
+    EXAMPLE,
+    LEG_CHORDS,
+    MIXAMO_NAMED,
+    chord_angles,
+    first_frames,
+    read,
+)
 
 WALK01 = CORPUS / "bvh-toolbox" / "walk01.bvh"
 SOURCES = {"cmu 01_01": CMU, "walk01": WALK01, "the synthetic walk": EXAMPLE}
@@ -104,3 +113,27 @@ def test_the_report_says_which_mode_ran():
     assert motionconv.ground(clean, "on")[1].line().startswith("grounded (studio): ")
     assert motionconv.ground(clean, "monocular")[1].line().startswith("grounded (monocular): ")
     assert motionconv.ground(read(EXAMPLE), "on")[1].mode == "monocular"  # marked by its reader
+
+
+def test_the_retarget_plants_the_feet_grounding_held_and_no_others():
+    """Grounding a one-camera take marks, per foot, the frames it held on the floor; the
+    retarget that follows plants inside those frames only (a foot grounding left in the
+    air is not pulled to the floor), and away from them the target's legs are the
+    source's."""
+    from motionconv.rig.feet.stillness import HELD_KEY
+
+    source = phone_take(first_frames(read(CMU), 1200), 1)
+    grounded, _ = motionconv.ground(source, "monocular")
+    held = grounded.meta[HELD_KEY]
+    assert sorted(held) == ["LeftFoot", "RightFoot"]
+    assert all(m.shape == (grounded.frame_count,) and 0.3 < m.mean() < 0.95 for m in held.values())
+    rig = read(MIXAMO_NAMED).skeleton
+    out = motionconv.retarget(grounded, rig)
+    assert out.meta["retarget:feet"]["plants"] >= 8
+    # grounding holding nothing: the retarget plants nothing
+    let_go = {name: np.zeros_like(mask) for name, mask in held.items()}
+    loose = motionconv.retarget(grounded.replace(meta={**grounded.meta, HELD_KEY: let_go}), rig)
+    assert loose.meta["retarget:feet"]["plants"] == 0
+    for name, angle in chord_angles(grounded, loose).items():
+        if name.split("->")[0] in LEG_CHORDS:
+            assert angle.max() < 0.01, name

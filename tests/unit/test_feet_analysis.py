@@ -334,3 +334,21 @@ def test_toes_bend_up_just_enough_to_stay_on_the_floor_and_never_past_level():
     assert abs(tip[3, 1] - base[3, 1]) < 1e-9  # level, not bent up past it
     assert np.allclose(np.linalg.norm(tip - base, axis=1), 0.05)
     assert (tip[:, 1] >= np.minimum(base[:, 1], 0.0) - 1e-9).all()
+
+
+def test_a_foot_grounding_left_in_the_air_is_not_planted():
+    """A foot standing still 4.5 cm up in a take that jitters by a centimetre: read
+    afresh, that is within the jitter of the floor and planted; but grounding has taken
+    the jitter out and did not hold it, so it hovers, and the retarget leaves it so. The
+    frames grounding held are planted, as far as they are on the floor."""
+    frames = round(1.0 * FPS)
+    ball = np.zeros((frames, 3))
+    height = np.full(frames, 0.045)
+    foot = stillness.pace_of(ball, ball, FPS, 0.01)
+    assert contact.find_plants(height, ball, foot, FPS, 0.01).mask.all()
+    nowhere = np.zeros(frames, dtype=bool)
+    assert not contact.find_plants(height, ball, foot, FPS, 0.01, held=nowhere).mask.any()
+    held = np.arange(frames) < 40
+    on_floor = contact.find_plants(np.zeros(frames), ball, foot, FPS, 0.01, held=held)
+    assert on_floor.runs == [(0, 40)]
+    assert contact.held_floor(np.stack([height, height - 0.045], 1), [nowhere, held]) == 0.0

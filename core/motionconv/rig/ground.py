@@ -20,7 +20,7 @@ import numpy as np
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from ..model.signals import edge_ease
-from .feet import hold, leg_ik, support
+from .feet import hold, leg_ik, stillness, support
 from .pose import WorldPose
 from .roles import SIDES, leg_chain, match_roles
 from .schemes import HUMANOID_KEY
@@ -249,7 +249,11 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     slide = float(np.linalg.norm(off, axis=-1).max())
     mode = "studio" if floor is None else "monocular"
     report = GroundReport(found.count, float(np.abs(height).max()), slide, turned, mode=mode)
-    meta = {**motion.meta, GROUND_REPORT_KEY: report.line()}
+    held = {
+        motion.skeleton.names[leg.foot]: (holds[k].span if holds else planted[k]).copy()
+        for k, leg in enumerate(legs)
+    }
+    meta = {**motion.meta, GROUND_REPORT_KEY: report.line(), stillness.HELD_KEY: held}
     return motion.replace(rotations=rotations, translations=translations, meta=meta), report
 
 

@@ -53,12 +53,31 @@ def find_stance(motion: Motion, source: SourceWorld, source_feet: list[int]) -> 
     balls = [source_ball(motion, source, f) for f in source_feet]
     ankles = [source.position(f) for f in source_feet]
     still = stillness.analyse(np.stack(ankles, axis=1), np.stack(balls, axis=1), fps)
-    floor = contact.floor_height(lowest, balls, still, fps)
+    held = held_by_grounding(motion, source_feet)
+    if held is None:
+        floor = contact.floor_height(lowest, balls, still, fps)
+        held = [None] * len(source_feet)
+    else:
+        floor = contact.held_floor(lowest, held)
     plants = [
-        contact.find_plants(lowest[:, k] - floor, balls[k], still.feet[k], fps, still.noise)
-        for k in range(len(source_feet))
+        contact.find_plants(lowest[:, k] - floor, balls[k], still.feet[k], fps, still.noise, h)
+        for k, h in enumerate(held)
     ]
     return Stance(floor, still.noise, lowest, balls, plants, ankles)
+
+
+def held_by_grounding(motion: Motion, source_feet: list[int]) -> list[np.ndarray] | None:
+    """(F,) per foot the frames grounding held it on the floor (``stillness.HELD_KEY``),
+    when this motion is what grounding made (every foot named, every mask one per frame);
+    else None, and the feet are analysed afresh."""
+    held = motion.meta.get(stillness.HELD_KEY)
+    if not isinstance(held, dict):
+        return None
+    names = [motion.skeleton.names[f] for f in source_feet]
+    masks = [np.asarray(held.get(n, ()), dtype=bool) for n in names]
+    if any(m.shape != (motion.frame_count,) for m in masks):
+        return None
+    return masks
 
 
 def source_ball(motion: Motion, source: SourceWorld, foot: int) -> np.ndarray:

@@ -63,16 +63,33 @@ class Plants:
 
 
 def find_plants(
-    height: np.ndarray, ball: np.ndarray, foot: stillness.FootStillness, fps: float, noise: float
+    height: np.ndarray,
+    ball: np.ndarray,
+    foot: stillness.FootStillness,
+    fps: float,
+    noise: float,
+    held: np.ndarray | None = None,
 ) -> Plants:
     """Plants of one foot from the height (F,) of its lowest point above the floor, its
-    ball's path (F, 3) and its stillness, for a take whose jitter is ``noise`` metres."""
+    ball's path (F, 3) and its stillness, for a take whose jitter is ``noise`` metres.
+    ``held`` (F,): the frames grounding held the foot on the floor, when it did; plants
+    keep to them, and as grounding took the jitter out there none is allowed for in the
+    height (a foot it left standing in the air is not pulled down to the floor)."""
     path = smooth(ball, max(1.0, stillness.STILL.smoothing * fps))
-    low = height < HEIGHT + 3 * noise
+    low = height < HEIGHT + 3 * noise if held is None else held & (height < HEIGHT)
     mask = stillness.clean(low & foot.ball_still, fps)
     mask = _rejoin(mask, path, fps, 2 * DRIFT + 2 * noise)
+    if held is not None:
+        mask &= held  # a foot grounding let go between two plants lifted there
     mask = stillness.clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)
     return _planted(mask, fps)
+
+
+def held_floor(lowest: np.ndarray, held: list[np.ndarray]) -> float:
+    """The floor a grounded take stands on: where its held feet's lowest points (F, K)
+    rest (the take's lowest 5th percentile if none is held)."""
+    resting = np.concatenate([lowest[m, k] for k, m in enumerate(held)])
+    return float(np.median(resting)) if resting.size else float(np.percentile(lowest, 5))
 
 
 def keep_runs(plants: Plants, keep: np.ndarray, fps: float) -> Plants:

@@ -21,6 +21,11 @@ import numpy as np
 
 from ...model.signals import closed_runs, smooth, speed, wobble
 
+# meta: {foot joint name: (F,) bool} the frames grounding holds each foot on its floor, so
+# a retarget that follows plants the feet grounding planted and no others (a foot that
+# stands still in the air is not pulled down to a floor it is not on)
+HELD_KEY = "ground:held"
+
 
 @dataclass(frozen=True)
 class Thresholds:
