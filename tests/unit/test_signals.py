@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motionconv.model.signals import runs, smooth
+from motionconv.model.signals import runs, smooth, smooth_runs
 
 
 def test_runs_of_a_mask():
@@ -60,3 +60,28 @@ def test_mirrored_ends_do_not_lean_on_one_noisy_end_sample():
     ramp = np.arange(40, dtype=float)
     assert abs(np.diff(smooth(ramp, 3.0, ends="mirror"))[0]) < abs(np.diff(ramp))[0]
     assert np.allclose(smooth(ramp, 3.0, ends="mirror")[15:-15], ramp[15:-15])
+
+
+def test_a_wide_filter_through_the_fft_is_the_tap_loop():
+    rng = np.random.default_rng(2)
+    values = rng.normal(size=(500, 2))
+    wide = smooth(values, 40.0)  # 120 taps either side: through the FFT
+    radius = 120
+    taps = np.exp(-0.5 * (np.arange(-radius, radius + 1) / 40.0) ** 2)
+    taps /= taps.sum()
+    padded = np.concatenate(
+        [np.repeat(values[:1], radius, 0), values, np.repeat(values[-1:], radius, 0)]
+    )
+    by_taps = sum(w * padded[k : k + len(values)] for k, w in enumerate(taps))
+    assert np.abs(wide - by_taps).max() < 1e-12
+
+
+def test_each_run_is_smoothed_on_its_own():
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=200)
+    mask = np.zeros(200, dtype=bool)
+    mask[10:60] = mask[62:63] = mask[65:140] = True
+    out = smooth_runs(values, mask, 3.0)
+    for a, b in ((10, 60), (62, 63), (65, 140)):
+        assert np.allclose(out[a:b], smooth(values[a:b], 3.0), atol=1e-12)
+    assert np.array_equal(out[~mask], values[~mask])

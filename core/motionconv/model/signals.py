@@ -20,9 +20,54 @@ def smooth(values: np.ndarray, sigma_frames: float, ends: str = "hold") -> np.nd
     else:
         before, after = np.repeat(values[:1], radius, 0), np.repeat(values[-1:], radius, 0)
     padded = np.concatenate([before, values, after])
+    if radius > FFT_RADIUS:  # a wide filter: one product of spectra, not a pass per tap
+        return _fft_filter(padded.astype(np.float64), taps)[: len(values)]
     out = np.zeros_like(values, dtype=np.float64)
     for k, w in enumerate(taps):
         out += w * padded[k : k + len(values)]
+    return out
+
+
+# taps either side past which a filter is applied through the FFT (a 3-second Gaussian at
+# 60 fps has 540 either side: as many passes over the take as taps, the other way)
+FFT_RADIUS = 32
+
+
+def _fft_filter(padded: np.ndarray, taps: np.ndarray) -> np.ndarray:
+    """``padded`` (N, ...) filtered along its first axis by ``taps`` (odd length T), as
+    the tap loop would: out[i] = sum_k taps[k] * padded[i + k], for i < N - T + 1."""
+    n = len(padded) + len(taps) - 1
+    size = 1 << (n - 1).bit_length()
+    shape = (len(taps),) + (1,) * (padded.ndim - 1)
+    kernel = np.fft.rfft(taps[::-1].reshape(shape), size, axis=0)
+    full = np.fft.irfft(np.fft.rfft(padded, size, axis=0) * kernel, size, axis=0)
+    return full[len(taps) - 1 : len(padded)]
+
+
+def smooth_runs(values: np.ndarray, mask: np.ndarray, sigma_frames: float) -> np.ndarray:
+    """(F,) ``values`` smoothed (``smooth``, ends held) within each run of ``mask`` on its
+    own, as if each run were a take of its own; values outside the runs are kept. One pass
+    over all the runs, each padded with its own end values so none reaches into the next."""
+    found = runs(mask)
+    if not found or sigma_frames <= 0:
+        return values.astype(np.float64).copy()
+    radius = max(1, int(np.ceil(3 * sigma_frames)))
+    starts = np.array([a for a, _ in found])
+    stops = np.array([b for _, b in found])
+    lengths = stops - starts
+    # for each run: radius copies of its first frame, its frames, radius of its last
+    pieces = [np.full(radius, a) for a in starts]
+    index = np.concatenate(
+        [
+            np.concatenate([pad, np.arange(a, b), np.full(radius, b - 1)])
+            for pad, a, b in zip(pieces, starts, stops, strict=True)
+        ]
+    )
+    filtered = smooth(values[index], sigma_frames)
+    offsets = np.cumsum(np.r_[0, lengths[:-1] + 2 * radius]) + radius
+    inside = np.concatenate([np.arange(o, o + n) for o, n in zip(offsets, lengths, strict=True)])
+    out = values.astype(np.float64).copy()
+    out[np.concatenate([np.arange(a, b) for a, b in found])] = filtered[inside]
     return out
 
 

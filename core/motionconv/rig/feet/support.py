@@ -20,7 +20,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import rolling_max, rolling_median, runs, smooth, smoothstep
+from ...model.signals import (
+    rolling_max,
+    rolling_median,
+    runs,
+    smooth,
+    smooth_runs,
+    smoothstep,
+)
 from . import stillness
 
 TOUCH_SPEED = 0.8  # m/s: the lower foot sliding slower (pivoting, pushing off) still touches
@@ -195,10 +202,9 @@ def _shake(lowest: np.ndarray, support: Support, fps: float) -> np.ndarray:
     which feet are planted brings no step), zero off the contacts."""
     total, count = np.zeros(len(lowest)), np.zeros(len(lowest))
     for k, mask in enumerate(f.touch for f in support.feet):
-        for start, stop in runs(mask):
-            part = lowest[start:stop, k]
-            total[start:stop] += part - smooth(part, SHAKE * fps)
-            count[start:stop] += 1
+        stray = lowest[:, k] - smooth_runs(lowest[:, k], mask, SHAKE * fps)
+        total += np.where(mask, stray, 0.0)
+        count += mask
     return -np.where(count > 0, total / np.maximum(count, 1), 0.0)
 
 
