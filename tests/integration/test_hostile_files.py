@@ -13,6 +13,8 @@ import pytest
 
 from motionconv.commands.main import main
 
+from ..support import require_module
+
 HOSTILE = Path(__file__).resolve().parents[1] / "data" / "hostile"
 
 
@@ -70,7 +72,7 @@ def test_fuzz_findings_stay_fixed_in_little_memory(name):
     make usd-core allocate 15 GB (the reader caps the address space while usd-core reads);
     usdc-segfault: a crate file usd-core crashes on (the reader tries it in a forked child
     first)."""
-    pytest.importorskip("pxr")
+    require_module("pxr")
     import subprocess
     import sys
 

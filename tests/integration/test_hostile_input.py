@@ -19,7 +19,7 @@ from motionconv.commands.main import main
 from motionconv.io.plugins import registry
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ..support import CORPUS
+from ..support import CORPUS, require_module
 
 BASE_BVH = (CORPUS / "biovision-example-bvhio" / "example.bvh").read_text()
 PNG = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\x00\x00\x00\x10" + bytes(range(256))
@@ -178,8 +178,8 @@ def test_gz_that_is_not_gzip(tmp_path, capsys, capture_lines):
 @pytest.mark.parametrize("ext", [".usda", ".usdc", ".usdz", ".glb", ".gltf"])
 @pytest.mark.parametrize("kind", ["empty", "random", "png", "truncated"])
 def test_usd_and_gltf_hostile_input(tmp_path, capsys, ext, kind, corpus):
-    pytest.importorskip("pxr")
-    pytest.importorskip("pygltflib")
+    require_module("pxr")
+    require_module("pygltflib")
     if kind == "empty":
         data = b""
     elif kind == "random":

@@ -18,7 +18,7 @@ import motionconv
 from motionconv.commands.main import main
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ..support import CORPUS, ROOT
+from ..support import CORPUS, ROOT, require_module
 
 
 @pytest.fixture
@@ -80,7 +80,7 @@ def test_a_rerun_with_skip_existing_keeps_the_outputs_and_exits_0(library, tmp_p
     ],
 )
 def test_to_takes_a_format_name_or_an_extension(library, tmp_path, to, ext):
-    pytest.importorskip("pxr" if to.startswith("usd") else "pygltflib" if "gl" in to else "numpy")
+    require_module("pxr" if to.startswith("usd") else "pygltflib" if "gl" in to else "numpy")
     out = tmp_path / "out"
     assert (
         main(
@@ -147,7 +147,7 @@ def test_per_file_lines_are_printed_above_the_progress_bar(library, tmp_path, mo
 
 
 def test_an_unreachable_scheduler_fails_fast_and_says_what_it_tried(library, tmp_path):
-    pytest.importorskip("distributed")
+    require_module("distributed")
     start = time.perf_counter()
     run = subprocess.run(
         [

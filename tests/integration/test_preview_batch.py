@@ -20,10 +20,10 @@ import motionconv
 from motionconv.commands.main import main
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ..support import CORPUS, ROOT
+from ..support import CORPUS, ROOT, require_module
 
-PIL = pytest.importorskip("PIL.Image")
-pytest.importorskip("matplotlib")
+PIL = require_module("PIL.Image")
+require_module("matplotlib")
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +140,7 @@ def test_gif_animation_at_the_requested_rate(tmp_path, inputs):
 
 
 def test_mp4_animation(tmp_path, inputs):
-    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    imageio_ffmpeg = require_module("imageio_ffmpeg")
     out = tmp_path / "anim.mp4"
     assert main(["preview", str(inputs["bvh"]), "-o", str(out), "--size", "640x360", "-q"]) == 0
     frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
@@ -241,7 +241,7 @@ def test_batch_converts_the_rest_and_names_the_failures(tmp_path, library, capsy
 
 
 def test_batch_with_globs_and_a_format_extension(tmp_path, library, capsys):
-    pytest.importorskip("pygltflib")
+    require_module("pygltflib")
     out = tmp_path / "glb"
     out.mkdir()
     assert (
@@ -276,7 +276,7 @@ def test_batch_needs_an_output_folder_and_format(tmp_path, library, capsys):
 
 
 def test_dask_cluster_gives_the_same_outputs(tmp_path, library):
-    distributed = pytest.importorskip("distributed")
+    distributed = require_module("distributed")
     local, remote = tmp_path / "local", tmp_path / "dask"
     local.mkdir()
     remote.mkdir()

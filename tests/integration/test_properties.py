@@ -17,7 +17,7 @@ import motionconv
 from motionconv import Motion, MotionConvError, Skeleton
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ..support import CORPUS, assert_same_positions
+from ..support import CORPUS, assert_same_positions, require_module
 
 BVH_SEED = (CORPUS / "biovision-example-bvhio" / "example.bvh").read_bytes()
 NASTY_TOKENS = [
@@ -208,7 +208,7 @@ def motions(draw) -> Motion:
 @given(motion=motions())
 def test_random_motions_survive_every_writer_and_reader(ext, options, motion):
     if ext != ".bvh":
-        pytest.importorskip("pxr" if ext == ".usda" else "pygltflib")
+        require_module("pxr" if ext == ".usda" else "pygltflib")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / f"m{ext}"
         with warnings.catch_warnings():
@@ -264,7 +264,7 @@ GLTF_SEED = _gltf_seed() if __import__("importlib").util.find_spec("pygltflib") 
 def test_structurally_mutated_gltf_raises_only_motionconv_errors(data):
     """Edits of the kinds that matter in glTF (indices, types, counts, node children and
     cycles, URIs, key times, our extras): only MotionConvError, quickly."""
-    pytest.importorskip("pygltflib")
+    require_module("pygltflib")
     import copy
     import json
 

@@ -11,7 +11,7 @@ import motionconv
 from motionconv import ops
 from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
-from ..support import corpus_file, corpus_files, threejs_positions
+from ..support import corpus_file, corpus_files, require_module, threejs_positions
 
 OPTIONS = {
     "nan_inf_values.bvh": {"nan": "interpolate"},
@@ -62,7 +62,7 @@ def test_corpus_converted_to_bvh_plays_the_same_in_threejs(path, tmp_path):
 
 @pytest.mark.parametrize("path", corpus_files(), ids=corpus_ids(corpus_files()))
 def test_corpus_converted_to_gltf_plays_the_same_in_threejs(path, tmp_path):
-    pytest.importorskip("pygltflib")
+    require_module("pygltflib")
     motion = motionconv.read(path, **OPTIONS.get(path.name, {}))
     if motion.frame_count == 0:
         pytest.skip("no frames")
@@ -74,7 +74,7 @@ def test_corpus_converted_to_gltf_plays_the_same_in_threejs(path, tmp_path):
 @pytest.mark.parametrize("ext", [".bvh", ".glb"])
 def test_arkit_captures_play_the_same_in_threejs(tmp_path, ext):
     if ext == ".glb":
-        pytest.importorskip("pygltflib")
+        require_module("pygltflib")
     perf = Performance(seed=0)
     capture = write_capture(tmp_path / "c.jsonl", perf, timestamps(2.0, 60.0, jitter=0.002))
     motion = motionconv.read(capture, joints="tracked")

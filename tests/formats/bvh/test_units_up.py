@@ -13,7 +13,7 @@ import motionconv
 from motionconv import MotionConvWarning, ops
 from motionconv.commands.main import main
 
-from ...support import CORPUS, corpus_files
+from ...support import CORPUS, corpus_files, require_module
 
 
 def humans() -> list:
@@ -43,7 +43,7 @@ OPTIONS = {
 @pytest.mark.parametrize("ext", [".glb", ".usdc"])
 @pytest.mark.parametrize("path", humans(), ids=[f"{p.parent.name}/{p.name}" for p in humans()])
 def test_human_skeletons_stand_up_a_persons_height_in_metre_formats(path, ext, tmp_path):
-    pytest.importorskip("pygltflib" if ext == ".glb" else "pxr")
+    require_module("pygltflib" if ext == ".glb" else "pxr")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the guesses warn; other tests check that
         out = tmp_path / f"out{ext}"

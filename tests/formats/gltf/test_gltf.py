@@ -20,10 +20,11 @@ from ...support import (
     assert_same_positions,
     corpus_files,
     require,
+    require_module,
     with_growing_scales,
 )
 
-pygltflib = pytest.importorskip("pygltflib")
+pygltflib = require_module("pygltflib")
 
 
 def validate(paths: list[Path]) -> list[dict]:

@@ -16,11 +16,12 @@ from ...support import (
     assert_read_error,
     assert_same_positions,
     corpus_file,
+    require_module,
     with_growing_scales,
     world_positions,
 )
 
-pxr = pytest.importorskip("pxr")
+pxr = require_module("pxr")
 from pxr import Usd, UsdGeom, UsdSkel, UsdValidation  # noqa: E402
 
 BVH_FILES = [

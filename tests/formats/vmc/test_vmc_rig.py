@@ -7,7 +7,6 @@ retarget onto the avatar puts it."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 import motionconv
 from motionconv import Motion, Skeleton, ops
@@ -17,7 +16,7 @@ from .loopback import RecordCommand, humanoid_world
 from .test_vmc_independent import BONES, FIGURE
 
 require_module("pythonosc")
-pygltflib = pytest.importorskip("pygltflib")
+pygltflib = require_module("pygltflib")
 
 from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402
 
