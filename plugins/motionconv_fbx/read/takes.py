@@ -25,6 +25,9 @@ from ..facts import (
 from .curves import Curve
 from .scene import FbxObject, Scene
 
+# a take this many frames longer than its keys (and a minute) has a damaged time in it
+MAX_FRAMES_PER_KEY = 1000
+
 MOST_FPS = 10_000.0  # a CustomFrameRate above it is damage, not a camera
 CHANNELS = {"Lcl Translation": "translation", "Lcl Rotation": "rotation", "Lcl Scaling": "scaling"}
 COMPONENTS = ("d|X", "d|Y", "d|Z")
@@ -158,9 +161,20 @@ def _span(scene: Scene, stack: FbxObject, take: Take) -> None:
         if not stop:
             start, stop = scene.setting("TimeSpanStart", 0), scene.setting("TimeSpanStop", 0)
         start, stop = float(start or 0) / TICKS_PER_SECOND, float(stop or 0) / TICKS_PER_SECOND
+    where = f"AnimationStack {stack.id}"
+    if not (np.isfinite(float(start)) and np.isfinite(float(stop))):
+        raise ReadError(scene.path, "the take's time span is not a finite number", field=where)
     take.start, take.stop = float(start), max(float(stop), float(start))
+    frames = (take.stop - take.start) * take.fps
+    keys = sum(len(k) for k in keys)
+    if frames > MAX_FRAMES_PER_KEY * max(keys, 1) + 60 * take.fps:
+        raise ReadError(
+            scene.path,
+            f"the take spans {frames:.3g} frames for {keys} keys (a damaged time?)",
+            field=where,
+        )
     # A frame a hair short of the grid is still the take's last frame.
-    take.stop = take.start + round((take.stop - take.start) * take.fps) / take.fps
+    take.stop = take.start + round(frames) / take.fps
 
 
 def read_curve(scene: Scene, curve: FbxObject) -> Curve:
@@ -178,6 +192,8 @@ def read_curve(scene: Scene, curve: FbxObject) -> Curve:
     if not np.all(np.isfinite(values)):
         raise ReadError(scene.path, "a key value is not a finite number", field=where)
     seconds = times.astype(np.float64) / TICKS_PER_SECOND
+    if not np.all(np.isfinite(seconds)):
+        raise ReadError(scene.path, "a key time is not a finite number", field=where)
     if np.any(np.diff(seconds) < 0):
         raise ReadError(scene.path, "key times go back", field=where)
     return Curve(seconds, values.astype(np.float64), *_attributes(node, times.size))

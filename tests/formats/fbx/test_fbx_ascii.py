@@ -92,3 +92,27 @@ def test_a_number_too_long_for_any_value_is_one_error(tmp_path):
     path.write_text(ARRAY_FILE.replace("COUNT", "1").replace("VALUES", "0") + "X: " + "7" * 4400)
     with pytest.raises(motionconv.ReadError, match="a number of 4400 characters"):
         motionconv.read(path)
+
+
+@pytest.mark.parametrize(
+    "last_key, message",
+    [("1e999", "a key time is not a finite number"), ("4.6e30", "frames for")],
+    ids=["infinite", "a span of ages"],
+)
+def test_a_damaged_key_time_is_one_error_naming_the_file(tmp_path, capsys, last_key, message):
+    """A fuzzed ASCII file whose last key time is infinite (or 10^22 years on) once raised
+    OverflowError, printed as 'internal error' without the file's name."""
+    from motionconv.commands.main import main
+
+    text = to_ascii(ours("cmu", tmp_path), tmp_path / "cmu_ascii.fbx").read_text()
+    head, rest = text.split("KeyTime: *", 1)
+    count, rest = rest.split("{", 1)
+    body, tail = rest.split("}", 1)
+    numbers = body.split("a:", 1)[1].split(",")
+    numbers[-1] = last_key
+    damaged = tmp_path / "damaged.fbx"
+    damaged.write_text(f"{head}KeyTime: *{count}{{\n a: {','.join(numbers)}\n}}{tail}")
+    assert main(["convert", str(damaged), str(tmp_path / "out.bvh")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(damaged) in err[0] and message in err[0], err
+    assert "internal error" not in err[0]
