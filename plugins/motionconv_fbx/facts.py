@@ -53,6 +53,18 @@ DROP_FRAME_MODES = (7, 8)
 ORDERS = ("XYZ", "XZY", "YZX", "YXZ", "ZXY", "ZYX")
 AXIS = {"X": 0, "Y": 1, "Z": 2}
 
+
+def rotation_order(value: object) -> str:
+    """The axes a RotationOrder value applies, first first: one of ORDERS. eSphericXYZ (6)
+    turns as eEulerXYZ does (the FBX SDK evaluates it so); anything else out of range (a
+    damaged or unknown value) as eEulerXYZ, the default."""
+    try:
+        order = int(value)  # type: ignore[call-overload]
+    except (TypeError, ValueError, OverflowError):
+        return ORDERS[0]
+    return ORDERS[order] if 0 <= order < len(ORDERS) else ORDERS[0]
+
+
 # ---- animation curves ------------------------------------------------------------------
 
 # KeyAttrFlags: how a key runs to the next one ...

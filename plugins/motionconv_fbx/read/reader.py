@@ -19,7 +19,7 @@ from motionconv.plugin_api import rotations as rot
 
 from ..codec import ascii_parse, binary_parse
 from ..codec.tree import Document
-from ..facts import ORDERS
+from ..facts import rotation_order
 from . import takes
 from .scene import Scene, read_scene
 from .skeleton import bind_pose, skeleton_models, static_channels
@@ -103,7 +103,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
         "fbx:take": chosen.name,
         "fbx:unit_scale_factor": scene.setting("UnitScaleFactor", 1.0),
         # each joint's Euler order, axes as in the product (FBX names them the other way)
-        "rotation_orders": {n: ORDERS[min(c.order, 5)][::-1] for n, c in zip(names, statics)},
+        "rotation_orders": {n: rotation_order(c.order)[::-1] for n, c in zip(names, statics)},
         "time_offset": float(times[0]) if len(times) else 0.0,
     }
     return Motion(

@@ -11,6 +11,7 @@ import numpy as np
 
 from motionconv.plugin_api import ReadError
 
+from ..facts import ORDERS, rotation_order
 from .scene import FbxObject, Scene, as_vector
 from .transforms import NodeChannels
 
@@ -81,7 +82,7 @@ def static_channels(model: FbxObject) -> NodeChannels:
     it has none). Pre- and post-rotation and the rotation order count only when
     RotationActive is set, as in the FBX SDK."""
     active = bool(model.prop("RotationActive", 0))
-    order = int(model.prop("RotationOrder", 0) or 0) if active else 0
+    order = ORDERS.index(rotation_order(model.prop("RotationOrder", 0))) if active else 0
     zero = (0.0, 0.0, 0.0)
     return NodeChannels(
         translation=as_vector(model.prop("Lcl Translation"), zero)[None],

@@ -25,9 +25,6 @@ from ..facts import (
 from .curves import Curve
 from .scene import FbxObject, Scene
 
-# a take this many frames longer than its keys (and a minute) has a damaged time in it
-MAX_FRAMES_PER_KEY = 1000
-
 MOST_FPS = 10_000.0  # a CustomFrameRate above it is damage, not a camera
 CHANNELS = {"Lcl Translation": "translation", "Lcl Rotation": "rotation", "Lcl Scaling": "scaling"}
 COMPONENTS = ("d|X", "d|Y", "d|Z")
@@ -166,13 +163,6 @@ def _span(scene: Scene, stack: FbxObject, take: Take) -> None:
         raise ReadError(scene.path, "the take's time span is not a finite number", field=where)
     take.start, take.stop = float(start), max(float(stop), float(start))
     frames = (take.stop - take.start) * take.fps
-    keys = sum(len(k) for k in keys)
-    if frames > MAX_FRAMES_PER_KEY * max(keys, 1) + 60 * take.fps:
-        raise ReadError(
-            scene.path,
-            f"the take spans {frames:.3g} frames for {keys} keys (a damaged time?)",
-            field=where,
-        )
     # A frame a hair short of the grid is still the take's last frame.
     take.stop = take.start + round(frames) / take.fps
 

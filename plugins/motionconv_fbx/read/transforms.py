@@ -16,7 +16,7 @@ import numpy as np
 
 from motionconv.plugin_api import rotations as rot
 
-from ..facts import AXIS, ORDERS
+from ..facts import AXIS, rotation_order
 
 
 @dataclass
@@ -40,7 +40,7 @@ class NodeChannels:
 def euler_matrices(degrees: np.ndarray, order: int) -> np.ndarray:
     """(..., 3, 3) matrices of FBX Euler angles (degrees by axis X, Y, Z) in ``order``:
     the first axis of the order is applied first, so it stands last in the product."""
-    axes = ORDERS[order if 0 <= order < len(ORDERS) else 0]
+    axes = rotation_order(order)
     radians = np.radians(np.asarray(degrees, dtype=np.float64))
     reordered = np.stack([radians[..., AXIS[a]] for a in axes[::-1]], axis=-1)
     return rot.euler_to_matrix(reordered, axes[::-1])
@@ -100,7 +100,7 @@ def world_transforms(
 
 def euler_quaternions(degrees: np.ndarray, order: int) -> np.ndarray:
     """(..., 4) quaternions of FBX Euler angles, as ``euler_matrices``."""
-    axes = ORDERS[order if 0 <= order < len(ORDERS) else 0]
+    axes = rotation_order(order)
     radians = np.radians(np.asarray(degrees, dtype=np.float64))
     reordered = np.stack([radians[..., AXIS[a]] for a in axes[::-1]], axis=-1)
     flat = np.ascontiguousarray(reordered.reshape(-1, 3))

@@ -96,7 +96,7 @@ def test_a_number_too_long_for_any_value_is_one_error(tmp_path):
 
 @pytest.mark.parametrize(
     "last_key, message",
-    [("1e999", "a key time is not a finite number"), ("4.6e30", "frames for")],
+    [("1e999", "a key time is not a finite number"), ("4.6e30", "on at most")],
     ids=["infinite", "a span of ages"],
 )
 def test_a_damaged_key_time_is_one_error_naming_the_file(tmp_path, capsys, last_key, message):
@@ -116,3 +116,24 @@ def test_a_damaged_key_time_is_one_error_naming_the_file(tmp_path, capsys, last_
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(damaged) in err[0] and message in err[0], err
     assert "internal error" not in err[0]
+
+
+def test_each_rotation_order_is_recorded_as_it_is_evaluated():
+    """One RotationOrder() for the reader's three uses: the meta's order (axes as in the
+    product) names what the transforms apply, for every value a file may hold, eSphericXYZ
+    (6), out-of-range and damaged ones included."""
+    from motionconv import rotations as rot
+    from motionconv_fbx.facts import ORDERS, rotation_order
+    from motionconv_fbx.read.transforms import euler_quaternions
+
+    angles = np.array([[30.0, -50.0, 70.0]])
+    for value in (0, 1, 2, 3, 4, 5, 6, 7, -1, "junk", None, 2**70):
+        applied = rotation_order(value)
+        assert applied in ORDERS
+        product = applied[::-1]
+        by_name = rot.euler_to_quat(
+            np.radians(angles[:, ["XYZ".index(a) for a in product]]), product
+        )
+        got = euler_quaternions(angles, ORDERS.index(applied))
+        assert min(np.abs(got - by_name).max(), np.abs(got + by_name).max()) < 1e-12, value
+    assert rotation_order(6) == rotation_order(0) == "XYZ"
