@@ -24,9 +24,8 @@ ALL_BONES = 55  # Unity's HumanBodyBones (LastBone less one)
 
 def humanoid_take(seconds: float, fps: float) -> Motion:
     """Every humanoid bone swinging, ``seconds`` long at ``fps``."""
-    from motionconv_vmc.protocol import BONE_OF_ROLE, humanoid_meta
-
     from motionconv.plugin_api import HUMANOID_ROLES, parent_role
+    from motionconv_vmc.protocol import BONE_OF_ROLE, humanoid_meta
 
     roles = list(HUMANOID_ROLES)
     parents = np.array([-1 if r == "hips" else roles.index(parent_role(r, roles)) for r in roles])

@@ -16,12 +16,13 @@ from ..support import require_module
 
 require_module("pythonosc")
 
+from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder  # noqa: E402
+from pythonosc.osc_message_builder import OscMessageBuilder  # noqa: E402
+
 from motionconv_vmc.decode import Assembler  # noqa: E402
 from motionconv_vmc.performance import t_posed  # noqa: E402
 from motionconv_vmc.protocol import Address, parse_url  # noqa: E402
 from motionconv_vmc.recorder import nominal_rate  # noqa: E402
-from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder  # noqa: E402
-from pythonosc.osc_message_builder import OscMessageBuilder  # noqa: E402
 
 # The specification's addresses, written out here.
 BONE, ROOT, TIME = "/VMC/Ext/Bone/Pos", "/VMC/Ext/Root/Pos", "/VMC/Ext/T"

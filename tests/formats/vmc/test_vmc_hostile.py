@@ -22,9 +22,10 @@ from .test_vmc_independent import BONES, _message, expected_world, made_up_take
 
 require_module("pythonosc")
 
+from pythonosc.osc_bundle_builder import OscBundleBuilder  # noqa: E402
+
 from motionconv_vmc import decode  # noqa: E402
 from motionconv_vmc.recorder import to_motion  # noqa: E402
-from pythonosc.osc_bundle_builder import OscBundleBuilder  # noqa: E402
 
 ROOT = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)
 

@@ -27,14 +27,15 @@ from .loopback import Listening, free_port, receiver_world, unity_parent, unity_
 
 require_module("pythonosc")
 
-from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402
-from motionconv_vmc.player import play  # noqa: E402
-from motionconv_vmc.protocol import Address  # noqa: E402
-from motionconv_vmc.recorder import to_motion  # noqa: E402
 from pythonosc import dispatcher, osc_server  # noqa: E402
 from pythonosc.osc_bundle_builder import OscBundleBuilder  # noqa: E402
 from pythonosc.osc_message_builder import OscMessageBuilder  # noqa: E402
 from pythonosc.udp_client import UDPClient  # noqa: E402
+
+from motionconv_vmc.performance import on_humanoid, perform  # noqa: E402
+from motionconv_vmc.player import play  # noqa: E402
+from motionconv_vmc.protocol import Address  # noqa: E402
+from motionconv_vmc.recorder import to_motion  # noqa: E402
 
 
 def test_an_independent_receiver_sees_every_bone_where_our_kinematics_puts_it():

@@ -1,0 +1,134 @@
+"""Research motion for motionconv: SMPL-family parameters (AMASS, AIST++, pose
+estimators) and arrays of joint positions (HumanML3D, KIT-ML, MDM), recognised by content
+(``.npz``, ``.npy`` and ``.pkl`` say nothing), every pickle read with a restricted
+unpickler (``safe_load``)."""
+
+from __future__ import annotations
+
+from motionconv.plugin_api import FormatSpec, Option, hookimpl
+
+SMPL_READ = (
+    Option(
+        "fps",
+        float,
+        None,
+        "the frame rate, where the file has none (pose estimators' outputs: 30 is assumed, "
+        "with a warning) or to override it",
+        above=0,
+    ),
+    Option(
+        "up",
+        str,
+        "auto",
+        "the file's up axis; auto: Z for AMASS, Y for AIST++ and pose estimators",
+        ("auto", "Y", "Z"),
+    ),
+    Option("subject", int, 0, "which tracked person to read (WHAM: one dict per subject)", min=0),
+)
+JOINTS_READ = (
+    Option(
+        "fps",
+        float,
+        None,
+        "the frame rate; default: MDM's 20, else the layout's (HumanML3D 20, KIT-ML 12.5) "
+        "with a warning",
+        above=0,
+    ),
+    Option("sample", int, 0, "which of MDM's samples to read (motionconv info lists them)", min=0),
+    Option(
+        "units",
+        str,
+        "auto",
+        "the positions' length unit; auto: metres, or millimetres or centimetres when the "
+        "figure stands that many units tall (with a warning)",
+        ("auto", "m", "cm", "mm"),
+    ),
+)
+
+# dict keys of SMPL parameter files, as they appear near a file's start
+SMPL_KEYS = (
+    b"poses",
+    b"trans",
+    b"root_orient",
+    b"pose_body",
+    b"betas",
+    b"mocap_frame",
+    b"surface_model_type",
+    b"smpl_poses",
+    b"smpl_trans",
+    b"smpl_loss",
+    b"smpl_scaling",
+    b"global_orient",
+    b"body_pose",
+    b"pose_world",
+    b"smpl_params_global",
+)
+JOINT_SHAPES = ((22, 3), (21, 3), (66,), (263,), (251,))
+
+
+def _npy_shape(head: bytes) -> tuple[tuple[int, ...], bool] | None:
+    """The shape and whether it holds objects, from a ``.npy`` header."""
+    import ast
+
+    if not head.startswith(b"\x93NUMPY") or len(head) < 12:
+        return None
+    size = (
+        int.from_bytes(head[8:10], "little")
+        if head[6] == 1
+        else int.from_bytes(head[8:12], "little")
+    )
+    start = 10 if head[6] == 1 else 12
+    try:
+        header = ast.literal_eval(head[start : start + size].decode("latin1"))
+        return tuple(header["shape"]), "O" in str(header["descr"])
+    except (ValueError, SyntaxError, KeyError, TypeError, UnicodeDecodeError):
+        return None
+
+
+def sniff_smpl(head: bytes) -> bool:
+    """An ``.npz`` whose first member is an SMPL key, or a pickle holding SMPL keys."""
+    if head.startswith(b"PK\x03\x04"):
+        name_length = int.from_bytes(head[26:28], "little")
+        first = head[30 : 30 + name_length].removesuffix(b".npy")
+        return first in SMPL_KEYS or first.startswith(b"mocap_frame")
+    shape = _npy_shape(head)
+    if shape is not None:
+        return bool(shape[1] and any(k in head for k in SMPL_KEYS) and b"motion" not in head)
+    return head[:1] == b"\x80" and any(key in head for key in SMPL_KEYS)
+
+
+def sniff_joints(head: bytes) -> bool:
+    """A ``.npy`` of joint positions (by its shape), or MDM's pickled dict of them."""
+    shape = _npy_shape(head)
+    if shape is None:
+        return False
+    dims, objects = shape
+    if objects:  # MDM's dict: its first key, before the samples' array
+        return b"motion" in head
+    return dims[-2:] in JOINT_SHAPES or dims[-1:] in JOINT_SHAPES
+
+
+@hookimpl
+def motionconv_register_formats(register) -> None:
+    register(
+        FormatSpec(
+            name="smpl",
+            extensions=(".npz", ".pkl", ".npy"),
+            description="SMPL, SMPL-H and SMPL-X parameters: AMASS .npz, AIST++ .pkl, pose "
+            "estimators' outputs (WHAM, GVHMR, global_orient/body_pose dicts)",
+            reader="motionconv_smpl.reader:read_smpl",
+            sniff=sniff_smpl,
+            read_options=SMPL_READ,
+        )
+    )
+    register(
+        FormatSpec(
+            name="joints",
+            extensions=(".npy",),
+            description="joint positions: HumanML3D new_joints (22), KIT-ML (21), MDM "
+            "results.npy (one sample)",
+            reader="motionconv_smpl.joints:read_joints",
+            sniff=sniff_joints,
+            read_options=JOINTS_READ,
+        )
+    )

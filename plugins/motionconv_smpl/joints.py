@@ -1,0 +1,292 @@
+"""Arrays of joint positions (HumanML3D's ``new_joints``, KIT-ML's, MDM's ``results.npy``)
+to a Motion whose rotations are solved from the positions.
+
+- HumanML3D: (F, 22, 3) metres, Y up, 20 fps, SMPL's first 22 joints; also (1, F, 22, 3)
+  and (F, 66), as MoMask, T2M-GPT and MotionGPT save them. KIT-ML: 21 joints, 12.5 fps.
+- MDM's ``results.npy``: a pickled dict, ``motion`` (N, 22, 3, F), ``text``, ``lengths``;
+  one sample is read (``sample``), trimmed to its length.
+
+The skeleton is the take's own: each bone's length is its median over the frames, and a
+joint with several children (the pelvis, the chest) keeps the shape its children make in
+the take (a rigid fit of every frame's onto the family's neutral rest). Rest frames lie on
+the world axes, turned as SMPL's neutral body stands. The rotations are the ARKit path's
+solver's (``solve_rotations``): every joint lands on its position where the take is rigid.
+A generated take is not: each bone's spread over the take is reported when it passes
+SPREAD.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, Skeleton, solve_rotations, warn
+from motionconv.plugin_api import rotations as rot
+
+from . import safe_load
+from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES
+
+SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
+HUMANML3D_FPS = 20.0
+KIT_FPS = 12.5
+
+KIT_NAMES = (
+    "root", "BP", "BT", "BLN", "BUN",
+    "LS", "LE", "LW", "RS", "RE", "RW",
+    "LH", "LK", "LA", "LMrot", "LF",
+    "RH", "RK", "RA", "RMrot", "RF",
+)  # fmt: skip
+KIT_PARENTS = (-1, 0, 1, 2, 3, 3, 5, 6, 3, 8, 9, 0, 11, 12, 13, 14, 0, 16, 17, 18, 19)
+KIT_DIRECTIONS = (
+    (0, 0, 0), (0, 1, 0), (0, 1, 0), (0, 1, 0), (0, 1, 0),
+    (1, 0, 0), (0, -1, 0), (0, -1, 0), (-1, 0, 0), (0, -1, 0), (0, -1, 0),
+    (1, 0, 0), (0, -1, 0), (0, -1, 0), (0, 0, 1), (0, 0, 1),
+    (-1, 0, 0), (0, -1, 0), (0, -1, 0), (0, 0, 1), (0, 0, 1),
+)  # fmt: skip
+KIT_ROLES = {
+    "hips": "root",
+    "spine": "BP",
+    "chest": "BLN",
+    "neck": "BLN",
+    "head": "BUN",
+    **{
+        f"{side}{role}": f"{s}{joint}"
+        for side, s in (("left", "L"), ("right", "R"))
+        for role, joint in (
+            ("UpperArm", "S"),
+            ("LowerArm", "E"),
+            ("Hand", "W"),
+            ("UpperLeg", "H"),
+            ("LowerLeg", "K"),
+            ("Foot", "A"),
+            ("Toes", "F"),
+        )
+    },
+}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """A joint layout: names, parents, the neutral rest offsets (their directions and
+    rough lengths), roles, and its dataset's frame rate."""
+
+    name: str
+    names: tuple[str, ...]
+    parents: tuple[int, ...]
+    neutral: np.ndarray
+    roles: dict[str, str]
+    fps: float
+
+
+HUMANML3D = Layout(
+    "HumanML3D",
+    BODY,
+    BODY_PARENTS,
+    np.array([PELVIS_REST, *BODY_OFFSETS[1:]]),
+    {k: v for k, v in ROLES.items() if v in BODY},
+    HUMANML3D_FPS,
+)
+KIT = Layout(
+    "KIT-ML", KIT_NAMES, KIT_PARENTS, 0.1 * np.array(KIT_DIRECTIONS, float), KIT_ROLES, KIT_FPS
+)
+LAYOUTS = {22: HUMANML3D, 21: KIT}
+
+
+@dataclass(frozen=True)
+class Take:
+    """Joint positions (F, J, 3, metres) in a layout, with what the file said of them."""
+
+    layout: Layout
+    positions: np.ndarray
+    fps: float | None
+    text: str = ""
+
+
+def read_joints(path: Path, *, fps: float | None, sample: int, units: str) -> Motion:
+    """Read ``path``. The options arrive validated, with their defaults, from the
+    plugin's option table."""
+    path = Path(path)
+    data = safe_load.load_any(path)
+    take = take_of(data, path, sample)
+    positions = take.positions * _metres(take.positions, units, path)
+    motion = to_motion(Take(take.layout, positions, take.fps, take.text), path, fps)
+    if isinstance(data, dict):  # MDM: what else the file holds, for motionconv info
+        listed = [f"{k}: {n} frames, {t!r}" for k, (t, n) in enumerate(samples(data))]
+        motion.meta["mdm:sample"] = sample
+        motion.meta["mdm:samples"] = "; ".join(listed)
+    return motion
+
+
+def take_of(data: Any, path: Path, sample: int = 0) -> Take:
+    """The take a loaded file holds: an array of joints, or MDM's dict of samples."""
+    if isinstance(data, dict):
+        return _mdm_sample(data, path, sample)
+    if not isinstance(data, np.ndarray):
+        raise ReadError(path, f"holds a {type(data).__name__}, not an array of joint positions")
+    return Take(*_layout_of(data, path), None)
+
+
+def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
+    shape = data.shape
+    if data.ndim == 4 and shape[0] == 1:
+        data = data[0]
+    if data.ndim == 2 and shape[-1] in (66, 63):
+        data = data.reshape(len(data), -1, 3)
+    if data.ndim == 2 and shape[-1] in (263, 251):
+        raise ReadError(
+            path,
+            f"holds {shape[-1]}-wide feature vectors (HumanML3D's new_joint_vecs): this version "
+            "reads joint positions (new_joints) only",
+        )
+    if data.ndim != 3 or data.shape[1:] not in ((22, 3), (21, 3)):
+        raise ReadError(
+            path,
+            f"holds an array of shape {shape}: expected joint positions (F, 22, 3) "
+            "(HumanML3D), (1, F, 22, 3), (F, 66) or KIT-ML's (F, 21, 3)",
+        )
+    positions = np.asarray(data, dtype=np.float64)
+    bad = ~np.isfinite(positions).all(axis=(1, 2))
+    if bad.any():
+        raise ReadError(path, "a joint position is not a finite number", frame=int(np.argmax(bad)))
+    if len(positions) < 1:
+        raise ReadError(path, "holds no frames")
+    return LAYOUTS[positions.shape[1]], positions
+
+
+def _mdm_sample(data: dict, path: Path, sample: int) -> Take:
+    if "motion" not in data:
+        keys = ", ".join(map(str, list(data)[:12]))
+        raise ReadError(path, f"holds a dict without 'motion' (MDM's results.npy); keys: {keys}")
+    motion = np.asarray(data["motion"])
+    if motion.ndim != 4 or motion.shape[2] != 3:
+        raise ReadError(
+            path, f"has shape {motion.shape}, expected (N, 22, 3, F) (MDM)", field="motion"
+        )
+    count = motion.shape[0]
+    if not 0 <= sample < count:
+        raise ReadError(path, f"has no sample {sample}: it holds {count} (0 to {count - 1})")
+    frames = motion.shape[3]
+    lengths = np.asarray(data.get("lengths", [frames] * count)).reshape(-1)
+    length = int(lengths[sample]) if sample < len(lengths) else frames
+    if not 0 < length <= frames:
+        raise ReadError(path, f"sample {sample}'s length {length} is not 1 to {frames}")
+    joints = np.moveaxis(motion[sample], -1, 0)[:length]
+    layout, positions = _layout_of(joints, path)
+    texts = list(np.asarray(data.get("text", []), dtype=object).reshape(-1))
+    text = str(texts[sample]) if sample < len(texts) else ""
+    return Take(layout, positions, HUMANML3D_FPS, text)
+
+
+def samples(data: dict) -> list[tuple[str, int]]:
+    """MDM's samples: each one's prompt and length (for ``motionconv info``)."""
+    motion = np.asarray(data.get("motion"))
+    count = motion.shape[0] if motion.ndim == 4 else 0
+    texts = list(np.asarray(data.get("text", []), dtype=object).reshape(-1))
+    lengths = np.asarray(data.get("lengths", [motion.shape[-1]] * count)).reshape(-1)
+    return [(str(texts[k]) if k < len(texts) else "", int(lengths[k])) for k in range(count)]
+
+
+def _metres(positions: np.ndarray, units: str, path: Path) -> float:
+    if units != "auto":
+        return {"m": 1.0, "cm": 0.01, "mm": 0.001}[units]
+    extent = float(np.median(np.ptp(positions[..., 1], axis=1)))
+    if extent > 100:
+        warn(f"the figure stands {extent:.0f} units tall: read as millimetres", path)
+        return 0.001
+    if extent > 10:
+        warn(f"the figure stands {extent:.0f} units tall: read as centimetres", path)
+        return 0.01
+    return 1.0
+
+
+def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
+    """Rotations solved from the take's positions, on the take's own skeleton."""
+    layout, positions = take.layout, take.positions
+    rate = fps or take.fps
+    if rate is None:
+        rate = layout.fps
+        warn(f"the file gives no frame rate: {layout.name}'s {rate:g} fps assumed", path)
+    parents = np.array(layout.parents)
+    offsets = rest_offsets(layout, positions)
+    skeleton = Skeleton(
+        names=layout.names,
+        parents=parents,
+        rest_translations=offsets,
+        rest_rotations=np.tile([0.0, 0.0, 0.0, 1.0], (len(layout.names), 1)),
+    )
+    _report_spread(layout, positions, path)
+    root_children = np.flatnonzero(parents == 0)
+    root_q = fit_rotations(offsets[root_children], positions[:, root_children] - positions[:, :1])
+    local = solve_rotations(skeleton, positions, np.arange(len(layout.names)), root_q)
+    translations = np.broadcast_to(offsets, positions.shape).copy()
+    translations[:, 0] = positions[:, 0]
+    meta: dict[str, Any] = {"units": "m", HUMANOID_KEY: dict(layout.roles)}
+    meta["joints:layout"] = layout.name
+    if take.text:
+        meta["joints:text"] = take.text
+    return Motion(
+        skeleton=skeleton, fps=float(rate), rotations=local, translations=translations, meta=meta
+    )
+
+
+def fit_rotations(rest: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """(F, 4) the rotations taking offsets ``rest`` (C, 3) best onto ``seen`` (F, C, 3)
+    (Kabsch, every frame at once)."""
+    h = np.einsum("ci,fcj->fij", rest, seen)
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.einsum("fij,fjk->fik", u, vt)))
+    fix = np.ones((len(h), 3))
+    fix[:, 2] = d
+    m = np.einsum("fji,fj,fkj->fik", vt, fix, u)
+    return rot.matrix_to_quat(m)
+
+
+def rest_offsets(layout: Layout, positions: np.ndarray) -> np.ndarray:
+    """(J, 3) the take's own rest offsets: each bone's median length along the neutral
+    direction; a joint's several children as the shape they make in the take, turned onto
+    the neutral one."""
+    parents = np.array(layout.parents)
+    neutral = layout.neutral
+    offsets = neutral.copy()
+    offsets[0] = neutral[0]
+    bones = positions - positions[:, np.maximum(parents, 0)]
+    lengths = np.median(np.linalg.norm(bones, axis=-1), axis=0)
+    for j in range(1, len(parents)):
+        direction = neutral[j] / max(np.linalg.norm(neutral[j]), 1e-12)
+        offsets[j] = direction * lengths[j]
+    for p in range(len(parents)):
+        children = np.flatnonzero(parents == p)
+        if len(children) < 2:
+            continue
+        shape = offsets[children]
+        seen = bones[:, children]
+        for _ in range(3):  # fit each frame onto the shape, then the shape to the frames
+            q = fit_rotations(shape, seen)
+            back = rot.quat_apply(rot.quat_conjugate(q)[:, None], seen)
+            mean = np.median(back, axis=0)
+            shape = rot.quat_apply(fit_rotations(mean, offsets[children][None])[0], mean)
+        offsets[children] = shape
+    return offsets
+
+
+def _report_spread(layout: Layout, positions: np.ndarray, path: Path) -> None:
+    parents = np.array(layout.parents)
+    bones = positions[:, 1:] - positions[:, parents[1:]]
+    lengths = np.linalg.norm(bones, axis=-1)
+    spread = np.percentile(lengths, 99, axis=0) - np.percentile(lengths, 1, axis=0)
+    over = np.flatnonzero(spread > SPREAD)
+    if not len(over):
+        return
+    worst = over[np.argsort(-spread[over])]
+    listed = ", ".join(
+        f"{layout.names[parents[j + 1]]}-{layout.names[j + 1]} {spread[j] * 100:.1f} cm"
+        for j in worst
+    )
+    warn(
+        f"{len(over)} bone(s) change length over the take (a generated take is not rigid; "
+        f"each is read at its median length): {listed}",
+        path,
+    )

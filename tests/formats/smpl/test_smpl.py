@@ -1,0 +1,294 @@
+"""Issue 36: research motion in. SMPL-family parameter files built here from known
+rotations (AMASS SMPL-H and SMPL-X, AIST++, a pose estimator's matrices) read with every
+joint's local rotation the file's and the pelvis at its rest joint plus ``trans``; joint
+arrays made from CMU 01_01 through HumanML3D's 22-joint layout come back where they were;
+MDM's real ``results.npy`` reads one sample; no pickle runs code."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import numpy as np
+import pytest
+
+import motionconv
+from motionconv import ops
+from motionconv import rotations as rot
+from motionconv.commands.main import main
+
+from ...support import CMU, ROOT, first_frames, read, world_positions
+
+MDM = ROOT / "tests" / "data" / "research" / "mdm_results_3x60.npy"
+# The neutral SMPL pelvis (skeletons.PELVIS_REST), as its source gives it: the test's own
+PELVIS = np.array([-0.0018, -0.2233, 0.0282])
+# AMASS's Z up to our Y up: (x, y, z) -> (x, z, -y)
+Z_TO_Y = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+
+
+def axis_angle_matrices(v: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula, written here: (..., 3) axis-angles to (..., 3, 3)."""
+    angle = np.linalg.norm(v, axis=-1, keepdims=True)
+    k = v / np.where(angle > 0, angle, 1.0)
+    x, y, z = k[..., 0], k[..., 1], k[..., 2]
+    zero = np.zeros_like(x)
+    cross = np.stack([zero, -z, y, z, zero, -x, -y, x, zero], -1).reshape(v.shape[:-1] + (3, 3))
+    a = angle[..., None]
+    eye = np.eye(3)
+    return eye + np.sin(a) * cross + (1 - np.cos(a)) * (cross @ cross)
+
+
+def local_matrices(motion: motionconv.Motion) -> np.ndarray:
+    return rot.quat_to_matrix(motion.rotations)
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Radians between rotation matrices (..., 3, 3)."""
+    cos = (np.trace(np.swapaxes(a, -1, -2) @ b, axis1=-2, axis2=-1) - 1) / 2
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def known_poses(frames: int, joints: int, seed: int) -> np.ndarray:
+    """Axis-angles a body could hold: up to 0.6 rad each, the root standing up (AMASS's
+    figure is Z up: its body's Y turned onto Z) and turning."""
+    rng = np.random.default_rng(seed)
+    poses = rng.uniform(-0.35, 0.35, (frames, joints, 3))
+    turn = np.linspace(0.0, 1.5, frames)
+    stand = axis_angle_matrices(np.array([np.pi / 2, 0.0, 0.0]))
+    heading = axis_angle_matrices(turn[:, None] * np.array([0.0, 0.0, 1.0]))
+    root = heading @ stand
+    poses[:, 0] = rot_vectors(root)
+    return poses
+
+
+def rot_vectors(m: np.ndarray) -> np.ndarray:
+    q = rot.matrix_to_quat(m)
+    q = np.where(q[..., 3:] < 0, -q, q)
+    angle = 2 * np.arccos(np.clip(q[..., 3], -1, 1))
+    axis = q[..., :3] / np.maximum(np.linalg.norm(q[..., :3], axis=-1, keepdims=True), 1e-12)
+    return axis * angle[..., None]
+
+
+def amass_file(tmp_path, width: int = 156, frames: int = 90, name: str = "take.npz"):
+    joints = width // 3
+    poses = known_poses(frames, joints, seed=width)
+    trans = np.stack(
+        [np.linspace(0, 1, frames), np.linspace(0, 2, frames), np.full(frames, 0.9)], 1
+    )
+    path = tmp_path / name
+    extra = {"mocap_framerate": np.array(120.0)} if width != 165 else {}
+    if width == 165:
+        extra = {"mocap_frame_rate": np.array(60.0), "surface_model_type": np.array("smplx")}
+    with open(path, "wb") as fh:  # np.savez would add .npz to a name without it
+        np.savez(
+            fh,
+            trans=trans,
+            gender=np.array("female"),
+            betas=np.zeros(16),
+            poses=poses.reshape(frames, -1),
+            **extra,
+        )
+    return path, poses, trans
+
+
+@pytest.mark.parametrize("width, joints, fps", [(156, 52, 120.0), (165, 55, 60.0)])
+def test_amass_reads_each_joints_rotation_and_the_pelvis_at_rest_plus_trans(
+    tmp_path, width, joints, fps
+):
+    path, poses, trans = amass_file(tmp_path, width, name="no_extension_said")
+    motion = read(path)  # told apart by content: the file name says nothing
+    assert motion.meta["source_format"] == "smpl" and motion.skeleton.joint_count == joints
+    assert motion.fps == fps and motion.frame_count == len(poses)
+    file_m = axis_angle_matrices(poses)
+    # below the root, the local rotations are the file's own
+    assert angle_between(local_matrices(motion)[:, 1:], file_m[:, 1:]).max() < 1e-6
+    # the root: the file's, turned from Z up to Y up
+    assert angle_between(local_matrices(motion)[:, 0], Z_TO_Y @ file_m[:, 0]).max() < 1e-6
+    # the pelvis at its rest joint plus trans, turned to Y up
+    pelvis = world_positions(motion)[:, 0]
+    assert np.abs(pelvis - (PELVIS + trans) @ Z_TO_Y.T).max() < 1e-9
+    # and the figure stands: head above pelvis, 1.4-2.0 m tall at rest
+    pos = world_positions(motion)
+    head = motion.skeleton.index("Head")
+    assert (pos[:, head, 1] > pos[:, 0, 1] + 0.3).mean() > 0.9
+    assert 1.4 < ops.skeleton_height(motion.skeleton) < 2.0
+
+
+def test_amass_split_keys_fill_the_same_joints(tmp_path):
+    """SMPL-X's split keys (root_orient, pose_body, pose_jaw, pose_eye, pose_hand) give
+    the same motion as its one poses array."""
+    path, poses, trans = amass_file(tmp_path, 165)
+    flat = poses.reshape(len(poses), -1)
+    split = tmp_path / "split.npz"
+    np.savez(
+        split,
+        trans=trans,
+        root_orient=flat[:, :3],
+        pose_body=flat[:, 3:66],
+        pose_jaw=flat[:, 66:69],
+        pose_eye=flat[:, 69:75],
+        pose_hand=flat[:, 75:],
+        mocap_frame_rate=np.array(60.0),
+    )
+    a, b = read(path), read(split)
+    assert b.skeleton.names == a.skeleton.names
+    assert np.abs(world_positions(a) - world_positions(b)).max() < 1e-9
+
+
+def test_aist_reads_its_dance_at_60_fps_in_metres(tmp_path):
+    frames = 40
+    poses = known_poses(frames, 24, seed=5)
+    poses[:, 0] = 0.1 * poses[:, 0]  # Y up already
+    trans = np.stack([np.linspace(0, 90, frames), np.full(frames, 85.0), np.zeros(frames)], 1)
+    path = tmp_path / "gBR_sBM_cAll_d04_mBR0_ch01.pkl"
+    with open(path, "wb") as fh:
+        pickle.dump(
+            {
+                "smpl_loss": 1.5,
+                "smpl_poses": poses.reshape(frames, 72),
+                "smpl_scaling": np.array([95.0]),
+                "smpl_trans": trans,
+            },
+            fh,
+        )
+    motion = read(path)
+    assert motion.fps == 60.0 and motion.skeleton.joint_count == 24
+    assert angle_between(local_matrices(motion), axis_angle_matrices(poses)).max() < 1e-6
+    assert np.abs(world_positions(motion)[:, 0] - (PELVIS + trans / 95.0)).max() < 1e-9
+
+
+def test_a_pose_estimators_matrices_read_and_a_missing_rate_is_assumed_aloud(tmp_path):
+    frames = 30
+    poses = known_poses(frames, 24, seed=7)
+    matrices = axis_angle_matrices(poses)
+    path = tmp_path / "estimate.pkl"
+    data = {
+        "global_orient": matrices[:, :1],
+        "body_pose": matrices[:, 1:],
+        "transl": np.zeros((frames, 3)),
+        "betas": np.zeros((frames, 10)),
+    }
+    path.write_bytes(pickle.dumps(data))
+    with pytest.warns(motionconv.MotionConvWarning, match="30 fps assumed"):
+        motion = motionconv.read(path)
+    assert motion.fps == 30.0
+    assert angle_between(local_matrices(motion), matrices).max() < 1e-6
+    assert read(path, fps=25.0).fps == 25.0
+
+
+def test_parameters_to_bvh_keep_every_rotation(tmp_path, capsys):
+    path, poses, _ = amass_file(tmp_path)
+    out = tmp_path / "take.bvh"
+    assert main(["convert", str(path), str(out)]) == 0
+    written = read(out)
+    source = read(path)
+    assert written.fps == pytest.approx(120.0) and written.frame_count == source.frame_count
+    height = ops.skeleton_height(source.skeleton)
+    order = [written.skeleton.index(n) for n in source.skeleton.names]
+    apart = world_positions(written)[:, order] - world_positions(source)
+    assert np.abs(apart).max() < 1e-6 * height
+
+
+# ---- joint arrays ---------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def on_smpl_22():
+    """CMU 01_01's first 300 frames retargeted onto SMPL's skeleton: its 22 joints' world
+    positions, as HumanML3D's new_joints hold them."""
+    from motionconv_smpl.skeletons import SMPL
+
+    out = motionconv.retarget(first_frames(read(CMU), 300), SMPL.skeleton())
+    return world_positions(out)[:, :22].astype(np.float32)
+
+
+@pytest.mark.parametrize("layout", ["F,22,3", "1,F,22,3", "F,66"])
+def test_a_humanml3d_clip_comes_back_where_its_joints_were(tmp_path, on_smpl_22, layout):
+    frames = len(on_smpl_22)
+    shaped = {
+        "F,22,3": on_smpl_22,
+        "1,F,22,3": on_smpl_22[None],
+        "F,66": on_smpl_22.reshape(frames, 66),
+    }[layout]
+    path = tmp_path / "000021.npy"
+    np.save(path, shaped)
+    with pytest.warns(motionconv.MotionConvWarning, match="20 fps assumed"):
+        motion = motionconv.read(path)
+    assert motion.meta["source_format"] == "joints" and motion.fps == 20.0
+    height = float(np.ptp(on_smpl_22[..., 1], axis=1).max())
+    assert np.abs(world_positions(motion) - on_smpl_22).max() < 1e-4 * height
+
+
+def test_an_mdm_sample_reads_with_its_prompt_and_length(capsys):
+    from motionconv_smpl.safe_load import load_any
+
+    data = load_any(MDM)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        motions = [read(MDM, sample=k) for k in range(3)]
+    for k, motion in enumerate(motions):
+        truth = np.moveaxis(data["motion"][k], -1, 0)[: data["lengths"][k]]
+        assert motion.fps == 20.0 and motion.frame_count == 60
+        assert "toolbox" in motion.meta["joints:text"]
+        error = np.linalg.norm(world_positions(motion) - truth, axis=-1)
+        # a generated take is not rigid: its bones are read at their median lengths
+        assert np.median(error) < 0.01, (k, np.median(error))
+    with pytest.warns(motionconv.MotionConvWarning, match="change length over the take"):
+        motionconv.read(MDM)
+    assert main(["info", str(MDM)]) == 0
+    shown = capsys.readouterr().out
+    assert "0: 60 frames" in shown and "2: 60 frames" in shown and "toolbox" in shown
+    with pytest.raises(motionconv.ReadError, match="no sample 3"):
+        read(MDM, sample=3)
+
+
+# ---- safety -----------------------------------------------------------------------------
+
+
+class WritesAFile:
+    """Unpickled, this object would create the file it names."""
+
+    def __init__(self, target):
+        self.target = str(target)
+
+    def __reduce__(self):
+        return (open, (self.target, "w"))
+
+
+def test_a_pickle_that_would_run_code_is_refused_and_nothing_runs(tmp_path):
+    target = tmp_path / "pwned.txt"
+    payload = {"poses": np.zeros((2, 156)), "trans": WritesAFile(target)}
+    as_pkl = tmp_path / "evil.pkl"
+    as_pkl.write_bytes(pickle.dumps(payload))
+    as_npy = tmp_path / "evil.npy"
+    np.save(as_npy, np.array({"motion": WritesAFile(target), "lengths": [2]}, dtype=object))
+    for path in (as_pkl, as_npy):
+        with pytest.raises(motionconv.ReadError, match="refused to unpickle (io|builtins).open"):
+            motionconv.read(path, format="smpl" if path.suffix == ".pkl" else "joints")
+        assert not target.exists()
+
+
+@pytest.mark.parametrize("damage", ["truncated", "mangled"])
+@pytest.mark.parametrize("kind", [".npz", ".npy", ".pkl"])
+def test_a_damaged_file_is_one_line(tmp_path, capsys, kind, damage, on_smpl_22):
+    good = tmp_path / f"good{kind}"
+    if kind == ".npz":
+        good = amass_file(tmp_path)[0]
+    elif kind == ".npy":
+        np.save(good, on_smpl_22)
+    else:
+        good.write_bytes(
+            pickle.dumps({"smpl_poses": np.zeros((5, 72)), "smpl_trans": np.zeros((5, 3))})
+        )
+    data = good.read_bytes()
+    bad = tmp_path / f"bad{kind}"
+    if damage == "truncated":
+        bad.write_bytes(data[: len(data) // 2])
+    else:
+        # the structure near the start: a zip's member header, a .npy's header, pickle opcodes
+        bad.write_bytes(data[:10] + bytes(255 - b for b in data[10:74]) + data[74:])
+    fmt = "joints" if kind == ".npy" else "smpl"
+    code = main(["convert", str(bad), str(tmp_path / "out.bvh"), "--from", fmt])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and str(bad) in err[0], err
+    assert "internal error" not in err[0]
