@@ -45,6 +45,19 @@ JOINTS_READ = (
     ),
 )
 
+SMPL_WRITE = (
+    Option(
+        "fps",
+        float,
+        None,
+        "the frame rate to write (mocap_framerate); default: the motion's own",
+        above=0,
+    ),
+)
+JOINTS_WRITE = (
+    Option("fps", float, 20.0, "the frame rate to write (HumanML3D's is 20)", above=0),
+)
+
 # dict keys of SMPL parameter files, as they appear near a file's start
 SMPL_KEYS = (
     b"poses",
@@ -113,12 +126,15 @@ def motionconv_register_formats(register) -> None:
     register(
         FormatSpec(
             name="smpl",
-            extensions=(".npz", ".pkl", ".npy"),
+            extensions=(".npz", ".pkl"),
             description="SMPL, SMPL-H and SMPL-X parameters: AMASS .npz, AIST++ .pkl, pose "
             "estimators' outputs (WHAM, GVHMR, global_orient/body_pose dicts)",
             reader="motionconv_smpl.reader:read_smpl",
+            writer="motionconv_smpl.writers:write_smpl",
             sniff=sniff_smpl,
             read_options=SMPL_READ,
+            write_options=SMPL_WRITE,
+            cannot_hold=("scale", "tracking flags", "timestamps", "joint translations"),
         )
     )
     register(
@@ -128,7 +144,9 @@ def motionconv_register_formats(register) -> None:
             description="joint positions: HumanML3D new_joints (22), KIT-ML (21), MDM "
             "results.npy (one sample)",
             reader="motionconv_smpl.joints:read_joints",
+            writer="motionconv_smpl.writers:write_joints",
             sniff=sniff_joints,
             read_options=JOINTS_READ,
+            write_options=JOINTS_WRITE,
         )
     )

@@ -292,3 +292,35 @@ def test_a_damaged_file_is_one_line(tmp_path, capsys, kind, damage, on_smpl_22):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1 and len(err) == 1 and str(bad) in err[0], err
     assert "internal error" not in err[0]
+
+
+# ---- the clients ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("ext", [".bvh", ".glb"])
+def test_parameters_play_in_three_js_where_we_put_the_joints(tmp_path, ext):
+    from ...support import require_module, three_name, threejs_positions
+
+    if ext == ".glb":
+        require_module("pygltflib")
+    path, _, _ = amass_file(tmp_path, frames=30)
+    source = read(path)
+    out = tmp_path / f"take{ext}"
+    motionconv.write(source, out)
+    names, played, fps = threejs_positions(out, None if ext == ".bvh" else 120.0)
+    assert ext == ".glb" or fps == pytest.approx(120.0)  # a glTF keeps times, not a rate
+    where = {n: i for i, n in enumerate(names)}
+    ours = world_positions(source)
+    theirs = played[:, [where[three_name(n)] for n in source.skeleton.names]]
+    assert np.abs(theirs - ours).max() < 1e-4 * ops.skeleton_height(source.skeleton)
+
+
+def test_parameters_play_in_the_fbx_sdk(tmp_path):
+    from ..fbx.test_fbx_sdk import compare, sdk_play
+
+    path, _, _ = amass_file(tmp_path, frames=30)
+    source = read(path)
+    out = tmp_path / "take.fbx"
+    motionconv.write(source, out)
+    _, played, rate = sdk_play(out, source.fps, source.frame_count, tmp_path)
+    assert compare(source, played, rate) <= 1e-5
