@@ -131,3 +131,38 @@ def test_smpl_write_is_amass_shaped_and_its_poses_keep_the_bones(tmp_path, name)
     for key, (a, b) in BONES.items():
         ours = directions(joints, NAMES.index(a), NAMES.index(b))
         assert np.percentile(degrees(ours, theirs[key]), 99) < 2.0, key
+
+
+def test_an_amass_take_retargets_onto_a_mixamo_character(tmp_path):
+    """CMU 01_01 as an AMASS file (our smpl write), read back and put on the Mixamo
+    character: every role chord within 2 degrees of the AMASS take's by bone directions,
+    and with the planted-foot IK the flat feet stand on the floor."""
+    from ...support import (
+        LEG_CHORDS,
+        MIXAMO_SHARED,
+        chord_angles,
+        corpus_file,
+        feet,
+        floor_of,
+        plants,
+    )
+
+    amass = tmp_path / "cmu.npz"
+    motionconv.write(first_frames(read(CMU), 1200), amass)
+    source = read(amass)
+    rig = read(corpus_file(MIXAMO_SHARED)).skeleton
+    angles = chord_angles(source, motionconv.retarget(source, rig, ik=False))
+    assert len(angles) >= 10 and max(a.max() for a in angles.values()) < 2.0
+    planted = motionconv.retarget(source, rig)
+    legs = [a for k, a in chord_angles(source, planted).items() if k.split("->")[0] in LEG_CHORDS]
+    assert len(legs) == 4 and max(a.max() for a in legs) < 15.0
+    # where the AMASS take's foot is planted, the character's foot is on its floor: within
+    # 3 cm, as this AMASS take's feet are CMU's foot bones (its toes down by CMU's 15
+    # degrees of rest roll: the smpl write keeps bone directions), not a flat SMPL foot
+    floor = floor_of(planted)
+    lows = [
+        feet(planted)[side]["lowest"][run] - floor
+        for side in ("left", "right")
+        for run in plants(source, side)
+    ]
+    assert len(lows) >= 6 and np.median(np.abs(np.concatenate(lows))) < 0.03
