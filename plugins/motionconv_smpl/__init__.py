@@ -54,9 +54,7 @@ SMPL_WRITE = (
         above=0,
     ),
 )
-JOINTS_WRITE = (
-    Option("fps", float, 20.0, "the frame rate to write (HumanML3D's is 20)", above=0),
-)
+JOINTS_WRITE = (Option("fps", float, 20.0, "the frame rate to write (HumanML3D's is 20)", above=0),)
 
 # dict keys of SMPL parameter files, as they appear near a file's start
 SMPL_KEYS = (

@@ -3,6 +3,8 @@ to a Motion whose rotations are solved from the positions.
 
 - HumanML3D: (F, 22, 3) metres, Y up, 20 fps, SMPL's first 22 joints; also (1, F, 22, 3)
   and (F, 66), as MoMask, T2M-GPT and MotionGPT save them. KIT-ML: 21 joints, 12.5 fps.
+- HumanML3D's feature vectors (``new_joint_vecs``, 263 wide; KIT-ML's 251), recovered to
+  positions as HumanML3D's ``recover_from_ric`` does (``features``).
 - MDM's ``results.npy``: a pickled dict, ``motion`` (N, 22, 3, F), ``text``, ``lengths``;
   one sample is read (``sample``), trimmed to its length.
 
@@ -27,6 +29,7 @@ from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, Skeleton, sol
 from motionconv.plugin_api import rotations as rot
 
 from . import safe_load
+from .features import WIDTHS, joints_from_features
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
@@ -135,12 +138,11 @@ def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
         data = data[0]
     if data.ndim == 2 and shape[-1] in (66, 63):
         data = data.reshape(len(data), -1, 3)
-    if data.ndim == 2 and shape[-1] in (263, 251):
-        raise ReadError(
-            path,
-            f"holds {shape[-1]}-wide feature vectors (HumanML3D's new_joint_vecs): this version "
-            "reads joint positions (new_joints) only",
-        )
+    if data.ndim == 2 and shape[-1] in WIDTHS:  # HumanML3D's new_joint_vecs
+        if not np.isfinite(data).all():
+            bad = int(np.argmax(~np.isfinite(data).all(axis=1)))
+            raise ReadError(path, "a feature is not a finite number", frame=bad)
+        data = joints_from_features(np.asarray(data, dtype=np.float64))
     if data.ndim != 3 or data.shape[1:] not in ((22, 3), (21, 3)):
         raise ReadError(
             path,

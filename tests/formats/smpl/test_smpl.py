@@ -324,3 +324,47 @@ def test_parameters_play_in_the_fbx_sdk(tmp_path):
     motionconv.write(source, out)
     _, played, rate = sdk_play(out, source.fps, source.frame_count, tmp_path)
     assert compare(source, played, rate) <= 1e-5
+
+
+def humanml3d_features(joints: np.ndarray) -> np.ndarray:
+    """(F - 1, 263) HumanML3D's feature rows of normalised joints (F, 22, 3), by its
+    recipe, written here: the root's heading turn (half-angles), its velocity across the
+    floor in its heading, its height, and the other joints relative to it in its heading;
+    the rotations, local velocities and foot contacts after them left at zero."""
+    p = joints.astype(np.float64)
+    across = (p[:, 2] - p[:, 1]) + (p[:, 17] - p[:, 16])
+    forward = np.cross([0.0, 1.0, 0.0], across)
+    heading = np.arctan2(forward[:, 0], forward[:, 2])  # from +Z toward +X
+    a = -np.unwrap(heading)  # the turn that faces each frame's forward onto +Z
+
+    def turned(v, angle):  # about +Y by angle
+        c, s = np.cos(angle), np.sin(angle)
+        return np.stack(
+            [c * v[..., 0] + s * v[..., 2], v[..., 1], -s * v[..., 0] + c * v[..., 2]], -1
+        )
+
+    frames = len(p)
+    velocity = turned(p[1:, 0] - p[:-1, 0], a[1:])
+    relative = p[:, 1:] - p[:, :1] * np.array([1.0, 0.0, 1.0])
+    ric = turned(relative, a[:, None]).reshape(frames, -1)
+    out = np.zeros((frames - 1, 263))
+    out[:, 0] = np.diff(a) / 2
+    out[:, 1:3] = velocity[:, [0, 2]]
+    out[:, 3] = p[:-1, 0, 1]
+    out[:, 4:67] = ric[:-1]
+    return out
+
+
+def test_humanml3d_feature_vectors_come_back_to_their_joints(tmp_path):
+    """CMU 01_01 written as HumanML3D joints (normalised: the first frame faces +Z at the
+    origin), turned into 263-wide features by HumanML3D's recipe, reads back to the same
+    joints (all but the last frame, which the recipe's velocities do not reach)."""
+    joints_file = tmp_path / "cmu.npy"
+    motionconv.write(first_frames(read(CMU), 600), joints_file)
+    joints = np.load(joints_file, allow_pickle=False).astype(np.float64)
+    vectors = tmp_path / "000021_vecs.npy"
+    np.save(vectors, humanml3d_features(joints).astype(np.float32))
+    motion = read(vectors)
+    assert motion.meta["source_format"] == "joints" and motion.frame_count == len(joints) - 1
+    height = float(np.ptp(joints[..., 1], axis=1).max())
+    assert np.abs(world_positions(motion) - joints[:-1]).max() < 1e-4 * height
