@@ -24,6 +24,14 @@ SMPL_READ = (
         ("auto", "Y", "Z"),
     ),
     Option("subject", int, 0, "which tracked person to read (WHAM: one dict per subject)", min=0),
+    Option(
+        "model",
+        str,
+        None,
+        "your SMPL, SMPL-H or SMPL-X model file (.npz, or a .pkl that unpickles safely): the "
+        "rest joints become J_regressor . (v_template + shapedirs . betas), so the take's "
+        "own body shape gives its bone lengths; default: the neutral body's",
+    ),
 )
 JOINTS_READ = (
     Option(

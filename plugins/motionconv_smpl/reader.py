@@ -17,24 +17,33 @@ import numpy as np
 from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, warn
 from motionconv.plugin_api import rotations as rot
 
+from . import body_model, safe_load
 from . import params as params_
-from . import safe_load
 from .skeletons import ROLES
 
 # Z up to Y up: a quarter turn about +X ((x, y, z) -> (x, z, -y))
 Z_TO_Y = rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), np.array(-np.pi / 2))
 
 
-def read_smpl(path: Path, *, fps: float | None, up: str, subject: int) -> Motion:
+def read_smpl(path: Path, *, fps: float | None, up: str, subject: int, model: str | None) -> Motion:
     """Read ``path``. The options arrive validated, with their defaults, from the
     plugin's option table."""
     path = Path(path)
     found = params_.from_container(safe_load.load_any(path), path, subject)
-    return to_motion(found, path, fps=fps, up=up)
+    offsets = None if model is None else body_model.rest_offsets(Path(model), found)
+    return to_motion(found, path, fps=fps, up=up, offsets=offsets)
 
 
-def to_motion(found: params_.Params, path: Path, *, fps: float | None, up: str) -> Motion:
-    """The Motion of one take's parameters (``fps``, ``up``: the reader's options)."""
+def to_motion(
+    found: params_.Params,
+    path: Path,
+    *,
+    fps: float | None,
+    up: str,
+    offsets: np.ndarray | None = None,
+) -> Motion:
+    """The Motion of one take's parameters (``fps``, ``up``: the reader's options;
+    ``offsets``: rest offsets from the user's body model, else the neutral body's)."""
     if found.frame_count == 0:
         raise ReadError(path, "holds no frames")
     rate = fps or found.fps
@@ -42,7 +51,7 @@ def to_motion(found: params_.Params, path: Path, *, fps: float | None, up: str) 
         rate = 30.0
         warn(f"the file gives no frame rate ({found.layout}): 30 fps assumed; give -r fps=", path)
     family = found.family
-    skeleton = family.skeleton()
+    skeleton = family.skeleton(offsets)
     up_axis = found.up if up == "auto" else up
     root_rest = skeleton.rest_translations[0]
     root_pos = root_rest + found.trans

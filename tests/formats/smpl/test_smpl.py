@@ -368,3 +368,44 @@ def test_humanml3d_feature_vectors_come_back_to_their_joints(tmp_path):
     assert motion.meta["source_format"] == "joints" and motion.frame_count == len(joints) - 1
     height = float(np.ptp(joints[..., 1], axis=1).max())
     assert np.abs(world_positions(motion) - joints[:-1]).max() < 1e-4 * height
+
+
+def test_a_model_file_gives_the_takes_own_bone_lengths(tmp_path):
+    """-r model=: a tiny fake SMPL model (random template, blend shapes and regressor, the
+    SMPL tree): the rest joints are J_regressor . (v_template + shapedirs . betas), with
+    the take's betas, and the pelvis stands at its rest joint plus trans."""
+    rng = np.random.default_rng(11)
+    vertices, shapes = 60, 10
+    parents = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20, 21]
+    model = {
+        "v_template": rng.normal(0, 0.5, (vertices, 3)),
+        "shapedirs": rng.normal(0, 0.01, (vertices, 3, shapes)),
+        "J_regressor": rng.dirichlet(np.ones(vertices), 24),
+        "kintree_table": np.array([[2**32 - 1] + parents[1:], list(range(24))]),
+    }
+    model_file = tmp_path / "SMPL_NEUTRAL.npz"
+    np.savez(model_file, **model)
+    betas = rng.normal(0, 1, shapes)
+    frames = 10
+    poses = known_poses(frames, 24, seed=2)
+    trans = rng.normal(0, 0.3, (frames, 3))
+    take = tmp_path / "take.pkl"
+    take.write_bytes(
+        pickle.dumps(
+            {
+                "global_orient": poses[:, 0],
+                "body_pose": poses[:, 1:].reshape(frames, 69),
+                "transl": trans,
+                "betas": np.tile(betas, (frames, 1)),
+                "fps": 30.0,
+            }
+        )
+    )
+    motion = read(take, model=str(model_file))
+    expected = model["J_regressor"] @ (model["v_template"] + model["shapedirs"] @ betas)
+    rest = ops.rest_world(motion.skeleton)[1]
+    assert np.abs(rest - expected).max() < 1e-9
+    assert np.abs(world_positions(motion)[:, 0] - (expected[0] + trans)).max() < 1e-9
+    assert angle_between(local_matrices(motion), axis_angle_matrices(poses)).max() < 1e-6
+    with pytest.raises(motionconv.ReadError, match="no such model file"):
+        read(take, model=str(tmp_path / "missing.npz"))
