@@ -78,6 +78,29 @@ def reset_peak() -> None:
 # -- data -----------------------------------------------------------------------------
 
 
+def make_amass(path: Path, seconds: float = 600.0, fps: float = 60.0) -> Path:
+    """A 10-minute AMASS SMPL-H take: every joint swinging slowly, the root walking."""
+    if path.exists():
+        return path
+    frames = int(seconds * fps) + 1
+    t = np.arange(frames)[:, None] / fps
+    rng = np.random.default_rng(0)
+    rates, phases = rng.uniform(0.2, 1.5, 156), rng.uniform(0, 2 * np.pi, 156)
+    poses = 0.3 * np.sin(2 * np.pi * rates * t + phases)
+    poses[:, :3] = [np.pi / 2, 0.0, 0.0]  # standing up in AMASS's Z-up world
+    trans = np.concatenate([np.sin(0.05 * t), np.cos(0.05 * t), np.full_like(t, 0.9)], 1)
+    with open(path, "wb") as fh:
+        np.savez(
+            fh,
+            poses=poses,
+            trans=trans,
+            betas=np.zeros(16),
+            gender=np.array("neutral"),
+            mocap_framerate=np.array(fps),
+        )
+    return path
+
+
 def make_data(work: Path, long_take: bool) -> dict[str, Path]:
     from motionconv_arkit.synthetic import Performance, timestamps, write_capture
 
@@ -372,6 +395,22 @@ def main() -> int:
                 f"{t_take:.3f} s vs {t_orjson:.3f} s",
                 f"{t_take / t_orjson:.1f}x",
                 "(rotations solved from positions)",
+            )
+        )
+
+        amass = make_amass(out / "ten_minutes_amass.npz")
+        motionconv.convert(amass, out / "amass.bvh", force=True)
+        t_bvh_read, t_amass = best_side_by_side(
+            lambda: motionconv.read(out / "amass.bvh"),
+            lambda: motionconv.convert(amass, out / "amass_again.bvh", force=True),
+            repeat=min(args.repeat, 3),
+        )
+        rows.append(
+            (
+                "10-minute AMASS SMPL-H take (60 fps, 52 joints) to BVH vs reading that BVH",
+                f"{t_amass:.3f} s vs {t_bvh_read:.3f} s",
+                f"{t_amass / t_bvh_read:.2f}x",
+                "(no target: read and written)",
             )
         )
 
