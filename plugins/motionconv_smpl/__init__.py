@@ -81,6 +81,7 @@ SMPL_KEYS = (
     b"body_pose",
     b"pose_world",
     b"smpl_params_global",
+    b"tracked_ids",
 )
 JOINT_SHAPES = ((22, 3), (21, 3), (66,), (263,), (251,))
 
@@ -104,8 +105,21 @@ def _npy_shape(head: bytes) -> tuple[tuple[int, ...], bool] | None:
         return None
 
 
+def _inflated(head: bytes) -> bytes:
+    """The start of a zlib stream (joblib's compress=), as far as ``head`` goes."""
+    import zlib
+
+    try:
+        return zlib.decompressobj().decompress(head, 1 << 16)
+    except zlib.error:
+        return b""
+
+
 def sniff_smpl(head: bytes) -> bool:
-    """An ``.npz`` whose first member is an SMPL key, or a pickle holding SMPL keys."""
+    """An ``.npz`` whose first member is an SMPL key, or a pickle (joblib's too, zlib
+    compressed or not) holding SMPL keys."""
+    if head[:1] == b"\x78":
+        head = _inflated(head)
     if head.startswith(b"PK\x03\x04"):
         name_length = int.from_bytes(head[26:28], "little")
         first = head[30 : 30 + name_length].removesuffix(b".npy")
@@ -140,6 +154,7 @@ def motionconv_register_formats(register) -> None:
             sniff=sniff_smpl,
             read_options=SMPL_READ,
             write_options=SMPL_WRITE,
+            extra="research",
             cannot_hold=("scale", "tracking flags", "timestamps", "joint translations"),
         )
     )

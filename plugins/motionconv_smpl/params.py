@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from motionconv.plugin_api import ReadError
+from motionconv.plugin_api import ReadError, warn
 from motionconv.plugin_api import rotations as rot
 
 from .skeletons import BODY_COUNT, FAMILIES, SMPL, SMPLH, SMPLX, Family
@@ -65,6 +65,9 @@ def from_container(data: Any, path: Path, subject: int = 0) -> Params:
         return _aist(data, path)
     if any(k in data for k in ESTIMATOR_KEYS):
         return _estimator(data, path, "pose estimator")
+    frames = [v for v in data.values() if isinstance(v, dict) and "smpl" in v]
+    if frames and len(frames) == len(data):  # 4D-Humans (PHALP): one dict per video frame
+        return _phalp(frames, path, subject)
     subjects = [k for k, v in data.items() if isinstance(v, dict) and "pose_world" in v]
     if subjects:  # WHAM: one dict per tracked subject
         if not 0 <= subject < len(subjects):
@@ -245,6 +248,62 @@ def _estimator(data: dict, path: Path, layout: str) -> Params:
     return Params(
         family, rotations, trans, _betas(data, "betas", path), "neutral", rate, "Y", layout
     )
+
+
+# the camera's axes (x right, y down, z ahead) to ours (y up, z toward the viewer)
+CAMERA_TO_Y_UP = np.array([1.0, -1.0, -1.0])
+
+
+def _phalp(frames: list[dict], path: Path, subject: int) -> Params:
+    """4D-Humans' per-frame dicts: each frame's ``smpl`` list (one dict of rotation
+    matrices per person), ``tracked_ids`` naming them, ``camera`` their translations.
+    The ``subject``-th track (in order of first appearance) is read; frames it is missing
+    from hold its last pose. Rotations and translations are in the camera's view: turned
+    a half turn about X so that up is +Y."""
+    order: list = []
+    for frame in frames:
+        for tid in _ids(frame):
+            if tid not in order:
+                order.append(tid)
+    if not 0 <= subject < len(order):
+        raise ReadError(path, f"no subject {subject}: the file tracks {len(order)}")
+    track = order[subject]
+    poses, trans, betas, missing = [], [], None, 0
+    for k, frame in enumerate(frames):
+        ids = _ids(frame)
+        if track not in ids:
+            if not poses:
+                continue
+            poses.append(poses[-1])
+            trans.append(trans[-1])
+            missing += 1
+            continue
+        at = ids.index(track)
+        person = frame["smpl"][at]
+        if not isinstance(person, dict):
+            raise ReadError(path, "a person's smpl entry is not a dict", frame=k)
+        orient = array(person, "global_orient", path).reshape(1, 3, 3)
+        body = array(person, "body_pose", path).reshape(23, 3, 3)
+        poses.append(np.concatenate([orient, body]))
+        camera = np.asarray(frame.get("camera", [[0.0, 0.0, 0.0]] * len(ids)), dtype=float)
+        trans.append(camera.reshape(len(ids), 3)[at] if camera.size >= 3 * len(ids) else [0, 0, 0])
+        if betas is None and "betas" in person:
+            betas = np.asarray(person["betas"], dtype=np.float64).reshape(-1)
+    if not poses:
+        raise ReadError(path, f"subject {subject} is in no frame")
+    if missing:
+        warn(f"subject {subject} is not tracked in {missing} frame(s): the last pose held", path)
+    matrices = np.array(poses)
+    flip = np.diag(CAMERA_TO_Y_UP)
+    matrices[:, 0] = flip @ matrices[:, 0]
+    rotations = rotations_of(matrices, SMPL.joint_count, path, "smpl")
+    moved = np.asarray(trans, dtype=np.float64) * CAMERA_TO_Y_UP
+    return Params(SMPL, rotations, moved, betas, "neutral", None, "Y", "4D-Humans (PHALP)")
+
+
+def _ids(frame: dict) -> list:
+    ids = frame.get("tracked_ids", frame.get("tid", []))
+    return [int(i) for i in np.asarray(ids).reshape(-1)] if len(ids) else []
 
 
 def _wham(subject: dict, path: Path) -> Params:

@@ -129,6 +129,25 @@ def load_npz(path: Path) -> dict[str, Any]:
     return out
 
 
+JOBLIB_MAGIC = (b"\x80",)  # an uncompressed joblib file is a pickle naming its wrapper
+JOBLIB_COMPRESSED = (b"ZF", b"\x78", b"\x1f\x8b", b"BZ", b"\xfd7zXZ", b"\x5d\x00")
+
+
+def is_joblib(head: bytes) -> bool:
+    """Whether a file's first bytes are joblib's: its array wrapper named in a pickle, or
+    one of the compressors joblib.dump writes with (zlib, gzip, bz2, xz, lzma)."""
+    return b"joblib.numpy_pickle" in head[:4096] or head.startswith(JOBLIB_COMPRESSED)
+
+
+def load_joblib(path: Path) -> Any:
+    """A ``joblib.dump`` file (WHAM's and 4D-Humans' outputs), through joblib's own array
+    reading with the same restrictions: its array wrapper is the one class allowed beyond
+    ``ALLOWED``, and an array of objects is read by the restricted unpickler."""
+    from ._joblib import load  # an ImportError here names the extra (FormatSpec.extra)
+
+    return load(path)
+
+
 def load_any(path: Path) -> Any:
     """What a ``.npy``, ``.npz`` or pickle file holds, told apart by content."""
     try:
@@ -139,6 +158,10 @@ def load_any(path: Path) -> Any:
                 return load_npz(path)
             if head.startswith(NPY_MAGIC):
                 return load_npy(fh, path)
+            first = fh.read(4096)
+            fh.seek(0)
+            if is_joblib(first):
+                return load_joblib(path)
             if head[:1] == b"\x80" or head[:1] in (b"(", b"}", b"]"):
                 return unpickle(fh, path)
     except OSError as exc:

@@ -17,7 +17,7 @@ from motionconv import ops
 from motionconv import rotations as rot
 from motionconv.commands.main import main
 
-from ...support import CMU, ROOT, first_frames, read, world_positions
+from ...support import CMU, ROOT, first_frames, read, require_module, world_positions
 
 MDM = ROOT / "tests" / "data" / "research" / "mdm_results_3x60.npy"
 # The neutral SMPL pelvis (skeletons.PELVIS_REST), as its source gives it: the test's own
@@ -409,3 +409,97 @@ def test_a_model_file_gives_the_takes_own_bone_lengths(tmp_path):
     assert angle_between(local_matrices(motion), axis_angle_matrices(poses)).max() < 1e-6
     with pytest.raises(motionconv.ReadError, match="no such model file"):
         read(take, model=str(tmp_path / "missing.npz"))
+
+
+# ---- joblib containers (WHAM, 4D-Humans) -----------------------------------------------
+
+
+@pytest.mark.parametrize("compress", [0, 3], ids=["plain", "zlib"])
+def test_a_wham_output_reads_per_subject(tmp_path, compress):
+    joblib = require_module("joblib")
+    frames = 20
+    poses = [known_poses(frames, 24, seed=s) for s in (3, 4)]
+    for p in poses:
+        p[:, 0] *= 0.1
+    results = {
+        k: {
+            "pose_world": p.reshape(frames, 72),
+            "trans_world": np.full((frames, 3), float(k)),
+            "betas": np.zeros((frames, 10)),
+            "frame_ids": np.arange(frames),
+        }
+        for k, p in enumerate(poses)
+    }
+    path = tmp_path / "wham_output.pkl"
+    joblib.dump(results, path, compress=compress)
+    for subject in (0, 1):
+        with pytest.warns(motionconv.MotionConvWarning, match="30 fps assumed"):
+            motion = motionconv.read(path, subject=subject, fps=None)
+        matrices = axis_angle_matrices(poses[subject])
+        assert angle_between(local_matrices(motion), matrices).max() < 1e-6
+        assert np.allclose(world_positions(motion)[:, 0], PELVIS + subject)
+
+
+def test_a_joblib_pickle_that_would_run_code_is_refused(tmp_path):
+    joblib = require_module("joblib")
+    target = tmp_path / "pwned.txt"
+    path = tmp_path / "evil.pkl"
+    joblib.dump({"pose_world": np.zeros((2, 72)), "x": [WritesAFile(target)]}, path)
+    with pytest.raises(motionconv.ReadError, match="refused to unpickle"):
+        motionconv.read(path, format="smpl")
+    objects = tmp_path / "objects.pkl"  # an array of objects: a nested pickle
+    joblib.dump({"pose_world": np.array([WritesAFile(target)], dtype=object)}, objects)
+    with pytest.raises(motionconv.ReadError, match="refused to unpickle"):
+        motionconv.read(objects, format="smpl")
+    assert not target.exists()
+
+
+def test_a_4d_humans_track_reads_in_the_cameras_view_turned_upright(tmp_path):
+    """PHALP's per-frame dicts: two people, the second missing from one frame (its last
+    pose held, with a warning); rotations are the file's matrices, the root's turned a half
+    turn about X (the camera's y points down)."""
+    joblib = require_module("joblib")
+    frames = 12
+    poses = [axis_angle_matrices(known_poses(frames, 24, seed=s)) for s in (8, 9)]
+    camera = np.stack([np.linspace(0, 1, frames), np.full(frames, 0.2), np.full(frames, 5.0)], 1)
+    data = {}
+    for f in range(frames):
+        ids = [1, 2] if f != 5 else [1]
+        data[f"img_{f:06d}.jpg"] = {
+            "tracked_ids": ids,
+            "smpl": [
+                {
+                    "global_orient": poses[i - 1][f, :1],
+                    "body_pose": poses[i - 1][f, 1:],
+                    "betas": np.zeros(10),
+                }
+                for i in ids
+            ],
+            "camera": [camera[f] + i for i in ids],
+            "time": f,
+        }
+    path = tmp_path / "demo_video.pkl"
+    joblib.dump(data, path, compress=3)
+    flip = np.diag([1.0, -1.0, -1.0])
+    first = read(path, fps=30.0)
+    assert angle_between(local_matrices(first)[:, 1:], poses[0][:, 1:]).max() < 1e-6
+    assert angle_between(local_matrices(first)[:, 0], flip @ poses[0][:, 0]).max() < 1e-6
+    assert np.allclose(world_positions(first)[:, 0], PELVIS + (camera + 1) * [1, -1, -1])
+    with pytest.warns(motionconv.MotionConvWarning, match="not tracked in 1 frame"):
+        second = motionconv.read(path, fps=30.0, subject=1)
+    held = local_matrices(second)[5]
+    assert angle_between(held[1:], poses[1][4, 1:]).max() < 1e-6
+
+
+def test_without_joblib_a_joblib_file_names_the_install_line(tmp_path, capsys, monkeypatch):
+    import sys
+
+    joblib = require_module("joblib")
+    path = tmp_path / "wham_output.pkl"
+    joblib.dump({0: {"pose_world": np.zeros((2, 72)), "trans_world": np.zeros((2, 3))}}, path)
+    for name in [m for m in sys.modules if m.startswith("joblib") or m.endswith("_joblib")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, "joblib", None)  # import joblib now fails
+    assert main(["convert", str(path), str(tmp_path / "out.bvh")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "joblib" in err[0] and "[research]" in err[0], err
