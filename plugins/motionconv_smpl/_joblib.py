@@ -14,7 +14,7 @@ from typing import Any
 
 from joblib import numpy_pickle
 
-from motionconv.plugin_api import ReadError
+from motionconv.plugin_api import ReadError, memory_cap
 
 from . import safe_load
 
@@ -58,7 +58,8 @@ def load(path: Path) -> Any:
                         "a joblib file from before joblib 0.10 (its arrays "
                         "in files beside it): not read",
                     )
-                return _Restricted(path, stream).load()
+                with memory_cap(safe_load.memory_allowance(path)):
+                    return _Restricted(path, stream).load()
     except ReadError:
         raise
     except MemoryError:

@@ -20,7 +20,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from motionconv.plugin_api import ReadError
+from motionconv.plugin_api import ReadError, memory_cap
 
 # (module, name) a pickle may ask for: what numpy needs to rebuild an array, a dtype and
 # a scalar, under the module names numpy 1 and 2 pickle them with
@@ -62,10 +62,21 @@ class _Restricted(pickle.Unpickler):
         )
 
 
+def memory_allowance(path: Path) -> int:
+    """How much memory (bytes) reading ``path`` may take: 2 GB and 40 times the file (a
+    damaged length field then fails fast as an allocation, not after minutes of paging)."""
+    try:
+        size = path.stat().st_size
+    except OSError:
+        size = 0
+    return (2 << 30) + 40 * size
+
+
 def unpickle(stream: BinaryIO, path: Path) -> Any:
     """One pickle from ``stream``, restricted (see the module's docstring)."""
     try:
-        return _Restricted(stream, path).load()
+        with memory_cap(memory_allowance(path)):
+            return _Restricted(stream, path).load()
     except ReadError:
         raise
     except MemoryError:

@@ -503,3 +503,17 @@ def test_without_joblib_a_joblib_file_names_the_install_line(tmp_path, capsys, m
     assert main(["convert", str(path), str(tmp_path / "out.bvh")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "joblib" in err[0] and "[research]" in err[0], err
+
+
+def test_a_pickle_claiming_a_huge_memo_fails_fast(tmp_path):
+    """A mutation found this: a pickle whose memo index claims billions of entries made
+    the unpickler page for half a minute; under the memory cap it is one ReadError."""
+    import time
+
+    path = tmp_path / "memo.pkl"
+    # PROTO 4, an empty dict, LONG_BINPUT at index 2**31, STOP
+    path.write_bytes(b"\x80\x04}r" + (2**31).to_bytes(4, "little") + b".")
+    start = time.perf_counter()
+    with pytest.raises(motionconv.ReadError, match="memory|pickle"):
+        motionconv.read(path, format="smpl")
+    assert time.perf_counter() - start < 5
