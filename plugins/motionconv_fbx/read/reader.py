@@ -50,7 +50,7 @@ def read_fbx(path: Path, *, take: str | None) -> Motion:
     scene = read_scene(path, load(path))
     models, parents = skeleton_models(scene)
     chosen = takes.choose_take(scene, take, {m.id for m in models})
-    rest = [static_channels(m) for m in models]
+    rest = [static_channels(m, scene.path) for m in models]
     statics = [dataclasses.replace(r) for r in rest]  # the take's copies, animated below
     animated = [chosen.animated.get(m.id) for m in models]
     keyed = any(chosen.has_keys(m.id) for m in models)

@@ -33,6 +33,15 @@ class FbxObject:
             return default
         return values[0] if len(values) == 1 else values
 
+    def enum(self, name: str, default: int = 0) -> int | None:
+        """An enum property's value (``default`` where it is missing), None where it is
+        not one whole number (a damaged file's word, vector or NaN in its place)."""
+        value = self.prop(name, default)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if value == value and abs(value) < 2**31 and float(value).is_integer():
+                return int(value)
+        return None
+
 
 @dataclass
 class Scene:

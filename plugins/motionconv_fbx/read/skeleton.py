@@ -7,6 +7,8 @@ materials are not joints. Parents come before their children, in file order.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from motionconv.plugin_api import ReadError
@@ -77,10 +79,13 @@ def skeleton_models(scene: Scene) -> tuple[list[FbxObject], np.ndarray]:
     return ordered, np.array(parents, dtype=np.int64)
 
 
-def static_channels(model: FbxObject) -> NodeChannels:
+def static_channels(model: FbxObject, path: Path) -> NodeChannels:
     """A model's transform inputs from its properties (the Definitions template's where
     it has none). Pre- and post-rotation and the rotation order count only when
     RotationActive is set, as in the FBX SDK."""
+    inherit = model.enum("InheritType", 0)
+    if inherit is None:
+        raise ReadError(path, "InheritType is not a whole number", field=f"Model {model.id}")
     active = bool(model.prop("RotationActive", 0))
     order = ORDERS.index(rotation_order(model.prop("RotationOrder", 0))) if active else 0
     zero = (0.0, 0.0, 0.0)
@@ -94,8 +99,8 @@ def static_channels(model: FbxObject) -> NodeChannels:
         rotation_pivot=as_vector(model.prop("RotationPivot"), zero),
         scaling_offset=as_vector(model.prop("ScalingOffset"), zero),
         scaling_pivot=as_vector(model.prop("ScalingPivot"), zero),
-        order=order if 0 <= order <= 6 else 0,
-        inherit=int(model.prop("InheritType", 0) or 0),
+        order=order,
+        inherit=inherit,
     )
 
 

@@ -137,3 +137,18 @@ def test_each_rotation_order_is_recorded_as_it_is_evaluated():
         got = euler_quaternions(angles, ORDERS.index(applied))
         assert min(np.abs(got - by_name).max(), np.abs(got + by_name).max()) < 1e-12, value
     assert rotation_order(6) == rotation_order(0) == "XYZ"
+
+
+@pytest.mark.parametrize("value", ["nan", "1,2,3", "Y"])
+def test_a_damaged_enum_is_one_error_naming_the_model(tmp_path, value):
+    """A fuzzed ASCII file with a word, a vector or NaN for a model's InheritType once
+    raised TypeError or ValueError (int() of it)."""
+    text = to_ascii(ours("cmu", tmp_path), tmp_path / "cmu_ascii.fbx").read_text()
+    lines = text.splitlines()
+    at = next(i for i, line in enumerate(lines) if '"InheritType"' in line)
+    head, _, _ = lines[at].rpartition(",")
+    lines[at] = f"{head},{value}"
+    damaged = tmp_path / "damaged.fbx"
+    damaged.write_text("\n".join(lines) + "\n")
+    with pytest.raises(motionconv.ReadError, match="InheritType is not a whole number"):
+        motionconv.read(damaged)

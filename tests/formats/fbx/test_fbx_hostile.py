@@ -253,7 +253,9 @@ for path in sys.argv[1:]:
     except BaseException as exc:
         outcome = f"stray {type(exc).__name__}: {str(exc)[:200]}"
     out.append([path, outcome, time.perf_counter() - start])
-rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# this process's own peak (ru_maxrss would carry the parent's across exec)
+peak = [ln for ln in open("/proc/self/status") if ln.startswith("VmHWM")]
+rss = int(peak[0].split()[1]) * 1024 if peak else 0
 print(json.dumps({"reads": out, "rss": rss}))
 """
 
