@@ -297,29 +297,39 @@ def test_a_damaged_file_is_one_line(tmp_path, capsys, kind, damage, on_smpl_22):
 # ---- the clients ------------------------------------------------------------------------
 
 
+def research_take(kind: str, tmp_path):
+    """A parameter file (AMASS, known rotations) or a joint array (CMU through HumanML3D's
+    layout), read."""
+    if kind == "amass":
+        return read(amass_file(tmp_path, frames=30)[0])
+    path = tmp_path / "joints.npy"
+    motionconv.write(first_frames(read(CMU), 240), path)
+    return read(path)
+
+
+@pytest.mark.parametrize("kind", ["amass", "humanml3d"])
 @pytest.mark.parametrize("ext", [".bvh", ".glb"])
-def test_parameters_play_in_three_js_where_we_put_the_joints(tmp_path, ext):
-    from ...support import require_module, three_name, threejs_positions
+def test_research_takes_play_in_three_js_where_we_put_the_joints(tmp_path, ext, kind):
+    from ...support import three_name, threejs_positions
 
     if ext == ".glb":
         require_module("pygltflib")
-    path, _, _ = amass_file(tmp_path, frames=30)
-    source = read(path)
+    source = research_take(kind, tmp_path)
     out = tmp_path / f"take{ext}"
     motionconv.write(source, out)
-    names, played, fps = threejs_positions(out, None if ext == ".bvh" else 120.0)
-    assert ext == ".glb" or fps == pytest.approx(120.0)  # a glTF keeps times, not a rate
+    names, played, fps = threejs_positions(out, None if ext == ".bvh" else source.fps)
+    assert ext == ".glb" or fps == pytest.approx(source.fps)  # a glTF keeps times, not a rate
     where = {n: i for i, n in enumerate(names)}
     ours = world_positions(source)
     theirs = played[:, [where[three_name(n)] for n in source.skeleton.names]]
     assert np.abs(theirs - ours).max() < 1e-4 * ops.skeleton_height(source.skeleton)
 
 
-def test_parameters_play_in_the_fbx_sdk(tmp_path):
+@pytest.mark.parametrize("kind", ["amass", "humanml3d"])
+def test_research_takes_play_in_the_fbx_sdk(tmp_path, kind):
     from ..fbx.test_fbx_sdk import compare, sdk_play
 
-    path, _, _ = amass_file(tmp_path, frames=30)
-    source = read(path)
+    source = research_take(kind, tmp_path)
     out = tmp_path / "take.fbx"
     motionconv.write(source, out)
     _, played, rate = sdk_play(out, source.fps, source.frame_count, tmp_path)
