@@ -116,13 +116,16 @@ def _inflated(head: bytes) -> bytes:
 
 
 def sniff_smpl(head: bytes) -> bool:
-    """An ``.npz`` whose first member is an SMPL key, or a pickle (joblib's too, zlib
-    compressed or not) holding SMPL keys."""
+    """An ``.npz`` whose first member is an SMPL key, a torch.save archive or a pickle
+    (joblib's too, zlib compressed or not) holding SMPL keys."""
     if head[:1] == b"\x78":
         head = _inflated(head)
     if head.startswith(b"PK\x03\x04"):
         name_length = int.from_bytes(head[26:28], "little")
-        first = head[30 : 30 + name_length].removesuffix(b".npy")
+        member = head[30 : 30 + name_length]
+        if member.endswith(b"/data.pkl"):  # a torch.save archive: its pickle is stored
+            return any(key in head for key in SMPL_KEYS)
+        first = member.removesuffix(b".npy")
         return first in SMPL_KEYS or first.startswith(b"mocap_frame")
     shape = _npy_shape(head)
     if shape is not None:
@@ -146,9 +149,9 @@ def motionconv_register_formats(register) -> None:
     register(
         FormatSpec(
             name="smpl",
-            extensions=(".npz", ".pkl"),
+            extensions=(".npz", ".pkl", ".pt"),
             description="SMPL, SMPL-H and SMPL-X parameters: AMASS .npz, AIST++ .pkl, pose "
-            "estimators' outputs (WHAM, GVHMR, global_orient/body_pose dicts)",
+            "estimators' outputs (WHAM, 4D-Humans, GVHMR's .pt, global_orient/body_pose dicts)",
             reader="motionconv_smpl.reader:read_smpl",
             writer="motionconv_smpl.writers:write_smpl",
             sniff=sniff_smpl,

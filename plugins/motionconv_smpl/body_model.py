@@ -16,7 +16,7 @@ import numpy as np
 
 from motionconv.plugin_api import ReadError
 
-from . import safe_load
+from . import containers
 from .params import Params
 
 KEYS = ("v_template", "shapedirs", "J_regressor")
@@ -26,7 +26,7 @@ def rest_joints(model: Path, betas: np.ndarray | None) -> tuple[np.ndarray, np.n
     """(J, 3) the model's rest joints for ``betas``, and (J,) its parents."""
     if not model.is_file():
         raise ReadError(model, "no such model file (given as -r model=)")
-    data = safe_load.load_any(model)
+    data = containers.load_any(model)
     if not isinstance(data, dict) or any(k not in data for k in KEYS):
         raise ReadError(model, f"is not an SMPL-family model: it needs {', '.join(KEYS)}")
     template = _array(data, "v_template", model)

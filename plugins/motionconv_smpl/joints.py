@@ -28,7 +28,7 @@ import numpy as np
 from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, Skeleton, solve_rotations, warn
 from motionconv.plugin_api import rotations as rot
 
-from . import safe_load
+from . import containers
 from .features import WIDTHS, joints_from_features
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES
 
@@ -112,7 +112,7 @@ def read_joints(path: Path, *, fps: float | None, sample: int, units: str) -> Mo
     """Read ``path``. The options arrive validated, with their defaults, from the
     plugin's option table."""
     path = Path(path)
-    data = safe_load.load_any(path)
+    data = containers.load_any(path)
     take = take_of(data, path, sample)
     positions = take.positions * _metres(take.positions, units, path)
     motion = to_motion(Take(take.layout, positions, take.fps, take.text), path, fps)

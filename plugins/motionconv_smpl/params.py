@@ -54,7 +54,7 @@ class Params:
 
 
 def from_container(data: Any, path: Path, subject: int = 0) -> Params:
-    """The parameters a loaded file holds (``safe_load.load_any``'s result)."""
+    """The parameters a loaded file holds (``containers.load_any``'s result)."""
     if not isinstance(data, dict):
         raise ReadError(path, f"holds a {type(data).__name__}, not the dict of SMPL parameters")
     if "smpl_params_global" in data and isinstance(data["smpl_params_global"], dict):

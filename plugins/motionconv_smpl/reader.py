@@ -17,7 +17,7 @@ import numpy as np
 from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, warn
 from motionconv.plugin_api import rotations as rot
 
-from . import body_model, safe_load
+from . import body_model, containers
 from . import params as params_
 from .skeletons import ROLES
 
@@ -29,7 +29,7 @@ def read_smpl(path: Path, *, fps: float | None, up: str, subject: int, model: st
     """Read ``path``. The options arrive validated, with their defaults, from the
     plugin's option table."""
     path = Path(path)
-    found = params_.from_container(safe_load.load_any(path), path, subject)
+    found = params_.from_container(containers.load_any(path), path, subject)
     offsets = None if model is None else body_model.rest_offsets(Path(model), found)
     return to_motion(found, path, fps=fps, up=up, offsets=offsets)
 

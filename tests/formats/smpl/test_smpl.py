@@ -220,7 +220,7 @@ def test_a_humanml3d_clip_comes_back_where_its_joints_were(tmp_path, on_smpl_22,
 
 
 def test_an_mdm_sample_reads_with_its_prompt_and_length(capsys):
-    from motionconv_smpl.safe_load import load_any
+    from motionconv_smpl.containers import load_any
 
     data = load_any(MDM)
     with warnings.catch_warnings():
@@ -527,3 +527,37 @@ def test_a_pickle_claiming_a_huge_memo_fails_fast(tmp_path):
     with pytest.raises(motionconv.ReadError, match="memory|pickle"):
         motionconv.read(path, format="smpl")
     assert time.perf_counter() - start < 5
+
+
+# ---- torch.save archives (GVHMR) ----------------------------------------------------------
+
+GVHMR = ROOT / "tests" / "data" / "research" / "gvhmr_like_10.pt"
+
+
+def test_a_gvhmr_result_reads_without_pytorch(tmp_path):
+    """A torch.save archive made with PyTorch 2.13 (tests/data/research/PROVENANCE.md):
+    GVHMR's smpl_params_global, one tensor a transposed view and one a slice of a larger
+    storage. Its tensors read as the arrays saved beside it, and the take's rotations are
+    the file's axis-angles, with no PyTorch installed."""
+    truth = np.load(GVHMR.with_name("gvhmr_like_10_truth.npz"))
+    motion = read(GVHMR, fps=30.0)  # told apart by content
+    assert motion.meta["smpl:layout"] == "GVHMR smpl_params_global"
+    poses = np.zeros((10, 24, 3))
+    poses[:, 0] = truth["orient"]
+    poses[:, 1:22] = truth["body"].reshape(10, 21, 3)
+    assert angle_between(local_matrices(motion), axis_angle_matrices(poses)).max() < 1e-6
+    assert np.abs(world_positions(motion)[:, 0] - (PELVIS + truth["transl"])).max() < 1e-6
+    assert np.allclose(motion.meta["smpl:betas"], truth["betas"][0])
+
+
+def test_a_torch_archive_that_would_run_code_is_refused(tmp_path):
+    import zipfile
+
+    target = tmp_path / "pwned.txt"
+    path = tmp_path / "evil.pt"
+    with zipfile.ZipFile(path, "w") as archive:
+        archive.writestr("evil/data.pkl", pickle.dumps({"global_orient": WritesAFile(target)}))
+        archive.writestr("evil/version", "3\n")
+    with pytest.raises(motionconv.ReadError, match="refused to unpickle"):
+        motionconv.read(path, format="smpl")
+    assert not target.exists()

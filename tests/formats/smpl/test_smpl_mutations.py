@@ -12,7 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from ...integration.test_properties import SETTINGS, byte_edit, mutate, read_mutated
-from .test_smpl import MDM, humanml3d_features, known_poses
+from .test_smpl import GVHMR, MDM, humanml3d_features, known_poses
 
 
 def _npz(**arrays) -> bytes:
@@ -44,6 +44,7 @@ def _seeds() -> dict[str, tuple[bytes, str]]:
         "humanml3d": (_npy(joints.astype(np.float32)), "joints"),
         "features": (_npy(humanml3d_features(joints).astype(np.float32)), "joints"),
         "mdm": (MDM.read_bytes(), "joints"),
+        "gvhmr": (GVHMR.read_bytes(), "smpl"),
     }
     try:
         import joblib
