@@ -82,6 +82,10 @@ SMPL_KEYS = (
     b"pose_world",
     b"smpl_params_global",
     b"tracked_ids",
+    b"gender",
+    b"dmpls",
+    b"num_betas",
+    b"mocap_time_length",
 )
 JOINT_SHAPES = ((22, 3), (21, 3), (66,), (263,), (251,))
 

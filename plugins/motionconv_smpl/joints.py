@@ -134,8 +134,8 @@ def take_of(data: Any, path: Path, sample: int = 0) -> Take:
 
 def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
     shape = data.shape
-    if data.ndim == 4 and shape[0] == 1:
-        data = data[0]
+    if data.ndim in (3, 4) and shape[0] == 1 and (data.ndim == 4 or shape[-1] != 3):
+        data = data[0]  # one sample, as MoMask and T2M-GPT save them: (1, F, ...)
     if data.ndim == 2 and shape[-1] in (66, 63):
         data = data.reshape(len(data), -1, 3)
     if data.ndim == 2 and shape[-1] in WIDTHS:  # HumanML3D's new_joint_vecs

@@ -180,7 +180,7 @@ def test_this_checkouts_install_hint_names_its_folder():
 def test_built_in_plugins_are_found_through_their_entry_points(capsys):
     host = plugins.host()
     built_in = {p.name: p for p in host.plugins if p.source == "built-in"}
-    assert set(built_in) == {"bvh", "arkit", "usd", "gltf", "fbx", "vmc"}
+    assert set(built_in) == {"bvh", "arkit", "usd", "gltf", "fbx", "vmc", "smpl"}
     text = (ROOT / "pyproject.toml").read_text()
     for name, info in built_in.items():
         assert f'{name} = "{info.module}"' in text  # the same entry points as any plugin's

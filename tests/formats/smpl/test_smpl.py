@@ -17,7 +17,15 @@ from motionconv import ops
 from motionconv import rotations as rot
 from motionconv.commands.main import main
 
-from ...support import CMU, ROOT, first_frames, read, require_module, world_positions
+from ...support import (
+    CMU,
+    MIXAMO_NAMED,
+    ROOT,
+    first_frames,
+    read,
+    require_module,
+    world_positions,
+)
 
 MDM = ROOT / "tests" / "data" / "research" / "mdm_results_3x60.npy"
 # The neutral SMPL pelvis (skeletons.PELVIS_REST), as its source gives it: the test's own
@@ -200,6 +208,23 @@ def on_smpl_22():
 
     out = motionconv.retarget(first_frames(read(CMU), 300), SMPL.skeleton())
     return world_positions(out)[:, :22].astype(np.float32)
+
+
+def walk01_on_smpl_22() -> np.ndarray:
+    """walk01 (Mixamo's rig, a BVH) through the same 22-joint layout."""
+    from motionconv_smpl.skeletons import SMPL
+
+    out = motionconv.retarget(read(MIXAMO_NAMED), SMPL.skeleton())
+    return world_positions(out)[:, :22].astype(np.float32)
+
+
+def test_walk01_through_the_22_joint_layout_comes_back_too(tmp_path):
+    joints = walk01_on_smpl_22()
+    path = tmp_path / "walk01.npy"
+    np.save(path, joints)
+    motion = read(path)
+    height = float(np.ptp(joints[..., 1], axis=1).max())
+    assert np.abs(world_positions(motion) - joints).max() < 1e-4 * height
 
 
 @pytest.mark.parametrize("layout", ["F,22,3", "1,F,22,3", "F,66"])
@@ -561,3 +586,40 @@ def test_a_torch_archive_that_would_run_code_is_refused(tmp_path):
     with pytest.raises(motionconv.ReadError, match="refused to unpickle"):
         motionconv.read(path, format="smpl")
     assert not target.exists()
+
+
+def test_an_amass_smplx_file_as_amass_lays_it_out_is_recognised(tmp_path):
+    """AMASS's SMPL-X files begin with gender (not poses or trans), carry the split keys
+    beside poses, and a dict of marker ids (a pickled object array)."""
+    _, poses, trans = amass_file(tmp_path, 165)
+    flat = poses.reshape(len(poses), -1)
+    path = tmp_path / "stageii.npz"
+    with open(path, "wb") as fh:
+        np.savez(
+            fh,
+            gender=np.array("male"),
+            surface_model_type=np.array("smplx"),
+            mocap_frame_rate=np.array(120.0),
+            mocap_time_length=np.array(len(poses) / 120.0),
+            markers_latent_vids=np.array({"C7": 3832, "CLAV": 5533}, dtype=object),
+            trans=trans,
+            poses=flat,
+            betas=np.zeros(16),
+            num_betas=np.array(16),
+            root_orient=flat[:, :3],
+            pose_body=flat[:, 3:66],
+        )
+    motion = read(path)
+    assert motion.meta["smpl:family"] == "smplx" and motion.fps == 120.0
+    assert (
+        angle_between(local_matrices(motion)[:, 1:], axis_angle_matrices(poses)[:, 1:]).max() < 1e-6
+    )
+
+
+def test_one_sample_of_features_in_a_leading_axis_reads(tmp_path):
+    joints_file = tmp_path / "cmu.npy"
+    motionconv.write(first_frames(read(CMU), 200), joints_file)
+    joints = np.load(joints_file, allow_pickle=False).astype(np.float64)
+    path = tmp_path / "momask_vecs.npy"
+    np.save(path, humanml3d_features(joints)[None].astype(np.float32))  # (1, F, 263)
+    assert read(path).frame_count == len(joints) - 1
