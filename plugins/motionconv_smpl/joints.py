@@ -225,7 +225,9 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
     local = solve_rotations(skeleton, positions, np.arange(len(layout.names)), root_q)
     translations = np.broadcast_to(offsets, positions.shape).copy()
     translations[:, 0] = positions[:, 0]
-    meta: dict[str, Any] = {"units": "m", HUMANOID_KEY: dict(layout.roles)}
+    meta: dict[str, Any] = {"units": "m"}
+    if layout is KIT:  # HumanML3D's joints are SMPL's, whose names need no table
+        meta[HUMANOID_KEY] = dict(layout.roles)
     meta["joints:layout"] = layout.name
     if take.text:
         meta["joints:text"] = take.text

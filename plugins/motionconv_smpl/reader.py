@@ -14,12 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, warn
+from motionconv.plugin_api import Motion, ReadError, warn
 from motionconv.plugin_api import rotations as rot
 
 from . import body_model, containers
 from . import params as params_
-from .skeletons import ROLES
 
 # Z up to Y up: a quarter turn about +X ((x, y, z) -> (x, z, -y))
 Z_TO_Y = rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), np.array(-np.pi / 2))
@@ -66,8 +65,7 @@ def to_motion(
     ).copy()
     translations[:, 0] = root_pos
     meta: dict[str, Any] = {
-        "units": "m",
-        HUMANOID_KEY: dict(ROLES),
+        "units": "m",  # the joint names are the SMPL naming scheme's: roles need no table
         "smpl:family": family.name,
         "smpl:layout": found.layout,
         "smpl:gender": found.gender,
