@@ -12,7 +12,16 @@ import motionconv
 from motionconv import ops
 from motionconv.rig.roles import match_roles
 
-from ...support import CMU, EXAMPLE, first_frames, read, world_positions
+from ...support import (
+    CMU,
+    EXAMPLE,
+    MIXAMO_SHARED,
+    ROOT,
+    corpus_file,
+    first_frames,
+    read,
+    world_positions,
+)
 from .test_smpl import Z_TO_Y, axis_angle_matrices
 
 SOURCES = {"cmu": lambda: first_frames(read(CMU), 600), "arkit example": lambda: read(EXAMPLE)}
@@ -133,36 +142,50 @@ def test_smpl_write_is_amass_shaped_and_its_poses_keep_the_bones(tmp_path, name)
         assert np.percentile(degrees(ours, theirs[key]), 99) < 2.0, key
 
 
-def test_an_amass_take_retargets_onto_a_mixamo_character(tmp_path):
+RIGS = {
+    "mixamo": lambda: read(corpus_file(MIXAMO_SHARED)).skeleton,
+    "kenney fbx (mixamo names)": lambda: (
+        read(ROOT / "tests" / "data" / "fbx" / "maya_kenney_character_7700_binary.fbx").skeleton
+    ),
+}
+
+
+@pytest.mark.parametrize("rig_name", sorted(RIGS))
+def test_an_amass_take_retargets_onto_a_mixamo_character(tmp_path, rig_name):
     """CMU 01_01 as an AMASS file (our smpl write), read back and put on the Mixamo
     character: every role chord within 2 degrees of the AMASS take's by bone directions,
     and with the planted-foot IK the flat feet stand on the floor."""
-    from ...support import (
-        LEG_CHORDS,
-        MIXAMO_SHARED,
-        chord_angles,
-        corpus_file,
-        feet,
-        floor_of,
-        plants,
-    )
+    from ...support import LEG_CHORDS, chord_angles, feet, floor_of, plants
 
     amass = tmp_path / "cmu.npz"
     motionconv.write(first_frames(read(CMU), 1200), amass)
     source = read(amass)
-    rig = read(corpus_file(MIXAMO_SHARED)).skeleton
+    rig = RIGS[rig_name]()
     angles = chord_angles(source, motionconv.retarget(source, rig, ik=False))
     assert len(angles) >= 10 and max(a.max() for a in angles.values()) < 2.0
     planted = motionconv.retarget(source, rig)
     legs = [a for k, a in chord_angles(source, planted).items() if k.split("->")[0] in LEG_CHORDS]
     assert len(legs) == 4 and max(a.max() for a in legs) < 15.0
-    # where the AMASS take's foot is planted, the character's foot is on its floor: within
-    # 3 cm, as this AMASS take's feet are CMU's foot bones (its toes down by CMU's 15
-    # degrees of rest roll: the smpl write keeps bone directions), not a flat SMPL foot
-    floor = floor_of(planted)
-    lows = [
-        feet(planted)[side]["lowest"][run] - floor
-        for side in ("left", "right")
-        for run in plants(source, side)
-    ]
-    assert len(lows) >= 6 and np.median(np.abs(np.concatenate(lows))) < 0.03
+
+    # where the AMASS take's foot is planted, the character's foot stands on its floor as
+    # the take's does on its own (scaled): this take's planted feet rest 2 cm above its
+    # floor, as CMU's raised stretch and foot bones leave them
+    def hips_height(take):
+        hips = match_roles(take.skeleton).roles["hips"]
+        return np.median(ops.forward_kinematics(take)[0][:, hips, 1] - floor_of(take))
+
+    scale = hips_height(planted) / hips_height(source)  # in each take's own units
+
+    def planted_heights(take):
+        floor = floor_of(take)
+        return np.concatenate(
+            [
+                feet(take)[side]["lowest"][run] - floor
+                for side in ("left", "right")
+                for run in plants(source, side)
+            ]
+        )
+
+    ours, theirs = planted_heights(planted), planted_heights(source)
+    assert len(ours) > 100
+    assert abs(np.median(ours) - scale * np.median(theirs)) < 0.01
