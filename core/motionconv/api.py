@@ -221,7 +221,19 @@ def write(
     is kept unless ``force=True``. ``rig=FILE`` (and ``rig_map=FILE``) retarget the motion
     onto that file's skeleton first (``motionconv.retarget``); ``ground=auto|on`` grounds
     it before that (``motionconv.ground``)."""
-    path = Path(path)
+    return _write(motion, Path(path), format, force, inputs, options)[0]
+
+
+def _write(
+    motion: Motion,
+    path: Path,
+    format: str | None,
+    force: bool,
+    inputs: tuple[os.PathLike | str, ...],
+    options: dict[str, Any],
+) -> tuple[Path, Motion]:
+    """``write``, returning the motion written too (grounded, retargeted, and made the
+    format's own where it has a skeleton of its own)."""
     spec = registry().for_writing(path, format)
     rig_options, own = split_rig_options(options)
     mode = _ground_mode(own)
@@ -229,6 +241,10 @@ def write(
     inputs = tuple(Path(p) for p in inputs) + _rig_inputs(rig_options)
     check_output(path, force=force, inputs=inputs)
     motion = _prepared(motion, mode, rig_options)
+    try:
+        motion = spec.prepared(motion, opts)
+    except ImportError as exc:
+        raise spec.missing_library(path, exc) from exc
     lost = losses(motion, spec.cannot_hold)
     if lost:
         warn(f"{spec.name} cannot hold {'; '.join(lost)}: not written", path)
@@ -247,7 +263,7 @@ def write(
         raise spec.missing_library(path, exc) from exc
     except OSError as exc:
         raise WriteError(path, f"cannot write: {exc}") from exc
-    return path
+    return path, motion
 
 
 def convert(
@@ -272,8 +288,7 @@ def convert(
     mode = _ground_mode(own)
     rig_options = load_rig_options(rig_options, rig_read_options)
     motion = _prepared(read(src, from_format, **(read_options or {})), mode, rig_options)
-    write(motion, dst_path, spec.name, force=force, inputs=(Path(src),), **own)
-    return motion
+    return _write(motion, dst_path, spec.name, force, (Path(src),), own)[1]
 
 
 def check_write(

@@ -147,6 +147,7 @@ def _family(name: str, extra: list[tuple[str, int, tuple[float, float, float]]],
 
 
 SMPL = _family("smpl", list(SMPL_HANDS), hands=False)
+BODY22 = _family("smpl-body", [], hands=False)  # HumanML3D's 22 joints: SMPL's without hands
 SMPLH = _family("smplh", [], hands=True)
 SMPLX = _family("smplx", list(FACE), hands=True)
 FAMILIES = {f.name: f for f in (SMPL, SMPLH, SMPLX)}

@@ -22,7 +22,7 @@ import motionconv
 from motionconv.plugin_api import Motion, ops
 from motionconv.plugin_api import rotations as rot
 
-from .skeletons import BODY_COUNT, SMPL, SMPLH
+from .skeletons import BODY22, BODY_COUNT, SMPL, SMPLH
 
 # Y up to AMASS's Z up: a quarter turn about +X ((x, y, z) -> (x, -z, y))
 Y_TO_Z = rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), np.array(np.pi / 2))
@@ -36,9 +36,20 @@ def _on(motion: Motion, skeleton, fps: float | None) -> Motion:
     return out
 
 
+def prepare_joints(motion: Motion, *, fps: float) -> Motion:
+    """The motion ``write_joints`` writes: on SMPL's 22-joint body, at ``fps``."""
+    return _on(motion, BODY22.skeleton(), fps)
+
+
+def prepare_smpl(motion: Motion, *, fps: float | None) -> Motion:
+    """The motion ``write_smpl`` writes: on SMPL-H's skeleton, at ``fps`` (or its own)."""
+    return _on(motion, SMPLH.skeleton(), fps)
+
+
 def write_joints(motion: Motion, out, *, fps: float) -> None:
-    """Write ``motion`` to ``out.path`` as HumanML3D-style joint positions (see above)."""
-    moved = _on(motion, SMPL.skeleton(), fps)
+    """Write ``motion`` (``prepare_joints``'s) to ``out.path`` as HumanML3D-style joint
+    positions (see above)."""
+    moved = motion
     positions = ops.forward_kinematics(moved)[0][:, :BODY_COUNT]
     positions = positions * ops.UNIT_METRES[moved.meta.get("units", "m")]
     positions = _normalised(positions)
@@ -64,8 +75,9 @@ def _normalised(positions: np.ndarray) -> np.ndarray:
 
 
 def write_smpl(motion: Motion, out, *, fps: float | None) -> None:
-    """Write ``motion`` to ``out.path`` as an AMASS SMPL-H ``.npz`` (see above)."""
-    moved = _on(motion, SMPLH.skeleton(), fps)
+    """Write ``motion`` (``prepare_smpl``'s) to ``out.path`` as an AMASS SMPL-H ``.npz``
+    (see above)."""
+    moved = motion
     metres = ops.UNIT_METRES[moved.meta.get("units", "m")]
     local = rot.normalize(moved.rotations.copy())
     local[:, 0] = rot.quat_multiply(np.broadcast_to(Y_TO_Z, local[:, 0].shape), local[:, 0])

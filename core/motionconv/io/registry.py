@@ -120,6 +120,10 @@ class FormatSpec:
     # axes), not its timing: a motion retargeted onto a rig read from such a file keeps
     # the rig's, so the writer lays the output out as the rig was.
     layout_meta: tuple[str, ...] = ()
+    # A format with a skeleton of its own (research layouts): the motion it writes, made
+    # from the one given and the writer's options, before ``writer`` (and the loss check)
+    # see it, so the report and the line after a write describe what was written.
+    prepare: str | Callable | None = None
     plugin: str = field(default="", compare=False)
 
     def missing_library(self, path: os.PathLike | str, exc: ImportError) -> Exception:
@@ -147,6 +151,10 @@ class FormatSpec:
 
     def load_writer(self) -> Callable:
         return _resolve(self.writer)
+
+    def prepared(self, motion: Any, options: dict[str, Any]) -> Any:
+        """``motion`` as this format writes it (``prepare``), else as it is."""
+        return motion if self.prepare is None else _resolve(self.prepare)(motion, **options)
 
     def check_options(self, given: dict[str, Any], mode: str) -> dict[str, Any]:
         """Defaults filled in, values coerced; unknown names are an OptionError."""

@@ -189,3 +189,17 @@ def test_an_amass_take_retargets_onto_a_mixamo_character(tmp_path, rig_name):
     ours, theirs = planted_heights(planted), planted_heights(source)
     assert len(ours) > 100
     assert abs(np.median(ours) - scale * np.median(theirs)) < 0.01
+
+
+def test_the_line_after_a_write_says_what_was_written(tmp_path, capsys):
+    """A research write retargets onto its own skeleton: the report and the last line
+    describe that (22 joints; 240 frames at 120 fps are 1.99 s, 40 frames at 20 fps), not
+    the source (31 joints at 120 fps)."""
+    from motionconv.commands.main import main
+
+    source = tmp_path / "cmu.bvh"
+    motionconv.write(first_frames(read(CMU), 240), source)
+    assert main(["convert", str(source), str(tmp_path / "take.npy")]) == 0
+    said = capsys.readouterr().err.strip().splitlines()
+    assert said[-1].endswith("22 joints, 40 frames at 20 fps"), said
+    assert any("target names: SMPL" in line for line in said)
