@@ -36,7 +36,7 @@ def load_zip(path: Path) -> Any:
     """An ``.npz`` archive's arrays, or what a ``torch.save`` archive holds."""
     try:
         archive = zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, OSError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 (BadZipFile, an unsupported zip version ...)
         raise ReadError(path, f"not a readable .npz archive (truncated?): {exc}") from None
     with archive:
         if torch_zip.is_torch_zip(archive.namelist()):

@@ -33,6 +33,7 @@ from .features import WIDTHS, joints_from_features
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
+FARTHEST = 1e6  # a joint this far from the origin (in any unit) is damage, not motion
 HUMANML3D_FPS = 20.0
 KIT_FPS = 12.5
 
@@ -150,9 +151,13 @@ def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
             "(HumanML3D), (1, F, 22, 3), (F, 66) or KIT-ML's (F, 21, 3)",
         )
     positions = np.asarray(data, dtype=np.float64)
-    bad = ~np.isfinite(positions).all(axis=(1, 2))
+    bad = ~(np.isfinite(positions) & (np.abs(positions) < FARTHEST)).all(axis=(1, 2))
     if bad.any():
-        raise ReadError(path, "a joint position is not a finite number", frame=int(np.argmax(bad)))
+        raise ReadError(
+            path,
+            f"a joint position is not a finite number within {FARTHEST:g} of the origin",
+            frame=int(np.argmax(bad)),
+        )
     if len(positions) < 1:
         raise ReadError(path, "holds no frames")
     return LAYOUTS[positions.shape[1]], positions
@@ -213,6 +218,10 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
         warn(f"the file gives no frame rate: {layout.name}'s {rate:g} fps assumed", path)
     parents = np.array(layout.parents)
     offsets = rest_offsets(layout, positions)
+    short = np.flatnonzero(np.linalg.norm(offsets[1:], axis=1) < 1e-6)
+    if len(short):
+        name = layout.names[short[0] + 1]
+        raise ReadError(path, f"the bone to {name} has no length over most of the take")
     skeleton = Skeleton(
         names=layout.names,
         parents=parents,
@@ -222,7 +231,18 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
     _report_spread(layout, positions, path)
     root_children = np.flatnonzero(parents == 0)
     root_q = fit_rotations(offsets[root_children], positions[:, root_children] - positions[:, :1])
-    local = solve_rotations(skeleton, positions, np.arange(len(layout.names)), root_q)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        try:
+            local = solve_rotations(skeleton, positions, np.arange(len(layout.names)), root_q)
+        except np.linalg.LinAlgError:
+            local = np.full((len(positions), len(layout.names), 4), np.nan)
+    bad = ~np.isfinite(local).all(axis=(1, 2))
+    if bad.any():  # a bone of no length, or joints piled on one point: no rotation says it
+        raise ReadError(
+            path,
+            "the joints do not make a skeleton here (a bone of no length?)",
+            frame=int(np.argmax(bad)),
+        )
     translations = np.broadcast_to(offsets, positions.shape).copy()
     translations[:, 0] = positions[:, 0]
     meta: dict[str, Any] = {"units": "m"}

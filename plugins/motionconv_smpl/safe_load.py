@@ -120,7 +120,7 @@ def load_npz(path: Path) -> dict[str, Any]:
     """Every array of an ``.npz`` archive, by name (without ``.npy``)."""
     try:
         archive = zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, OSError, ValueError) as exc:
+    except Exception as exc:  # noqa: BLE001 (BadZipFile, an unsupported zip version ...)
         raise ReadError(path, f"not a readable .npz archive (truncated?): {exc}") from None
     out: dict[str, Any] = {}
     with archive:
