@@ -195,6 +195,11 @@ def test_parameters_to_bvh_keep_every_rotation(tmp_path, capsys):
     order = [written.skeleton.index(n) for n in source.skeleton.names]
     apart = world_positions(written)[:, order] - world_positions(source)
     assert np.abs(apart).max() < 1e-6 * height
+    # and each joint's local rotation in the BVH is the file's axis-angle (the root's
+    # turned to Y up), within 1e-6 rad
+    file_m = axis_angle_matrices(poses)
+    file_m[:, 0] = Z_TO_Y @ file_m[:, 0]
+    assert angle_between(local_matrices(written)[:, order], file_m).max() < 1e-6
 
 
 # ---- joint arrays ---------------------------------------------------------------------
