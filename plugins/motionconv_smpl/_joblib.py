@@ -14,7 +14,7 @@ from typing import Any
 
 from joblib import numpy_pickle
 
-from motionconv.plugin_api import ReadError, memory_cap
+from motionconv.plugin_api import ReadError
 
 from . import safe_load
 
@@ -49,22 +49,16 @@ class _Restricted(numpy_pickle.NumpyUnpickler):
 
 def load(path: Path) -> Any:
     """What a joblib file holds (compressed or not)."""
-    try:
+
+    def unpickled() -> Any:
         with open(path, "rb") as fh:
             with numpy_pickle._validate_fileobject_and_memmap(fh, str(path)) as (stream, _):
                 if isinstance(stream, str):
                     raise ReadError(
                         path,
-                        "a joblib file from before joblib 0.10 (its arrays "
-                        "in files beside it): not read",
+                        "a joblib file from before joblib 0.10 (its arrays in files beside "
+                        "it): not read",
                     )
-                with memory_cap(safe_load.memory_allowance(path)):
-                    return _Restricted(path, stream).load()
-    except ReadError:
-        raise
-    except MemoryError:
-        raise ReadError(path, "a joblib file claims more memory than there is") from None
-    except Exception as exc:  # noqa: BLE001 (only allowed objects are built: any failure is damage)
-        raise ReadError(
-            path, f"not a readable joblib file (damaged?): {type(exc).__name__}: {exc}"
-        ) from None
+                return _Restricted(path, stream).load()
+
+    return safe_load.guarded(path, "joblib file", unpickled)

@@ -30,7 +30,7 @@ from motionconv.plugin_api import rotations as rot
 
 from . import containers
 from .features import WIDTHS, joints_from_features
-from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES
+from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES, sided_roles
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
 FARTHEST = 1e6  # a joint this far from the origin (in any unit) is damage, not motion
@@ -56,19 +56,18 @@ KIT_ROLES = {
     "chest": "BLN",
     "neck": "BLN",
     "head": "BUN",
-    **{
-        f"{side}{role}": f"{s}{joint}"
-        for side, s in (("left", "L"), ("right", "R"))
-        for role, joint in (
-            ("UpperArm", "S"),
-            ("LowerArm", "E"),
-            ("Hand", "W"),
-            ("UpperLeg", "H"),
-            ("LowerLeg", "K"),
-            ("Foot", "A"),
-            ("Toes", "F"),
-        )
-    },
+    **sided_roles(
+        {
+            "UpperArm": "S",
+            "LowerArm": "E",
+            "Hand": "W",
+            "UpperLeg": "H",
+            "LowerLeg": "K",
+            "Foot": "A",
+            "Toes": "F",
+        },
+        "{s}{part}",
+    ),
 }
 
 

@@ -15,6 +15,7 @@ import io
 import pickle
 import tokenize
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -72,19 +73,26 @@ def memory_allowance(path: Path) -> int:
     return (2 << 30) + 40 * size
 
 
-def unpickle(stream: BinaryIO, path: Path) -> Any:
-    """One pickle from ``stream``, restricted (see the module's docstring)."""
+def guarded(path: Path, what: str, load: Callable[[], Any]) -> Any:
+    """``load()`` under the memory cap (``memory_allowance``), every failure but our own
+    ReadError one ReadError naming ``what`` the file was read as: only allowed objects
+    are built, so any failure is damage."""
     try:
         with memory_cap(memory_allowance(path)):
-            return _Restricted(stream, path).load()
+            return load()
     except ReadError:
         raise
     except MemoryError:
-        raise ReadError(path, "a pickle claims more memory than there is (damaged?)") from None
-    except Exception as exc:  # noqa: BLE001 (only allowed objects are built: any failure is damage)
+        raise ReadError(path, f"{what} claims more memory than there is (damaged?)") from None
+    except Exception as exc:  # noqa: BLE001 (see the docstring)
         raise ReadError(
-            path, f"not a readable pickle (truncated or damaged?): {type(exc).__name__}: {exc}"
+            path, f"not a readable {what} (truncated or damaged?): {type(exc).__name__}: {exc}"
         ) from None
+
+
+def unpickle(stream: BinaryIO, path: Path) -> Any:
+    """One pickle from ``stream``, restricted (see the module's docstring)."""
+    return guarded(path, "pickle", _Restricted(stream, path).load)
 
 
 def load_npy(stream: BinaryIO, path: Path, member: str | None = None) -> Any:

@@ -151,6 +151,18 @@ BODY22 = _family("smpl-body", [], hands=False)  # HumanML3D's 22 joints: SMPL's 
 SMPLH = _family("smplh", [], hands=True)
 SMPLX = _family("smplx", list(FACE), hands=True)
 FAMILIES = {f.name: f for f in (SMPL, SMPLH, SMPLX)}
+
+
+def sided_roles(parts: dict[str, str], name: str) -> dict[str, str]:
+    """The left and right humanoid roles of ``parts`` (role part -> joint part), each
+    joint named by ``name`` from the side's letter ``s`` and the ``part``."""
+    return {
+        f"{side}{role}": name.format(s=s, part=part)
+        for side, s in (("left", "L"), ("right", "R"))
+        for role, part in parts.items()
+    }
+
+
 # The humanoid roles of the body's joints (the same in every family).
 ROLES = {
     "hips": "Pelvis",
@@ -158,18 +170,17 @@ ROLES = {
     "chest": "Spine3",
     "neck": "Neck",
     "head": "Head",
-    **{
-        f"{side}{role}": f"{s}_{joint}"
-        for side, s in (("left", "L"), ("right", "R"))
-        for role, joint in (
-            ("Shoulder", "Collar"),
-            ("UpperArm", "Shoulder"),
-            ("LowerArm", "Elbow"),
-            ("Hand", "Wrist"),
-            ("UpperLeg", "Hip"),
-            ("LowerLeg", "Knee"),
-            ("Foot", "Ankle"),
-            ("Toes", "Foot"),
-        )
-    },
+    **sided_roles(
+        {
+            "Shoulder": "Collar",
+            "UpperArm": "Shoulder",
+            "LowerArm": "Elbow",
+            "Hand": "Wrist",
+            "UpperLeg": "Hip",
+            "LowerLeg": "Knee",
+            "Foot": "Ankle",
+            "Toes": "Foot",
+        },
+        "{s}_{part}",
+    ),
 }

@@ -12,14 +12,13 @@ storages and ``collections.OrderedDict``; anything else is refused by name.
 from __future__ import annotations
 
 import collections
-import pickle
 import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from motionconv.plugin_api import ReadError, memory_cap
+from motionconv.plugin_api import ReadError
 
 from . import safe_load
 
@@ -96,15 +95,9 @@ def load_pt(path: Path, archive: zipfile.ZipFile) -> Any:
     names = archive.namelist()
     pickled = next(n for n in names if n.endswith("/data.pkl"))
     prefix = pickled.rsplit("/", 1)[0]
-    try:
-        with memory_cap(safe_load.memory_allowance(path)):
-            with archive.open(pickled) as stream:
-                return _Unpickler(stream, path, archive, prefix).load()
-    except ReadError:
-        raise
-    except MemoryError:
-        raise ReadError(path, "a torch file claims more memory than there is") from None
-    except (pickle.UnpicklingError, Exception) as exc:  # noqa: BLE001 (only arrays are built)
-        raise ReadError(
-            path, f"not a readable torch file (damaged?): {type(exc).__name__}: {exc}"
-        ) from None
+
+    def unpickled() -> Any:
+        with archive.open(pickled) as stream:
+            return _Unpickler(stream, path, archive, prefix).load()
+
+    return safe_load.guarded(path, "torch file", unpickled)

@@ -628,3 +628,44 @@ def test_one_sample_of_features_in_a_leading_axis_reads(tmp_path):
     path = tmp_path / "momask_vecs.npy"
     np.save(path, humanml3d_features(joints)[None].astype(np.float32))  # (1, F, 263)
     assert read(path).frame_count == len(joints) - 1
+
+
+def test_a_kit_ml_clip_in_millimetres_comes_back_where_its_joints_were(tmp_path):
+    """KIT-ML's 21 joints, made here by a forward kinematics of a body of KIT's tree (its
+    bones along KIT's rest directions, lengths of the test's own) and saved in millimetres,
+    as KIT's files are: read (with a warning naming the unit), every joint within 1e-4 of
+    the height."""
+    from motionconv import Motion, Skeleton
+
+    parents = [-1, 0, 1, 2, 3, 3, 5, 6, 3, 8, 9, 0, 11, 12, 13, 14, 0, 16, 17, 18, 19]
+    directions = np.array(
+        [[0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 1, 0], [0, 1, 0], [1, 0, 0], [0, -1, 0],
+         [0, -1, 0], [-1, 0, 0], [0, -1, 0], [0, -1, 0], [1, 0, 0], [0, -1, 0], [0, -1, 0],
+         [0, 0, 1], [0, 0, 1], [-1, 0, 0], [0, -1, 0], [0, -1, 0], [0, 0, 1], [0, 0, 1]],
+        dtype=float,
+    )  # fmt: skip
+    rng = np.random.default_rng(21)
+    offsets = directions * rng.uniform(0.08, 0.4, (21, 1))
+    offsets[0] = [0.0, 1.0, 0.0]
+    skeleton = Skeleton(
+        names=tuple(f"j{k}" for k in range(21)),
+        parents=np.array(parents),
+        rest_translations=offsets,
+        rest_rotations=np.tile([0.0, 0.0, 0.0, 1.0], (21, 1)),
+    )
+    frames = 40
+    turns = rng.uniform(-0.3, 0.3, (frames, 21, 3))
+    local = np.stack([rot.axis_angle_to_quat(np.eye(3)[a], turns[..., a]) for a in range(3)])
+    q = rot.quat_multiply(rot.quat_multiply(local[0], local[1]), local[2])
+    moves = np.broadcast_to(offsets, (frames, 21, 3)).copy()
+    moves[:, 0, 0] = np.linspace(0, 1, frames)
+    joints = ops.forward_kinematics(
+        Motion(skeleton=skeleton, fps=12.5, rotations=q, translations=moves)
+    )[0]
+    path = tmp_path / "00001.npy"
+    np.save(path, (1000 * joints).astype(np.float32))
+    with pytest.warns(motionconv.MotionConvWarning, match="millimetres"):
+        motion = motionconv.read(path, fps=12.5)
+    assert motion.meta["joints:layout"] == "KIT-ML" and motion.fps == 12.5
+    height = float(np.ptp(joints[..., 1], axis=1).max())
+    assert np.abs(world_positions(motion) - joints).max() < 1e-4 * height
