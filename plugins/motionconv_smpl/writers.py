@@ -50,8 +50,7 @@ def write_joints(motion: Motion, out, *, fps: float) -> None:
     """Write ``motion`` (``prepare_joints``'s) to ``out.path`` as HumanML3D-style joint
     positions (see above)."""
     moved = motion
-    positions = ops.forward_kinematics(moved)[0][:, :BODY_COUNT]
-    positions = positions * ops.UNIT_METRES[moved.meta.get("units", "m")]
+    positions = ops.forward_kinematics(moved)[0][:, :BODY_COUNT]  # the model's metres
     positions = _normalised(positions)
     with open(out.path, "wb") as fh:  # a handle: np.save would add .npy to the name
         np.save(fh, positions.astype(np.float32), allow_pickle=False)
@@ -78,10 +77,9 @@ def write_smpl(motion: Motion, out, *, fps: float | None) -> None:
     """Write ``motion`` (``prepare_smpl``'s) to ``out.path`` as an AMASS SMPL-H ``.npz``
     (see above)."""
     moved = motion
-    metres = ops.UNIT_METRES[moved.meta.get("units", "m")]
     local = rot.normalize(moved.rotations.copy())
     local[:, 0] = rot.quat_multiply(np.broadcast_to(Y_TO_Z, local[:, 0].shape), local[:, 0])
-    pelvis = moved.translations[:, 0] * metres
+    pelvis = moved.translations[:, 0]  # the model's metres
     trans = rot.quat_apply(Y_TO_Z, pelvis) - SMPLH.offsets[0]
     with open(out.path, "wb") as fh:  # a handle: np.savez would add .npz to the name
         np.savez(

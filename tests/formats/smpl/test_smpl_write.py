@@ -72,6 +72,9 @@ def test_joints_write_is_humanml3d_shaped_and_keeps_the_bones(tmp_path, name):
     frames = int(np.floor(source.duration * 20 + 1e-9)) + 1
     assert joints.shape == (frames, 22, 3) and joints.dtype == np.float32
     assert abs(joints[..., 1].min()) < 1e-6  # the floor at y = 0
+    # in metres: the neutral body stands 1.4-2.0 m tall, its pelvis 0.8-1.1 m up
+    assert 1.4 < np.median(np.ptp(joints[..., 1], axis=1)) < 2.0
+    assert 0.8 < np.median(joints[:, 0, 1]) < 1.1
     assert np.abs(joints[0, 0, [0, 2]]).max() < 1e-6  # first pelvis at x = z = 0
     first = joints[0]
     across = (first[2] - first[1]) + (first[17] - first[16])  # right less left
@@ -135,6 +138,9 @@ def test_smpl_write_is_amass_shaped_and_its_poses_keep_the_bones(tmp_path, name)
     assert (data["betas"] == 0).all()
     joints_z = smpl_forward_kinematics(data["poses"], data["trans"])
     assert (joints_z[:, NAMES.index("Head"), 2] > joints_z[:, 0, 2]).all()  # Z up
+    # in metres: the pelvis 0.8-1.1 m above the feet, as the neutral body stands
+    feet = joints_z[:, [NAMES.index("L_Ankle"), NAMES.index("R_Ankle")], 2].min(axis=1)
+    assert 0.7 < np.median(joints_z[:, 0, 2] - feet) < 1.1
     joints = joints_z @ Z_TO_Y.T
     theirs = source_bones(source, None)
     for key, (a, b) in BONES.items():
@@ -154,7 +160,7 @@ RIGS = {
 def test_an_amass_take_retargets_onto_a_mixamo_character(tmp_path, rig_name):
     """CMU 01_01 as an AMASS file (our smpl write), read back and put on the Mixamo
     character: every role chord within 2 degrees of the AMASS take's by bone directions,
-    and with the planted-foot IK the flat feet stand on the floor."""
+    and with the planted-foot IK its planted feet stand on the floor."""
     from ...support import LEG_CHORDS, chord_angles, feet, floor_of, plants
 
     amass = tmp_path / "cmu.npz"
@@ -167,28 +173,16 @@ def test_an_amass_take_retargets_onto_a_mixamo_character(tmp_path, rig_name):
     legs = [a for k, a in chord_angles(source, planted).items() if k.split("->")[0] in LEG_CHORDS]
     assert len(legs) == 4 and max(a.max() for a in legs) < 15.0
 
-    # where the AMASS take's foot is planted, the character's foot stands on its floor as
-    # the take's does on its own (scaled): this take's planted feet rest 2 cm above its
-    # floor, as CMU's raised stretch and foot bones leave them
-    def hips_height(take):
-        hips = match_roles(take.skeleton).roles["hips"]
-        return np.median(ops.forward_kinematics(take)[0][:, hips, 1] - floor_of(take))
-
-    scale = hips_height(planted) / hips_height(source)  # in each take's own units
-
-    def planted_heights(take):
-        floor = floor_of(take)
-        return np.concatenate(
-            [
-                feet(take)[side]["lowest"][run] - floor
-                for side in ("left", "right")
-                for run in plants(source, side)
-            ]
-        )
-
-    ours, theirs = planted_heights(planted), planted_heights(source)
-    assert len(ours) > 100
-    assert abs(np.median(ours) - scale * np.median(theirs)) < 0.01
+    # where the AMASS take's foot is planted, the character's foot is on its floor
+    floor = floor_of(planted)
+    lows = np.concatenate(
+        [
+            feet(planted)[side]["lowest"][run] - floor
+            for side in ("left", "right")
+            for run in plants(source, side)
+        ]
+    )
+    assert len(lows) > 100 and np.median(np.abs(lows)) < 0.01
 
 
 def test_the_line_after_a_write_says_what_was_written(tmp_path, capsys):
