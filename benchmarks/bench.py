@@ -78,6 +78,35 @@ def reset_peak() -> None:
 # -- data -----------------------------------------------------------------------------
 
 
+def view_opening(take_file: Path, label: str, out: Path):
+    """``motionconv view``'s own cost on a take (grounding it, its figure, the server up),
+    beside reading it; None without the view extra."""
+    import motionconv
+
+    try:
+        from motionconv.render.viewer import Viewer, figure
+        from motionconv.rig.ground import planted_feet
+    except ImportError:
+        return None
+    start = time.perf_counter()
+    motion = motionconv.read(take_file, joints="all")
+    t_read = time.perf_counter() - start
+    start = time.perf_counter()
+    grounded, _ = motionconv.ground(motion, "auto")
+    try:
+        viewer = Viewer([figure(grounded, label, planted_feet(grounded), "")], 8799, 0)
+    except ImportError:
+        return None
+    t_open = time.perf_counter() - start
+    viewer.stop()
+    return (
+        f"motionconv view of the {label}: ground, figure, server up (beside reading it)",
+        f"{t_open:.3f} s (read {t_read:.3f} s)",
+        f"{t_open / t_read:.2f}x",
+        f"< 5 s {'met' if t_open < 5 else 'MISSED'}",
+    )
+
+
 def make_amass(path: Path, seconds: float = 600.0, fps: float = 60.0) -> Path:
     """A 10-minute AMASS SMPL-H take: every joint swinging slowly, the root walking."""
     if path.exists():
@@ -376,6 +405,9 @@ def main() -> int:
         "<= 0.5x",
         t_ground <= 0.5 * t_gbvh,
     )
+    view_row = view_opening(take_file, label, out)
+    if view_row:
+        rows.append(view_row)
     take = None  # free the long take before the memory rows
 
     if not args.quick:
