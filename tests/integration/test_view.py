@@ -200,9 +200,15 @@ def test_a_later_frame_shows_the_legs_moved(browser):
     assert overlap < 0.5, overlap
 
 
-def test_two_inputs_show_two_figures(browser):
-    with viewing(str(EXAMPLE), str(WALK01), "--frame", "0") as url:
-        image = shoot(browser, url, "walk01.bvh")
+def test_a_capture_and_its_fbx_show_two_figures(browser, tmp_path):
+    """``motionconv view capture.jsonl take.fbx``: the capture and the FBX written from it,
+    side by side, one orange and one blue."""
+    import motionconv
+
+    fbx = tmp_path / "take.fbx"
+    motionconv.write(read(EXAMPLE), fbx)
+    with viewing(str(EXAMPLE), str(fbx), "--frame", "0") as url:
+        image = shoot(browser, url, "take.fbx")
     assert coloured(image, ORANGE).sum() > 200 and coloured(image, BLUE).sum() > 200
 
 
@@ -311,3 +317,12 @@ def test_a_clicked_joint_is_named(browser):
             )
         finally:
             page.close()
+
+
+def test_without_viser_the_command_names_the_install_line(tmp_path, capsys, monkeypatch):
+    from motionconv.commands.main import main
+
+    monkeypatch.setitem(sys.modules, "viser", None)  # import viser now fails
+    code = main(["view", str(WALK01), "--no-browser", "--port", str(free_port())])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1 and len(err) == 1 and "viser" in err[0] and "[view]" in err[0], err
