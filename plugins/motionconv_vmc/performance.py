@@ -23,7 +23,6 @@ from motionconv import Motion, Skeleton, ops
 from motionconv.plugin_api import (
     HUMANOID_BONES_KEY,
     HUMANOID_KEY,
-    UNIT_METRES,
     humanoid_roles,
     parent_role,
 )
@@ -240,7 +239,7 @@ def perform(humanoid: Motion) -> Performance:
         inverse = rot.quat_conjugate(world_rot[:, roles[up]])
         rotations[:, k] = rot.quat_multiply(inverse, world_rot[:, joint])
         positions[:, k] = rot.quat_apply(inverse, world_pos[:, joint] - world_pos[:, roles[up]])
-    metres = UNIT_METRES[humanoid.meta.get("units", "m")]
-    positions, rotations = to_unity(positions * metres, rot.normalize(rotations))
+    # the model is in metres whatever unit its file was in (meta "units" is the file's)
+    positions, rotations = to_unity(positions, rot.normalize(rotations))
     bones = tuple(BONE_OF_ROLE[r] for r in roles)
     return Performance(bones, positions, rotations, humanoid.fps, humanoid)

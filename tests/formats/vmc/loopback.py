@@ -181,6 +181,5 @@ def humanoid_world(motion, names: list[str] | None = None) -> tuple[list[str], n
     roles = humanoid_roles(motion.skeleton, motion.meta)
     if names is None:
         names = [motion.skeleton.names[j] for j in roles.values()]
-    metres = ops.UNIT_METRES[motion.meta.get("units", "m")]
-    world = ops.forward_kinematics(motion)[0] * metres
+    world = ops.forward_kinematics(motion)[0]  # the model's metres, whatever the file's unit
     return names, world[:, [motion.skeleton.index(n) for n in names]]

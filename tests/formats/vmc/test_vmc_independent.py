@@ -73,9 +73,9 @@ def test_an_independent_receiver_sees_every_bone_where_our_kinematics_puts_it():
     p, q = unity_to_model(values[..., :3], values[..., 3:])
     theirs = receiver_world(bones, p, q)
     roles = motionconv.plugin_api.humanoid_roles(humanoid.skeleton, humanoid.meta)
-    metres = ops.UNIT_METRES[humanoid.meta["units"]]
-    ours = ops.forward_kinematics(humanoid)[0][:, list(roles.values())] * metres
-    height = ops.skeleton_height(humanoid.skeleton) * metres
+    # the model is in metres, whatever unit its file was in
+    ours = ops.forward_kinematics(humanoid)[0][:, list(roles.values())]
+    height = ops.skeleton_height(humanoid.skeleton)
     assert np.abs(theirs - ours).max() < 1e-5 * height
 
 

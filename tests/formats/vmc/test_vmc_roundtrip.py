@@ -100,7 +100,8 @@ def source_world(motion: motionconv.Motion, bones) -> tuple[list[str], np.ndarra
 
 
 def world_metres(motion: motionconv.Motion) -> np.ndarray:
-    return ops.forward_kinematics(motion)[0] * ops.UNIT_METRES[motion.meta.get("units", "m")]
+    """World positions (F, J, 3): the model is in metres, whatever its file's unit."""
+    return ops.forward_kinematics(motion)[0]
 
 
 @pytest.mark.parametrize("fps", [30.0, 60.0, 120.0])
@@ -122,7 +123,7 @@ def test_a_take_played_and_recorded_comes_back(name, fps):
     assert back.skeleton.names == sent.bones
     roles = motionconv.plugin_api.humanoid_roles(humanoid.skeleton, humanoid.meta)
     ours = world_metres(humanoid)[:, list(roles.values())]
-    height = ops.skeleton_height(humanoid.skeleton) * ops.UNIT_METRES[humanoid.meta["units"]]
+    height = ops.skeleton_height(humanoid.skeleton)
     assert np.abs(world_metres(back) - ours).max() < 1e-5 * height
     # and where the source's own joints are: the humanoid is the source's, as it is
     names, theirs = source_world(take, back.skeleton.names)
@@ -158,8 +159,7 @@ def test_the_command_line_records_what_it_plays(tmp_path, capsys):
     source = read(take)
     names, truth = source_world(source, names)
     _, shown = humanoid_world(recorded, names)
-    height = ops.skeleton_height(source.skeleton) * ops.UNIT_METRES[source.meta["units"]]
+    height = ops.skeleton_height(source.skeleton)
     assert len(names) == 19 and np.abs(shown - truth).max() < 1e-4 * height
     # VMC sends no end sites, and the BVH invents none: the figure is no taller than sent
-    metres = ops.UNIT_METRES[humanoid.meta["units"]]
-    assert ops.skeleton_height(recorded.skeleton) <= ops.skeleton_height(humanoid.skeleton) * metres
+    assert ops.skeleton_height(recorded.skeleton) <= ops.skeleton_height(humanoid.skeleton) + 1e-9
