@@ -25,7 +25,15 @@ from typing import Any
 
 import numpy as np
 
-from motionconv.plugin_api import HUMANOID_KEY, Motion, ReadError, Skeleton, solve_rotations, warn
+from motionconv.plugin_api import (
+    HUMANOID_KEY,
+    Motion,
+    ReadError,
+    Skeleton,
+    ops,
+    solve_rotations,
+    warn,
+)
 from motionconv.plugin_api import rotations as rot
 
 from . import containers
@@ -244,6 +252,13 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
         )
     translations = np.broadcast_to(offsets, positions.shape).copy()
     translations[:, 0] = positions[:, 0]
+    # where a take is not rigid the solved joints stray from the file's: the figure is
+    # moved, frame by frame, to where they agree with it best (least squares), which for a
+    # rigid take is where it stands already
+    solved = ops.forward_kinematics(
+        Motion(skeleton=skeleton, fps=float(rate), rotations=local, translations=translations)
+    )[0]
+    translations[:, 0] += (positions - solved).mean(axis=1)
     meta: dict[str, Any] = {"units": "m"}
     if layout is KIT:  # HumanML3D's joints are SMPL's, whose names need no table
         meta[HUMANOID_KEY] = dict(layout.roles)
