@@ -41,25 +41,29 @@ def load_zip(path: Path) -> Any:
     with archive:
         if torch_zip.is_torch_zip(archive.namelist()):
             return torch_zip.load_pt(path, archive)
-    return safe_load.load_npz(path)
+        return safe_load.load_npz(path, archive)
 
 
 def load_any(path: Path) -> Any:
-    """What a ``.npy``, ``.npz`` or pickle file holds, told apart by content."""
+    """What a ``.npy``, ``.npz`` or pickle file holds, told apart by content; all of it
+    read under the memory cap (``safe_load.guarded``)."""
     try:
-        with open(path, "rb") as fh:
-            head = fh.read(8)
-            fh.seek(0)
-            if head.startswith(ZIP_MAGIC):
-                return load_zip(path)
-            if head.startswith(NPY_MAGIC):
-                return safe_load.load_npy(fh, path)
-            first = fh.read(4096)
-            fh.seek(0)
-            if is_joblib(first):
-                return load_joblib(path)
-            if head[:1] == b"\x80" or head[:1] in (b"(", b"}", b"]"):
-                return safe_load.unpickle(fh, path)
+        size = path.stat().st_size
     except OSError as exc:
         raise ReadError(path, f"cannot read it: {exc}") from None
+    return safe_load.guarded(path, "file", lambda: _load(path, size))
+
+
+def _load(path: Path, size: int) -> Any:
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+        fh.seek(0)
+        if head.startswith(ZIP_MAGIC):
+            return load_zip(path)
+        if head.startswith(NPY_MAGIC):
+            return safe_load.load_npy(fh, path, size)
+        if is_joblib(head):
+            return load_joblib(path)
+        if head[:1] == b"\x80" or head[:1] in (b"(", b"}", b"]"):
+            return safe_load.unpickle(fh, path)
     raise ReadError(path, "not a .npy, .npz or pickle file")

@@ -80,7 +80,7 @@ def guarded(path: Path, what: str, load: Callable[[], Any]) -> Any:
     try:
         with memory_cap(memory_allowance(path)):
             return load()
-    except ReadError:
+    except (ReadError, ImportError):  # an ImportError names the extra a container needs
         raise
     except MemoryError:
         raise ReadError(path, f"{what} claims more memory than there is (damaged?)") from None
@@ -95,9 +95,11 @@ def unpickle(stream: BinaryIO, path: Path) -> Any:
     return guarded(path, "pickle", _Restricted(stream, path).load)
 
 
-def load_npy(stream: BinaryIO, path: Path, member: str | None = None) -> Any:
+def load_npy(stream: BinaryIO, path: Path, available: int, member: str | None = None) -> Any:
     """One ``.npy`` array from ``stream``: through numpy when it holds no objects, through
-    the restricted unpickler when it does (a pickled dict saved with ``np.save``)."""
+    the restricted unpickler when it does (a pickled dict saved with ``np.save``). Its
+    header's shape is checked against the ``available`` bytes before anything is read or
+    allocated, so a damaged shape cannot claim more memory than the file holds."""
     where = f" ({member})" if member else ""
     try:
         version = np.lib.format.read_magic(stream)
@@ -112,37 +114,36 @@ def load_npy(stream: BinaryIO, path: Path, member: str | None = None) -> Any:
         if isinstance(value, np.ndarray) and value.dtype.hasobject and value.ndim == 0:
             return value.item()
         return value
-    count = int(np.prod(shape, dtype=np.int64)) if shape else 1
-    data = stream.read(count * dtype.itemsize)
-    if len(data) < count * dtype.itemsize:
+    count = 1
+    for n in shape:  # Python integers: a damaged shape's product cannot wrap round
+        count *= int(n)
+    need = count * dtype.itemsize
+    data = stream.read(need) if need <= available else b""
+    if len(data) < need:
         raise ReadError(
             path,
-            f"the .npy array{where} is cut short: {len(data)} of "
-            f"{count * dtype.itemsize} bytes for shape {shape}",
+            f"the .npy array{where} is cut short: {min(available, need)} of {need} bytes "
+            f"for shape {shape}",
         )
     array = np.frombuffer(data, dtype=dtype, count=count)
     return array.reshape(shape, order="F" if fortran else "C").copy()
 
 
-def load_npz(path: Path) -> dict[str, Any]:
-    """Every array of an ``.npz`` archive, by name (without ``.npy``)."""
-    try:
-        archive = zipfile.ZipFile(path)
-    except Exception as exc:  # noqa: BLE001 (BadZipFile, an unsupported zip version ...)
-        raise ReadError(path, f"not a readable .npz archive (truncated?): {exc}") from None
+def load_npz(path: Path, archive: zipfile.ZipFile) -> dict[str, Any]:
+    """Every array of an open ``.npz`` archive, by name (without ``.npy``)."""
     out: dict[str, Any] = {}
-    with archive:
-        for info in archive.infolist():
-            if info.is_dir():
-                continue
-            name = info.filename.removesuffix(".npy")
-            try:
-                with archive.open(info) as member:
-                    out[name] = load_npy(io.BufferedReader(member), path, info.filename)
-            except ReadError:
-                raise
-            except Exception as exc:  # noqa: BLE001 (a damaged member: CRC, zlib, short)
-                raise ReadError(
-                    path, f"the .npz member {info.filename} cannot be read: {exc}"
-                ) from None
+    for info in archive.infolist():
+        if info.is_dir():
+            continue
+        name = info.filename.removesuffix(".npy")
+        try:
+            with archive.open(info) as member:
+                stream = io.BufferedReader(member)
+                out[name] = load_npy(stream, path, info.file_size, info.filename)
+        except ReadError:
+            raise
+        except Exception as exc:  # noqa: BLE001 (a damaged member: CRC, zlib, short)
+            raise ReadError(
+                path, f"the .npz member {info.filename} cannot be read: {exc}"
+            ) from None
     return out

@@ -669,3 +669,28 @@ def test_a_kit_ml_clip_in_millimetres_comes_back_where_its_joints_were(tmp_path)
     assert motion.meta["joints:layout"] == "KIT-ML" and motion.fps == 12.5
     height = float(np.ptp(joints[..., 1], axis=1).max())
     assert np.abs(world_positions(motion) - joints).max() < 1e-4 * height
+
+
+@pytest.mark.parametrize("where", ["npy", "npz"])
+def test_a_shape_claiming_more_than_the_file_holds_reads_nothing(tmp_path, where):
+    """A .npy header (alone, or an .npz member's) claiming a petabyte of float64 in a file
+    of a few hundred bytes: one ReadError before any of it is read or allocated."""
+    import io
+    import time
+    import zipfile
+
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "<f8", "fortran_order": False, "shape": (2**40, 22, 3)}
+    )
+    data = header.getvalue() + b"\0" * 64
+    path = tmp_path / f"huge.{where}"
+    if where == "npy":
+        path.write_bytes(data)
+    else:
+        with zipfile.ZipFile(path, "w") as archive:
+            archive.writestr("poses.npy", data)
+    start = time.perf_counter()
+    with pytest.raises(motionconv.ReadError, match="cut short"):
+        motionconv.read(path, format="joints" if where == "npy" else "smpl")
+    assert time.perf_counter() - start < 5
