@@ -16,6 +16,7 @@ import io
 import threading
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -50,6 +51,11 @@ class Figure:
     planted: np.ndarray
     fps: float
     info: str
+
+    @cached_property
+    def children(self) -> np.ndarray:
+        """The joints that have a parent: one bone each."""
+        return np.flatnonzero(self.parents >= 0)
 
     @property
     def frame_count(self) -> int:
@@ -94,9 +100,8 @@ def side_by_side(figures: list[Figure]) -> list[np.ndarray]:
 
 def _segments(f: Figure, frame: int, shift: np.ndarray) -> np.ndarray:
     """(B, 2, 3) the figure's bones (joint to parent) at ``frame``."""
-    child = np.flatnonzero(f.parents >= 0)
     p = f.positions[frame] + shift
-    return np.stack([p[f.parents[child]], p[child]], axis=1)
+    return np.stack([p[f.parents[f.children]], p[f.children]], axis=1)
 
 
 def nearest_joint(f: Figure, frame: int, shift, origin, direction) -> int:

@@ -146,7 +146,8 @@ def _slides(legs: list[LegPath], found: support.Support) -> np.ndarray:
 
 def planted_feet(motion: Motion) -> np.ndarray:
     """(F, 2, 3) where each foot's ankle stands while the foot bears weight (NaN while it
-    does not), for drawing; (F, 0, 3) when the motion has no pair of legs."""
+    does not), for drawing: the frames grounding held it, when the motion is grounding's,
+    else its contacts found afresh; (F, 0, 3) when the motion has no pair of legs."""
     empty = np.zeros((motion.frame_count, 0, 3))
     if motion.frame_count < 2:
         return empty
@@ -154,9 +155,16 @@ def planted_feet(motion: Motion) -> np.ndarray:
     if not joints:
         return empty
     legs = _legs(motion, _pose(motion, joints), joints)
-    found = _support(legs, motion.fps)
     ankles = np.stack([leg.ankle for leg in legs], axis=1)
-    return np.where(found.contacts.T[..., None], ankles, np.nan)
+    held = motion.meta.get(stillness.HELD_KEY)
+    names = [motion.skeleton.names[leg.foot] for leg in legs]
+    if isinstance(held, dict) and all(
+        np.shape(held.get(n)) == (motion.frame_count,) for n in names
+    ):  # what grounding held, as it held it: not analysed again
+        planted = np.stack([np.asarray(held[n], dtype=bool) for n in names], axis=1)
+    else:
+        planted = _support(legs, motion.fps).contacts.T
+    return np.where(planted[..., None], ankles, np.nan)
 
 
 def _holds(
