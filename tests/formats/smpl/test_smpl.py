@@ -694,3 +694,64 @@ def test_a_shape_claiming_more_than_the_file_holds_reads_nothing(tmp_path, where
     with pytest.raises(motionconv.ReadError, match="cut short"):
         motionconv.read(path, format="joints" if where == "npy" else "smpl")
     assert time.perf_counter() - start < 5
+
+
+def hard_poses(order: str, frames: int = 12) -> np.ndarray:
+    """(F, 52, 3) axis-angles at the hard places: half turns about slanted axes, no turn,
+    and, for ``order``, its middle axis at +-90 degrees (gimbal lock) with the outer two
+    angles moving."""
+    rng = np.random.default_rng(len(order) + ord(order[0]))
+    poses = np.zeros((frames, 52, 3))
+    axes = rng.normal(size=(52, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    poses[:, 1::3] = np.pi * axes[1::3]  # half turns
+    t = np.linspace(-1.0, 1.0, frames)
+    for j in range(2, 52, 3):  # gimbal lock in ``order``: the middle angle at +-90 degrees
+        angles = np.stack([0.7 * t, np.full(frames, np.pi / 2 * (-1) ** j), -0.4 * t], -1)
+        q = rot.euler_to_quat(angles, order)
+        poses[:, j] = rot_vectors(rot.quat_to_matrix(q))
+    poses[:, 0] = rot_vectors(axis_angle_matrices(np.array([np.pi / 2, 0.0, 0.0])))
+    return poses
+
+
+@pytest.mark.parametrize("order", ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"])
+def test_half_turns_and_gimbal_lock_survive_bvh_in_every_order(tmp_path, order):
+    """An AMASS take of half turns and, in ``order``, gimbal-locked joints, written as BVH
+    with that Euler order: each joint's local rotation is the file's within 1e-6 rad, and
+    three.js plays the joints where our reader puts them."""
+    from ...support import three_name, threejs_positions
+
+    poses = hard_poses(order)
+    path = tmp_path / "hard.npz"
+    with open(path, "wb") as fh:
+        np.savez(fh, poses=poses.reshape(len(poses), -1), trans=np.zeros((len(poses), 3)),
+                 mocap_framerate=np.array(30.0))  # fmt: skip
+    source = read(path)
+    out = tmp_path / "hard.bvh"
+    motionconv.write(source, out, rotation_order=order)
+    written = read(out)
+    order_of = [written.skeleton.index(n) for n in source.skeleton.names]
+    expected = axis_angle_matrices(poses)
+    expected[:, 0] = Z_TO_Y @ expected[:, 0]
+    assert angle_between(local_matrices(written)[:, order_of], expected).max() < 1e-6
+    names, played, _ = threejs_positions(out)
+    where = {n: i for i, n in enumerate(names)}
+    unit = ops.UNIT_METRES[written.meta["units"]]  # three.js plays the file's numbers
+    theirs = played[:, [where[three_name(n)] for n in source.skeleton.names]] * unit
+    height = ops.skeleton_height(source.skeleton)
+    assert np.abs(theirs - world_positions(source)).max() < 1e-4 * height
+
+
+def test_the_smpl_write_keeps_half_turns(tmp_path):
+    """Written back as AMASS, half turns and gimbal-locked joints keep their rotations."""
+    poses = hard_poses("ZXY")
+    path = tmp_path / "hard.npz"
+    with open(path, "wb") as fh:
+        np.savez(fh, poses=poses.reshape(len(poses), -1), trans=np.zeros((len(poses), 3)),
+                 mocap_framerate=np.array(30.0))  # fmt: skip
+    again = tmp_path / "again.npz"
+    motionconv.write(read(path), again)
+    with np.load(again, allow_pickle=False) as z:
+        written = z["poses"].reshape(len(poses), 52, 3)
+    got = axis_angle_matrices(written)[:, 1:22]
+    assert angle_between(got, axis_angle_matrices(poses)[:, 1:22]).max() < 1e-5
