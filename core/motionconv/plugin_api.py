@@ -19,6 +19,10 @@ from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
 from .io import progress
 from .io.hookspecs import hookimpl
 from .io.isolated import memory_cap, read_isolated
+from .io.pickles import BASE_GLOBALS as PICKLE_GLOBALS
+from .io.pickles import Allowed, Pending, is_plain_dtype, load_pickle
+from .io.pickles import Budget as PickleBudget
+from .io.pickles import Refused as PickleRefused
 from .io.registry import FormatSpec, Option, read_head
 from .model import Motion, Skeleton, all_finite, ops, sampling
 from .model import rotations as rotations
@@ -38,6 +42,13 @@ from .rig.humanoid import (
 from .rig.schemes import HUMANOID_KEY
 
 __all__ = [
+    "PICKLE_GLOBALS",
+    "Allowed",
+    "Pending",
+    "PickleBudget",
+    "PickleRefused",
+    "is_plain_dtype",
+    "load_pickle",
     "HUMANOID_BONES_KEY",
     "HUMANOID_KEY",
     "HUMANOID_PARENT",

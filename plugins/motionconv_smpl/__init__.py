@@ -127,8 +127,8 @@ def sniff_smpl(head: bytes) -> bool:
     if head.startswith(b"PK\x03\x04"):
         name_length = int.from_bytes(head[26:28], "little")
         member = head[30 : 30 + name_length]
-        if member.endswith(b"/data.pkl"):  # a torch.save archive: its pickle is stored
-            return any(key in head for key in SMPL_KEYS)
+        if member.endswith(b"/data.pkl"):  # a torch.save archive (GVHMR's results)
+            return True
         first = member.removesuffix(b".npy")
         return first in SMPL_KEYS or first.startswith(b"mocap_frame")
     shape = _npy_shape(head)

@@ -1,7 +1,7 @@
 """What a research file holds, told apart by content: a ``.npy`` array, an ``.npz``
-archive, a ``torch.save`` archive, a joblib container or a pickle, each read without
-running what it carries (``safe_load``, ``torch_zip``, and joblib's reading restricted
-in ``_joblib``)."""
+archive, a ``torch.save`` archive, or a pickle (joblib's too, compressed or not), each
+read without running what it carries (``safe_load``, ``torch_zip``, ``joblib_layout``,
+all through the allow-list unpickler) under one budget for the file."""
 
 from __future__ import annotations
 
@@ -9,30 +9,15 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from motionconv.plugin_api import ReadError
+from motionconv.plugin_api import PickleBudget, PickleRefused, ReadError, load_pickle
 
-from . import safe_load, torch_zip
+from . import joblib_layout, safe_load, torch_zip
 from .safe_load import NPY_MAGIC, ZIP_MAGIC
 
-JOBLIB_COMPRESSED = (b"ZF", b"\x78", b"\x1f\x8b", b"BZ", b"\xfd7zXZ", b"\x5d\x00")
+PICKLE_STARTS = (b"\x80", b"(", b"}", b"]")  # a protocol 2+ pickle, or 0 and 1's dicts and lists
 
 
-def is_joblib(head: bytes) -> bool:
-    """Whether a file's first bytes are joblib's: its array wrapper named in a pickle, or
-    one of the compressors joblib.dump writes with (zlib, gzip, bz2, xz, lzma)."""
-    return b"joblib.numpy_pickle" in head[:4096] or head.startswith(JOBLIB_COMPRESSED)
-
-
-def load_joblib(path: Path) -> Any:
-    """A ``joblib.dump`` file (WHAM's and 4D-Humans' outputs), through joblib's own array
-    reading with the same restrictions: its array wrapper is the one class allowed beyond
-    ``ALLOWED``, and an array of objects is read by the restricted unpickler."""
-    from ._joblib import load  # an ImportError here names the extra (FormatSpec.extra)
-
-    return load(path)
-
-
-def load_zip(path: Path) -> Any:
+def load_zip(path: Path, budget: PickleBudget) -> Any:
     """An ``.npz`` archive's arrays, or what a ``torch.save`` archive holds."""
     try:
         archive = zipfile.ZipFile(path)
@@ -40,30 +25,30 @@ def load_zip(path: Path) -> Any:
         raise ReadError(path, f"not a readable .npz archive (truncated?): {exc}") from None
     with archive:
         if torch_zip.is_torch_zip(archive.namelist()):
-            return torch_zip.load_pt(path, archive)
-        return safe_load.load_npz(path, archive)
+            return torch_zip.load_pt(path, archive, budget)
+        return safe_load.load_npz(path, archive, budget)
 
 
-def load_any(path: Path) -> Any:
-    """What a ``.npy``, ``.npz`` or pickle file holds, told apart by content; all of it
-    read under the memory cap (``safe_load.guarded``)."""
+def load_any(path: Path, budget: PickleBudget | None = None) -> Any:
+    """What a ``.npy``, ``.npz``, ``.pt`` or pickle file holds, told apart by content."""
+    budget = budget or PickleBudget()
     try:
-        size = path.stat().st_size
+        return _load(path, budget)
+    except PickleRefused as exc:  # a budget spent outside a pickle (a member's size)
+        raise ReadError(path, str(exc)) from None
     except OSError as exc:
         raise ReadError(path, f"cannot read it: {exc}") from None
-    return safe_load.guarded(path, "file", lambda: _load(path, size))
 
 
-def _load(path: Path, size: int) -> Any:
+def _load(path: Path, budget: PickleBudget) -> Any:
     with open(path, "rb") as fh:
-        head = fh.read(4096)
-        fh.seek(0)
-        if head.startswith(ZIP_MAGIC):
-            return load_zip(path)
-        if head.startswith(NPY_MAGIC):
-            return safe_load.load_npy(fh, path, size)
-        if is_joblib(head):
-            return load_joblib(path)
-        if head[:1] == b"\x80" or head[:1] in (b"(", b"}", b"]"):
-            return safe_load.unpickle(fh, path)
+        head = fh.read(8)
+    if head.startswith(ZIP_MAGIC):
+        return load_zip(path, budget)
+    data = path.read_bytes()
+    if head.startswith(NPY_MAGIC):
+        return safe_load.load_npy(data, path, budget)
+    data = joblib_layout.inflate(data, path, budget)
+    if data[:1] in PICKLE_STARTS:
+        return load_pickle(data, path, globals=joblib_layout.GLOBALS, budget=budget)
     raise ReadError(path, "not a .npy, .npz or pickle file")

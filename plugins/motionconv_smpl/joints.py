@@ -38,6 +38,7 @@ from motionconv.plugin_api import rotations as rot
 
 from . import containers
 from .features import WIDTHS, joints_from_features
+from .isolation import read_in_child
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES, sided_roles
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
@@ -117,8 +118,14 @@ class Take:
 
 
 def read_joints(path: Path, *, fps: float | None, sample: int, units: str) -> Motion:
-    """Read ``path``. The options arrive validated, with their defaults, from the
-    plugin's option table."""
+    """Read ``path`` in a child process (``isolation``). The options arrive validated,
+    with their defaults, from the plugin's option table."""
+    options = {"fps": fps, "sample": sample, "units": units}
+    return read_in_child("motionconv_smpl.joints:read_joints_here", Path(path), options)
+
+
+def read_joints_here(path: Path, *, fps: float | None, sample: int, units: str) -> Motion:
+    """The read itself, in this process: what the child runs."""
     path = Path(path)
     data = containers.load_any(path)
     take = take_of(data, path, sample)

@@ -19,14 +19,23 @@ from motionconv.plugin_api import rotations as rot
 
 from . import body_model, containers
 from . import params as params_
+from .isolation import read_in_child
 
 # Z up to Y up: a quarter turn about +X ((x, y, z) -> (x, z, -y))
 Z_TO_Y = rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), np.array(-np.pi / 2))
 
 
 def read_smpl(path: Path, *, fps: float | None, up: str, subject: int, model: str | None) -> Motion:
-    """Read ``path``. The options arrive validated, with their defaults, from the
-    plugin's option table."""
+    """Read ``path`` in a child process (``isolation``). The options arrive validated,
+    with their defaults, from the plugin's option table."""
+    options = {"fps": fps, "up": up, "subject": subject, "model": model}
+    return read_in_child("motionconv_smpl.reader:read_smpl_here", Path(path), options, model)
+
+
+def read_smpl_here(
+    path: Path, *, fps: float | None, up: str, subject: int, model: str | None
+) -> Motion:
+    """The read itself, in this process: what the child runs."""
     path = Path(path)
     found = params_.from_container(containers.load_any(path), path, subject)
     offsets = None if model is None else body_model.rest_offsets(Path(model), found)

@@ -1,31 +1,40 @@
-"""A read in an isolated child process, for readers built on native libraries that can
-crash on a damaged file (a segmentation fault no exception catches) or hang on one.
+"""A read in an isolated child process: the one boundary for reading what may crash,
+hang, blow up or try to run code (a damaged crate for usd-core's native reader, a pickle
+from the internet).
 
-The child is forked, or a fresh interpreter when this process has threads (fork is unsafe
-then); it runs the reader and sends back the motion, or the error, and the warnings. A
-child that dies or runs out of time becomes one ReadError naming the file: never a crash
-of the caller. ``memory_cap`` keeps a reader that allocates per sizes a damaged file
-claims from taking the machine's memory.
+The child is forked (a fresh interpreter when this process runs other Python threads,
+where a fork is unsafe). It caps its own address space (``memory``), reads, and sends
+back the motion as plain fields, or the error, and the warnings; the caller's process
+keeps its own limits. A child that dies by a signal, runs out of memory or out of time
+becomes one ReadError naming the file: never a crash of the caller. What comes back is
+read by the allow-list unpickler (``pickles``), so even a child that had been made to
+run code could send back nothing but arrays, strings and numbers.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import faulthandler
 import importlib
 import os
 import pickle
+import select
 import signal
 import subprocess
 import sys
-import tempfile
+import threading
 import time
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..errors import MotionConvWarning, ReadError
-from ..model import Motion
+from ..model import Motion, Skeleton
+from .pickles import Budget, load_pickle
 
 CHILD_SECONDS = 15.0  # a read this long is a hang: refused
 
@@ -37,97 +46,197 @@ def read_isolated(
     *,
     crashed: str = "the reader crashes or hangs reading this file",
     seconds: float = CHILD_SECONDS,
+    memory: int | None = None,
 ) -> Motion:
     """``reader(path, **options)`` in a child process; ``reader`` is ``"module:function"``
-    (a fresh interpreter imports it by name). ``crashed`` says what a dead child means."""
-    fd, name = tempfile.mkstemp(prefix="motionconv-read-", suffix=".pickle")
-    os.close(fd)
-    result = Path(name)
-    try:
-        threads = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else 2
-        run = _run_in_subprocess if threads > 1 or not hasattr(os, "fork") else _run_in_fork
-        ran = run(reader, path, options, result, seconds)
-        payload = result.read_bytes() if ran else b""
-    finally:
-        result.unlink(missing_ok=True)
+    (a fresh interpreter imports it by name). ``crashed`` says what a dead child means;
+    ``seconds`` bounds the whole read and ``memory`` (bytes beyond the child's size at
+    its start) its address space."""
+    if threading.active_count() > 1 or not hasattr(os, "fork"):
+        payload, ended = _run_in_subprocess(reader, path, options, seconds, memory)
+    else:
+        payload, ended = _run_in_fork(_resolve(reader), path, options, seconds, memory)
+    if ended:
+        raise ReadError(path, f"{crashed} ({ended})")
+    return _answer(payload, path, crashed)
+
+
+def _answer(payload: bytes, path: Path, crashed: str) -> Motion:
+    """The child's answer (a pickle of plain fields) read by the allow-list unpickler."""
     if not payload:
-        raise ReadError(path, crashed)
-    kind, value, said = pickle.loads(payload)
+        raise ReadError(path, f"{crashed} (it ended without an answer)")
+    budget = Budget(objects=1 << 30, expanded=1 << 30, characters=1 << 34)
+    kind, value, said = load_pickle(payload, path, budget=budget, what="the reader's answer")
     for message in said:
-        warnings.warn(message, stacklevel=2)
+        warnings.warn(MotionConvWarning(message), stacklevel=3)
     if kind == "read error":
         where, detail, line, frame, field = value
         raise ReadError(where, detail, line=line, frame=frame, field=field)
     if kind == "error":
         raise ReadError(path, value)
-    # Built again here, so the model checks (and freezes) what crossed the process border.
-    return value.replace(skeleton=value.skeleton.replace())
+    skeleton = Skeleton(**value["skeleton"])  # built again: the model checks what crossed
+    return Motion(skeleton=skeleton, **value["motion"])
 
 
-def _resolve(reader: str):
+def _resolve(reader: str) -> Callable[..., Motion]:
     module, _, attr = reader.partition(":")
     return getattr(importlib.import_module(module), attr)
 
 
-def child_read(reader: str, path: Path, options: dict[str, Any], result: Path) -> None:
-    """In the child: read, and write (kind, motion or error, warnings) to ``result``."""
-    with warnings.catch_warnings(record=True) as caught:
+def _plain(motion: Motion) -> dict[str, Any]:
+    """A motion as dicts of its fields: what the allow-list unpickler reads back."""
+    skeleton = motion.skeleton
+    return {
+        "skeleton": {f.name: getattr(skeleton, f.name) for f in dataclasses.fields(skeleton)},
+        "motion": {
+            f.name: getattr(motion, f.name)
+            for f in dataclasses.fields(motion)
+            if f.name != "skeleton"
+        },
+    }
+
+
+def child_answer(read: Callable[..., Motion], path: Path, options: dict[str, Any]) -> bytes:
+    """In the child: read, and the answer (kind, motion fields or error, warnings)."""
+    with warnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
         warnings.simplefilter("always", MotionConvWarning)
         try:
-            out: tuple = ("motion", _resolve(reader)(path, **options))
+            out: tuple = ("motion", _plain(read(path, **options)))
         except ReadError as exc:
             out = ("read error", (exc.path, exc.detail, exc.line, exc.frame, exc.field))
+        except MemoryError:
+            out = ("error", "reading it would take more memory than it may (damaged sizes?)")
+        except RecursionError:
+            out = ("error", "its data is nested too deep to read")
         except Exception as exc:  # the model refusing what was read, and the like
             out = ("error", f"{type(exc).__name__}: {str(exc)[:200]}")
-    said = [w.message for w in caught if isinstance(w.message, MotionConvWarning)]
-    result.write_bytes(pickle.dumps(out + (said,)))
+    said = [str(w.message) for w in caught if isinstance(w.message, MotionConvWarning)]
+    try:
+        return pickle.dumps(out + (said,), protocol=5)
+    except Exception as exc:  # noqa: BLE001 (meta a plugin left unpicklable)
+        return pickle.dumps(("error", f"the motion cannot be sent back: {exc}", said))
+
+
+def cap_memory(extra: int | None) -> None:
+    """In a child: cap the address space at its present size plus ``extra`` bytes (only
+    ever lowered; where RLIMIT_AS or /proc are missing, nothing)."""
+    if extra is None:
+        return
+    with contextlib.suppress(ImportError, OSError, StopIteration, ValueError):
+        import resource  # POSIX only
+
+        with open("/proc/self/status") as fh:
+            size = next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmSize:"))
+        soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+        cap = size + extra
+        if soft != resource.RLIM_INFINITY:
+            cap = min(cap, soft)
+        if hard != resource.RLIM_INFINITY:
+            cap = min(cap, hard)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+
+
+def _quiet_child() -> None:
+    """A child prints nothing: what it has to say comes back in its answer (nor does
+    faulthandler, which writes to a descriptor of its own)."""
+    faulthandler.disable()
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+
+
+def _ended(status: int) -> str:
+    """Why a child that gave no full answer ended ('' when it exited cleanly)."""
+    if os.WIFSIGNALED(status):
+        number = os.WTERMSIG(status)
+        with contextlib.suppress(ValueError):
+            return f"it was ended by {signal.Signals(number).name}"
+        return f"it was ended by signal {number}"
+    code = os.WEXITSTATUS(status) if os.WIFEXITED(status) else -1
+    return "" if code == 0 else f"it exited with status {code}"
 
 
 def _run_in_fork(
-    reader: str, path: Path, options: dict[str, Any], result: Path, seconds: float
-) -> bool:
-    """``child_read`` in a forked child; whether it finished in time."""
+    read: Callable[..., Motion],
+    path: Path,
+    options: dict[str, Any],
+    seconds: float,
+    memory: int | None,
+) -> tuple[bytes, str]:
+    """``child_answer`` in a forked child: (its answer, why it ended badly or '')."""
+    readable, writable = os.pipe()
     pid = os.fork()
-    if pid == 0:
+    if pid == 0:  # the child: never returns
         try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, 1)
-            child_read(reader, path, options, result)
+            os.close(readable)
+            _quiet_child()
+            cap_memory(memory)
+            answer = memoryview(child_answer(read, path, options))
+            while answer:
+                answer = answer[os.write(writable, answer) :]
         except BaseException:
             os._exit(1)
         os._exit(0)
-    deadline = time.monotonic() + seconds
-    while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
-        if time.monotonic() > deadline:
+    os.close(writable)
+    try:
+        payload, timed_out = _read_until_closed(readable, time.monotonic() + seconds)
+    finally:
+        os.close(readable)
+    if timed_out:
+        with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-            return False
-        time.sleep(0.005)
+        os.waitpid(pid, 0)
+        return b"", f"no answer in {seconds:g} s"
+    _, status = os.waitpid(pid, 0)
+    return payload, _ended(status)
+
+
+def _read_until_closed(fd: int, deadline: float) -> tuple[bytes, bool]:
+    """Everything written to ``fd`` until its writer closes it; whether time ran out."""
+    chunks = []
+    while True:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return b"", True
+        ready, _, _ = select.select([fd], [], [], left)
+        if not ready:
+            continue
+        chunk = os.read(fd, 1 << 20)
+        if not chunk:
+            return b"".join(chunks), False
+        chunks.append(chunk)
 
 
 _CHILD_CODE = (
     "import pickle, sys\nfrom pathlib import Path\n"
-    "from motionconv.io.isolated import child_read\n"
-    "child_read(sys.argv[1], Path(sys.argv[2]), pickle.loads(bytes.fromhex(sys.argv[3])), "
-    "Path(sys.argv[4]))\n"
+    "from motionconv.io import isolated\n"
+    "reader, path, options, memory = pickle.loads(bytes.fromhex(sys.argv[1]))\n"
+    "isolated.cap_memory(memory)\n"
+    "answer = isolated.child_answer(isolated._resolve(reader), Path(path), options)\n"
+    "sys.stdout.buffer.write(answer)\n"
 )
 
 
 def _run_in_subprocess(
-    reader: str, path: Path, options: dict[str, Any], result: Path, seconds: float
-) -> bool:
-    """The same in a fresh interpreter (for a process that has threads)."""
-    argv = [reader, str(path), pickle.dumps(options).hex(), str(result)]
+    reader: str, path: Path, options: dict[str, Any], seconds: float, memory: int | None
+) -> tuple[bytes, str]:
+    """The same in a fresh interpreter (for a process that has other threads)."""
+    job = pickle.dumps((reader, str(path), options, memory)).hex()
     try:
         run = subprocess.run(
-            [sys.executable, "-c", _CHILD_CODE, *argv], capture_output=True, timeout=seconds
+            [sys.executable, "-c", _CHILD_CODE, job],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            stdin=subprocess.DEVNULL,
+            timeout=seconds,
         )
     except subprocess.TimeoutExpired:
-        return False
-    return run.returncode == 0
+        return b"", f"no answer in {seconds:g} s"
+    if run.returncode < 0:
+        with contextlib.suppress(ValueError):
+            return b"", f"it was ended by {signal.Signals(-run.returncode).name}"
+        return b"", f"it was ended by signal {-run.returncode}"
+    return run.stdout, "" if run.returncode == 0 else f"it exited with status {run.returncode}"
 
 
 @contextlib.contextmanager
@@ -135,7 +244,9 @@ def memory_cap(extra: int) -> Iterator[None]:
     """Cap this process's address space at its present size plus ``extra`` bytes: a
     damaged file can make a native library allocate per sizes it claims (15 GB for an
     8 kB file), and with the cap that is an allocation failure it reports, not a machine
-    out of memory. Only on systems with RLIMIT_AS and /proc; never loosens a limit."""
+    out of memory. Only on systems with RLIMIT_AS and /proc; never loosens a limit.
+    It caps the whole process while it lasts: readers of untrusted files use
+    ``read_isolated(..., memory=)`` instead, which caps only the child."""
     try:
         import resource  # POSIX only
 

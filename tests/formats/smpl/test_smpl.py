@@ -531,18 +531,21 @@ def test_a_4d_humans_track_reads_in_the_cameras_view_turned_upright(tmp_path):
     assert angle_between(held[1:], poses[1][4, 1:]).max() < 1e-6
 
 
-def test_without_joblib_a_joblib_file_names_the_install_line(tmp_path, capsys, monkeypatch):
+def test_a_joblib_file_reads_without_joblib(tmp_path, capsys, monkeypatch):
+    """joblib's layout is read by our own unpickler: joblib need not be importable (and
+    no version of its unpickler is ever reached)."""
     import sys
 
     joblib = require_module("joblib")
     path = tmp_path / "wham_output.pkl"
-    joblib.dump({0: {"pose_world": np.zeros((2, 72)), "trans_world": np.zeros((2, 3))}}, path)
-    for name in [m for m in sys.modules if m.startswith("joblib") or m.endswith("_joblib")]:
+    trans = np.arange(6.0).reshape(2, 3)
+    joblib.dump({0: {"pose_world": np.zeros((2, 72)), "trans_world": trans}}, path, compress=3)
+    for name in [m for m in sys.modules if m.startswith("joblib")]:
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, "joblib", None)  # import joblib now fails
-    assert main(["convert", str(path), str(tmp_path / "out.bvh")]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "joblib" in err[0] and "[research]" in err[0], err
+    motion = read(path, fps=30.0)
+    assert np.allclose(world_positions(motion)[:, 0], PELVIS + trans)
+    assert "joblib" not in sys.modules or sys.modules["joblib"] is None
 
 
 def test_a_pickle_claiming_a_huge_memo_fails_fast(tmp_path):
