@@ -110,20 +110,31 @@ def _npy_shape(head: bytes) -> tuple[tuple[int, ...], bool] | None:
 
 
 def _inflated(head: bytes) -> bytes:
-    """The start of a zlib stream (joblib's compress=), as far as ``head`` goes."""
+    """The start of a joblib file compressed as joblib compresses (zlib, gzip, xz, lzma,
+    lz4), as far as ``head`` goes and at most 64 kB of it; bz2 shows nothing this early
+    (a ``.pkl`` is the smpl format's all the same: its ``claims``)."""
+    import lzma
     import zlib
 
     try:
-        return zlib.decompressobj().decompress(head, 1 << 16)
-    except zlib.error:
+        if head[:1] == b"\x78" or head[:2] == b"\x1f\x8b":
+            wbits = zlib.MAX_WBITS | (16 if head[:1] == b"\x1f" else 0)
+            return zlib.decompressobj(wbits).decompress(head, 1 << 16)
+        if head[:5] == b"\xfd7zXZ" or head[:2] == b"\x5d\x00":
+            return lzma.LZMADecompressor().decompress(head, 1 << 16)
+        if head[:4] == b"\x04\x22\x4d\x18":
+            from lz4.frame import LZ4FrameDecompressor
+
+            return LZ4FrameDecompressor().decompress(head, 1 << 16)
+    except (zlib.error, lzma.LZMAError, ImportError, RuntimeError, EOFError):
         return b""
+    return head
 
 
 def sniff_smpl(head: bytes) -> bool:
     """An ``.npz`` whose first member is an SMPL key, a torch.save archive or a pickle
     (joblib's too, zlib compressed or not) holding SMPL keys."""
-    if head[:1] == b"\x78":
-        head = _inflated(head)
+    head = _inflated(head)
     if head.startswith(b"PK\x03\x04"):
         name_length = int.from_bytes(head[26:28], "little")
         member = head[30 : 30 + name_length]
@@ -163,6 +174,7 @@ def motionconv_register_formats(register) -> None:
             read_options=SMPL_READ,
             write_options=SMPL_WRITE,
             extra="research",
+            claims=(".pkl", ".pt"),
             cannot_hold=("scale", "tracking flags", "timestamps", "joint translations"),
         )
     )

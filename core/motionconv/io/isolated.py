@@ -109,12 +109,18 @@ def child_answer(read: Callable[..., Motion], path: Path, options: dict[str, Any
         except RecursionError:
             out = ("error", "its data is nested too deep to read")
         except Exception as exc:  # the model refusing what was read, and the like
-            out = ("error", f"{type(exc).__name__}: {str(exc)[:200]}")
+            out = ("error", f"its data is not what the reader expects ({_said(exc)})")
     said = [str(w.message) for w in caught if isinstance(w.message, MotionConvWarning)]
     try:
         return pickle.dumps(out + (said,), protocol=5)
     except Exception as exc:  # noqa: BLE001 (meta a plugin left unpicklable)
         return pickle.dumps(("error", f"the motion cannot be sent back: {exc}", said))
+
+
+def _said(exc: Exception) -> str:
+    """An exception in a few words, on one line."""
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text[:160]}" if text else type(exc).__name__
 
 
 def cap_memory(extra: int | None) -> None:

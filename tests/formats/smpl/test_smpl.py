@@ -454,9 +454,17 @@ def test_a_model_file_gives_the_takes_own_bone_lengths(tmp_path):
 # ---- joblib containers (WHAM, 4D-Humans) -----------------------------------------------
 
 
-@pytest.mark.parametrize("compress", [0, 3], ids=["plain", "zlib"])
+@pytest.mark.parametrize(
+    "compress",
+    [0, 3, ("gzip", 3), ("bz2", 3), ("xz", 3), ("lzma", 3), ("lz4", 3)],
+    ids=["plain", "zlib", "gzip", "bz2", "xz", "lzma", "lz4"],
+)
 def test_a_wham_output_reads_per_subject(tmp_path, compress):
+    """joblib's layout, plain and in every compression joblib writes (lz4 through the
+    research extra), read by our own unpickler."""
     joblib = require_module("joblib")
+    if isinstance(compress, tuple) and compress[0] == "lz4":
+        require_module("lz4")
     frames = 20
     poses = [known_poses(frames, 24, seed=s) for s in (3, 4)]
     for p in poses:

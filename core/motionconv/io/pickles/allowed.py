@@ -25,6 +25,9 @@ class Allowed:
     reduce: Callable[..., Any] | None = None
     newobj: Callable[..., Any] | None = None
 
+    def __repr__(self) -> str:
+        return self.name
+
 
 # numpy.ndarray named as _reconstruct's subtype (the only use a pickle has for it)
 NDARRAY = Allowed("numpy.ndarray")

@@ -416,7 +416,6 @@ def load_pickle(
     except Exception as exc:  # noqa: BLE001 (only our own code ran: any failure is damage)
         raise ReadError(
             origin,
-            f"not a readable {what} (damaged?), byte {machine.pos}: "
-            f"{type(exc).__name__}: {str(exc)[:120]}",
+            f"{what} is damaged, byte {machine.pos}: {type(exc).__name__}: {str(exc)[:120]}",
         ) from None
     return value
