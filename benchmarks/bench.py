@@ -227,6 +227,77 @@ def measure_child(step: str, files: dict[str, Path], out: Path) -> dict:
 # -- the table ------------------------------------------------------------------------
 
 
+BEFORE_ISSUE_40 = "774a3b5"  # the last commit before reads of research files had a child
+
+
+def _read_time_at(rev: str, path: Path, repeat: int) -> float | None:
+    """Best time of ``motionconv.read(path)`` with the code of commit ``rev`` (a temporary
+    git worktree, imported first on the path), or None where git cannot make one."""
+    code = (
+        "import sys, time, warnings; warnings.simplefilter('ignore')\n"
+        "import motionconv\n"
+        f"p = {str(path)!r}; motionconv.read(p); best = 1e9\n"
+        f"for _ in range({repeat}):\n"
+        "    t = time.perf_counter(); motionconv.read(p); best = min(best, time.perf_counter() - t)\n"
+        "print(motionconv.__file__, best)\n"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "before"
+        made = subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
+            capture_output=True,
+        )
+        if made.returncode:
+            return None
+        try:
+            env = {**os.environ, "PYTHONPATH": f"{tree / 'core'}{os.pathsep}{tree / 'plugins'}"}
+            run = subprocess.run(
+                [sys.executable, "-c", code], capture_output=True, text=True, env=env
+            )
+            where, _, seconds = run.stdout.strip().rpartition(" ")
+            return float(seconds) if str(tree) in where else None
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)])
+
+
+def research_row(rows: list, repeat: int) -> None:
+    """MDM's results.npy through the research boundary (a child process per read, its
+    start included, the pickle read by the allow-list machine) beside today's read before
+    issue 40 (its commit's code, in a process of its own, the same way), and beside this
+    code's read in this process (what the child's start adds)."""
+    import motionconv
+    from motionconv_smpl import joints
+
+    mdm = ROOT / "tests" / "data" / "research" / "mdm_results_3x60.npy"
+    repeat = max(repeat, 30)
+    motionconv.read(mdm)
+    t_child, t_here = best_side_by_side(
+        lambda: motionconv.read(mdm),
+        lambda: joints.read_joints_here(mdm, fps=None, sample=0, units="auto"),
+        repeat=repeat,
+    )
+    t_before = _read_time_at(BEFORE_ISSUE_40, mdm, repeat)
+    if t_before is None:
+        rows.append(("MDM results.npy read in a child vs before issue 40", "no git", "-", "-"))
+    else:
+        rows.append(
+            (
+                f"MDM results.npy read, a child per read (start included) vs {BEFORE_ISSUE_40}",
+                f"{t_child:.4f} s vs {t_before:.4f} s",
+                f"{t_child / t_before:.2f}x",
+                f"<= 1.5x {'met' if t_child <= 1.5 * t_before else 'MISSED'}",
+            )
+        )
+    rows.append(
+        (
+            "  the same read in this process, no child (what the child's start adds)",
+            f"{t_here:.4f} s vs {t_child:.4f} s",
+            f"{t_here / t_child:.2f}x",
+            "(fork, copy-on-write faults)",
+        )
+    )
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="skip the 10-minute take, bvhio")
@@ -445,6 +516,8 @@ def main() -> int:
                 "(no target: read and written)",
             )
         )
+
+    research_row(rows, args.repeat)
 
     memory: list[tuple[str, str, str, str]] = []
     sizes = {

@@ -5,6 +5,7 @@ process keeps its own limits, and never unpickles the file's bytes."""
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,9 @@ from motionconv.plugin_api import Motion, read_isolated
 SECONDS = 15.0  # a read of a small file this long is a hang
 SECONDS_PER_BYTE = 1 / 10e6  # and one more second for each 10 MB it reads
 MEMORY = 2 << 30  # bytes beyond the child's start, and 40 times what it reads
+# modules the readers import on first use (np.median imports numpy.ma): imported here
+# once, so that each child does not import them again
+PRELOAD = ("numpy.ma",)
 CRASHED = "reading it crashed or ran out of time or memory (a damaged or hostile file?)"
 
 
@@ -28,6 +32,8 @@ def size_of(*paths: Path | str | None) -> int:
 def read_in_child(reader: str, path: Path, options: dict[str, Any], *also: str | None) -> Motion:
     """``reader(path, **options)`` (a ``module:function``) in a child process, its limits
     from the size of ``path`` and of the other files it reads (``also``)."""
+    for module in PRELOAD:
+        importlib.import_module(module)
     size = size_of(path, *also)
     return read_isolated(
         reader,

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import faulthandler
+import gc
 import importlib
 import os
 import pickle
@@ -35,6 +36,11 @@ import numpy as np
 from ..errors import MotionConvWarning, ReadError
 from ..model import Motion, Skeleton
 from .pickles import Budget, load_pickle
+
+try:
+    import resource  # POSIX only: the child's memory cap
+except ImportError:  # pragma: no cover (Windows)
+    resource = None  # type: ignore[assignment]
 
 CHILD_SECONDS = 15.0  # a read this long is a hang: refused
 
@@ -126,11 +132,9 @@ def _said(exc: Exception) -> str:
 def cap_memory(extra: int | None) -> None:
     """In a child: cap the address space at its present size plus ``extra`` bytes (only
     ever lowered; where RLIMIT_AS or /proc are missing, nothing)."""
-    if extra is None:
+    if extra is None or resource is None:
         return
-    with contextlib.suppress(ImportError, OSError, StopIteration, ValueError):
-        import resource  # POSIX only
-
+    with contextlib.suppress(OSError, StopIteration, ValueError):
         with open("/proc/self/status") as fh:
             size = next(int(ln.split()[1]) * 1024 for ln in fh if ln.startswith("VmSize:"))
         soft, hard = resource.getrlimit(resource.RLIMIT_AS)
@@ -162,6 +166,20 @@ def _ended(status: int) -> str:
     return "" if code == 0 else f"it exited with status {code}"
 
 
+_UNREAPED: list[int] = []  # children that answered and were still exiting
+
+
+def _reap() -> None:
+    """Collect the children that answered and have exited since (never waits)."""
+    for pid in list(_UNREAPED):
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            done = pid
+        if done:
+            _UNREAPED.remove(pid)
+
+
 def _run_in_fork(
     read: Callable[..., Motion],
     path: Path,
@@ -169,23 +187,30 @@ def _run_in_fork(
     seconds: float,
     memory: int | None,
 ) -> tuple[bytes, str]:
-    """``child_answer`` in a forked child: (its answer, why it ended badly or '')."""
+    """``child_answer`` in a forked child: (its answer, why it ended badly or ''). The
+    answer is framed by its length, so a child that has answered is not waited for while
+    it exits (its address space torn down): it is reaped later."""
+    _reap()
     readable, writable = os.pipe()
+    gc.freeze()  # the child's collections then pass over this process's objects (no copies)
     pid = os.fork()
     if pid == 0:  # the child: never returns
         try:
+            gc.disable()  # a short life: what it makes it leaves behind at its exit
             os.close(readable)
             _quiet_child()
             cap_memory(memory)
-            answer = memoryview(child_answer(read, path, options))
-            while answer:
-                answer = answer[os.write(writable, answer) :]
+            answer = child_answer(read, path, options)
+            framed = memoryview(len(answer).to_bytes(8, "little") + answer)
+            while framed:
+                framed = framed[os.write(writable, framed) :]
         except BaseException:
             os._exit(1)
         os._exit(0)
+    gc.unfreeze()
     os.close(writable)
     try:
-        payload, timed_out = _read_until_closed(readable, time.monotonic() + seconds)
+        payload, timed_out = _read_answer(readable, time.monotonic() + seconds)
     finally:
         os.close(readable)
     if timed_out:
@@ -193,24 +218,33 @@ def _run_in_fork(
             os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
         return b"", f"no answer in {seconds:g} s"
+    if payload is not None:
+        if os.waitpid(pid, os.WNOHANG)[0] == 0:
+            _UNREAPED.append(pid)
+        return payload, ""
     _, status = os.waitpid(pid, 0)
-    return payload, _ended(status)
+    return b"", _ended(status) or "it ended without an answer"
 
 
-def _read_until_closed(fd: int, deadline: float) -> tuple[bytes, bool]:
-    """Everything written to ``fd`` until its writer closes it; whether time ran out."""
-    chunks = []
-    while True:
+def _read_answer(fd: int, deadline: float) -> tuple[bytes | None, bool]:
+    """The length-framed answer written to ``fd`` (None if its writer closed it first);
+    whether time ran out."""
+    buffer = bytearray()
+    need = None
+    while need is None or len(buffer) < need:
         left = deadline - time.monotonic()
         if left <= 0:
-            return b"", True
+            return None, True
         ready, _, _ = select.select([fd], [], [], left)
         if not ready:
             continue
         chunk = os.read(fd, 1 << 20)
         if not chunk:
-            return b"".join(chunks), False
-        chunks.append(chunk)
+            return None, False
+        buffer += chunk
+        if need is None and len(buffer) >= 8:
+            need = 8 + int.from_bytes(buffer[:8], "little")
+    return bytes(buffer[8:need]), False
 
 
 _CHILD_CODE = (

@@ -8,6 +8,8 @@ written); angles are in radians unless a function says otherwise.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .blocks import map_blocks, rows_per_block
@@ -29,10 +31,10 @@ def _in_blocks(kernel, tails: tuple[int, ...], *arrays: np.ndarray) -> np.ndarra
     axes; inputs that broadcast along the first axis are passed whole."""
     arrays = tuple(np.asarray(a, dtype=np.float64) for a in arrays)
     leads = [a.shape[: a.ndim - t] for a, t in zip(arrays, tails)]
-    lead = np.broadcast_shapes(*leads)
+    lead = leads[0] if all(shape == leads[0] for shape in leads) else np.broadcast_shapes(*leads)
     if not lead:
         return kernel(*arrays)
-    rows = rows_per_block(int(np.prod(lead[1:], dtype=np.int64)))
+    rows = rows_per_block(math.prod(lead[1:]))
     if lead[0] <= rows:
         return kernel(*arrays)
     whole = tuple(len(shape) != len(lead) or shape[0] == 1 for shape in leads)
@@ -60,17 +62,33 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _in_blocks(_quat_multiply, (1, 1), a, b)
 
 
+def _stack_last(parts: list[np.ndarray]) -> np.ndarray:
+    """``np.stack(parts, axis=-1)`` for parts of one shape, without its overhead (these
+    kernels run on small arrays many times)."""
+    out = np.empty((*np.shape(parts[0]), len(parts)))
+    for i, part in enumerate(parts):
+        out[..., i] = part
+    return out
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of 3-vectors (..., 3), broadcast, without its overhead."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    return _stack_last(np.broadcast_arrays(ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx))
+
+
 def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return _stack_last(
         [
             aw * bx + ax * bw + ay * bz - az * by,
             aw * by - ax * bz + ay * bw + az * bx,
             aw * bz + ax * by - ay * bx + az * bw,
             aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
+        ]
     )
 
 
@@ -85,23 +103,23 @@ def _quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     tx = 2.0 * (y * vz - z * vy)  # t = 2 u x v;  v' = v + w t + u x t
     ty = 2.0 * (z * vx - x * vz)
     tz = 2.0 * (x * vy - y * vx)
-    return np.stack(
+    return _stack_last(
         [
             vx + w * tx + (y * tz - z * ty),
             vy + w * ty + (z * tx - x * tz),
             vz + w * tz + (x * ty - y * tx),
-        ],
-        axis=-1,
+        ]
     )
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) to rotation matrices (..., 3, 3)."""
-    x, y, z, w = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
+    q = np.asarray(q, dtype=np.float64)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     xx, yy, zz = x * x, y * y, z * z
     xy, xz, yz = x * y, x * z, y * z
     wx, wy, wz = w * x, w * y, w * z
-    m = np.stack(
+    m = _stack_last(
         [
             1 - 2 * (yy + zz),
             2 * (xy - wz),
@@ -112,8 +130,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
             2 * (xz - wy),
             2 * (yz + wx),
             1 - 2 * (xx + yy),
-        ],
-        axis=-1,
+        ]
     )
     return m.reshape(*m.shape[:-1], 3, 3)
 
@@ -462,11 +479,11 @@ def shortest_arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), 1e-300)
     b = b / np.maximum(np.linalg.norm(b, axis=-1, keepdims=True), 1e-300)
     a, b = np.broadcast_arrays(a, b)
-    q = np.concatenate([np.cross(a, b), 1.0 + np.sum(a * b, axis=-1, keepdims=True)], axis=-1)
+    q = np.concatenate([cross(a, b), 1.0 + np.sum(a * b, axis=-1, keepdims=True)], axis=-1)
     opposite = q[..., 3] < 1e-9
     if opposite.any():
         helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-        across = np.cross(a, helper)
+        across = cross(a, helper)
         across /= np.maximum(np.linalg.norm(across, axis=-1, keepdims=True), 1e-300)
         q[opposite] = np.concatenate([across, np.zeros(a.shape[:-1] + (1,))], axis=-1)[opposite]
     return normalize(q)

@@ -120,7 +120,7 @@ def _ancestors_of(parents: np.ndarray, joints: np.ndarray) -> np.ndarray:
 def _spread(offsets: np.ndarray) -> bool:
     """Whether offsets span more than a line (so they fix a rotation, twist included)."""
     unit = offsets / np.maximum(np.linalg.norm(offsets, axis=1, keepdims=True), 1e-12)
-    cross = np.cross(unit[:, None], unit[None, :])
+    cross = rot.cross(unit[:, None], unit[None, :])
     return bool(np.linalg.norm(cross, axis=-1).max() > 0.05)
 
 
@@ -257,7 +257,7 @@ class _State:
             rest_dir = rot.quat_apply(reference, self.sk.rest_translations[target])
             return rot.quat_multiply(rot.shortest_arc(rest_dir, bone), reference)
         a, b, c = step.hinge
-        rest_normal_a = np.cross(
+        rest_normal_a = rot.cross(
             self.sk.rest_translations[b],
             rot.quat_apply(self.sk.rest_rotations[b], self.sk.rest_translations[c]),
         )
@@ -283,7 +283,7 @@ class _State:
         a, b, c = hinge
         first = self.positions[:, b] - self.world_pos[a]
         second = self.positions[:, c] - self.positions[:, b]
-        raw = np.cross(first, second)
+        raw = rot.cross(first, second)
         size = np.linalg.norm(raw, axis=-1)
         bend = size / np.maximum(
             np.linalg.norm(first, axis=-1) * np.linalg.norm(second, axis=-1), 1e-300
@@ -332,7 +332,7 @@ class _State:
         wanted_dir = rot.unit(wanted)
 
         twist = np.zeros(len(start))
-        bend_axis = np.cross(rest_span, wanted_dir)
+        bend_axis = rot.cross(rest_span, wanted_dir)
         end_step = self.steps.get(target)
         if end_step is not None and end_step.kind == "fit":
             end_rest = rot.quat_multiply(rest_rot[-1], sk.rest_rotations[target])
@@ -426,7 +426,7 @@ def _frame(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     e1 = rot.unit(np.asarray(first, dtype=np.float64))
     second = np.asarray(second, dtype=np.float64)
     e2 = rot.unit(second - np.sum(second * e1, axis=-1, keepdims=True) * e1)
-    return np.stack([e1, e2, np.cross(e1, e2)], axis=-1)
+    return np.stack([e1, e2, rot.cross(e1, e2)], axis=-1)
 
 
 def _rotation_vector(q: np.ndarray) -> np.ndarray:
@@ -454,6 +454,6 @@ def _powers_applied(q: np.ndarray, segments: np.ndarray, sum_only: bool = False)
     turns = angle[:, None] * np.arange(1, segments.shape[1] + 1)  # (F, k)
     cos, sin = np.cos(turns)[..., None], np.sin(turns)[..., None]
     along = np.einsum("fi,fki->fk", axis, segments)[..., None] * axis[:, None]
-    across = np.cross(axis[:, None], segments)
+    across = rot.cross(axis[:, None], segments)
     turned = segments * cos + across * sin + along * (1.0 - cos)
     return turned.sum(axis=1) if sum_only else turned
