@@ -238,7 +238,8 @@ def _read_time_at(rev: str, path: Path, repeat: int) -> float | None:
         "import motionconv\n"
         f"p = {str(path)!r}; motionconv.read(p); best = 1e9\n"
         f"for _ in range({repeat}):\n"
-        "    t = time.perf_counter(); motionconv.read(p); best = min(best, time.perf_counter() - t)\n"
+        "    t = time.perf_counter(); motionconv.read(p)\n"
+        "    best = min(best, time.perf_counter() - t)\n"
         "print(motionconv.__file__, best)\n"
     )
     with tempfile.TemporaryDirectory() as tmp:
