@@ -38,6 +38,8 @@ def load_any(path: Path, budget: PickleBudget | None = None) -> Any:
         raise ReadError(path, str(exc)) from None
     except OSError as exc:
         raise ReadError(path, f"cannot read it: {exc}") from None
+    except (IndexError, KeyError, ValueError, TypeError, EOFError) as exc:  # zipfile's own
+        raise ReadError(path, f"a damaged container: {type(exc).__name__}: {exc}") from None
 
 
 def _load(path: Path, budget: PickleBudget) -> Any:

@@ -5,11 +5,13 @@ process keeps its own limits, and never unpickles the file's bytes."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from motionconv.plugin_api import Motion, read_isolated
+from motionconv.plugin_api import ModelError, Motion, ReadError, read_isolated
 
 SECONDS = 15.0  # a read of a small file this long is a hang
 SECONDS_PER_BYTE = 1 / 10e6  # and one more second for each 10 MB it reads
@@ -43,3 +45,19 @@ def read_in_child(reader: str, path: Path, options: dict[str, Any], *also: str |
         seconds=SECONDS + size * SECONDS_PER_BYTE,
         memory=MEMORY + 40 * size,
     )
+
+
+@contextlib.contextmanager
+def damage_is_a_read_error(path: Path, what: str) -> Iterator[None]:
+    """Inside, any failure but our own errors is one ReadError naming the file: the data
+    read is not laid out as ``what`` is (a key missing, a value of the wrong type), which
+    in a file from the internet is damage, not a bug to show as a traceback."""
+    try:
+        yield
+    except (ReadError, ModelError, ImportError, MemoryError, RecursionError):
+        raise
+    except Exception as exc:  # noqa: BLE001 (see the docstring)
+        text = " ".join(str(exc).split())[:120]
+        raise ReadError(
+            path, f"not laid out as {what} (damaged?): {type(exc).__name__}: {text}"
+        ) from None

@@ -38,7 +38,7 @@ from motionconv.plugin_api import rotations as rot
 
 from . import containers
 from .features import WIDTHS, joints_from_features
-from .isolation import read_in_child
+from .isolation import damage_is_a_read_error, read_in_child
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES, sided_roles
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
@@ -127,15 +127,16 @@ def read_joints(path: Path, *, fps: float | None, sample: int, units: str) -> Mo
 def read_joints_here(path: Path, *, fps: float | None, sample: int, units: str) -> Motion:
     """The read itself, in this process: what the child runs."""
     path = Path(path)
-    data = containers.load_any(path)
-    take = take_of(data, path, sample)
-    positions = take.positions * _metres(take.positions, units, path)
-    motion = to_motion(Take(take.layout, positions, take.fps, take.text), path, fps)
-    if isinstance(data, dict):  # MDM: what else the file holds, for motionconv info
-        listed = [f"{k}: {n} frames, {t!r}" for k, (t, n) in enumerate(samples(data))]
-        motion.meta["mdm:sample"] = sample
-        motion.meta["mdm:samples"] = "; ".join(listed)
-    return motion
+    with damage_is_a_read_error(path, "joint positions"):
+        data = containers.load_any(path)
+        take = take_of(data, path, sample)
+        positions = take.positions * _metres(take.positions, units, path)
+        motion = to_motion(Take(take.layout, positions, take.fps, take.text), path, fps)
+        if isinstance(data, dict):  # MDM: what else the file holds, for motionconv info
+            listed = [f"{k}: {n} frames, {t!r}" for k, (t, n) in enumerate(samples(data))]
+            motion.meta["mdm:sample"] = sample
+            motion.meta["mdm:samples"] = "; ".join(listed)
+        return motion
 
 
 def take_of(data: Any, path: Path, sample: int = 0) -> Take:

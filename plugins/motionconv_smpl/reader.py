@@ -19,7 +19,7 @@ from motionconv.plugin_api import rotations as rot
 
 from . import body_model, containers
 from . import params as params_
-from .isolation import read_in_child
+from .isolation import damage_is_a_read_error, read_in_child
 
 # Z up to Y up: a quarter turn about +X ((x, y, z) -> (x, z, -y))
 Z_TO_Y = rot.axis_angle_to_quat(np.array([1.0, 0.0, 0.0]), np.array(-np.pi / 2))
@@ -37,9 +37,10 @@ def read_smpl_here(
 ) -> Motion:
     """The read itself, in this process: what the child runs."""
     path = Path(path)
-    found = params_.from_container(containers.load_any(path), path, subject)
-    offsets = None if model is None else body_model.rest_offsets(Path(model), found)
-    return to_motion(found, path, fps=fps, up=up, offsets=offsets)
+    with damage_is_a_read_error(path, "SMPL parameters"):
+        found = params_.from_container(containers.load_any(path), path, subject)
+        offsets = None if model is None else body_model.rest_offsets(Path(model), found)
+        return to_motion(found, path, fps=fps, up=up, offsets=offsets)
 
 
 def to_motion(

@@ -44,10 +44,12 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def viewing(*args: str):
-    """``motionconv view ARGS --no-browser --port P`` running: yields the address it
-    printed; then Ctrl-C (SIGINT), which must end it with exit 0."""
-    port = free_port()
+def viewing(*args: str, port: int | None = None):
+    """``motionconv view ARGS --no-browser --port P`` running (a free port, or ``port``):
+    yields the address it printed; then Ctrl-C (SIGINT), which must end it with exit 0.
+    With ``port=0`` (any free one) the address names the port the server bound."""
+    asked = free_port() if port is None else port
+    port = asked
     run = subprocess.Popen(
         [sys.executable, "-m", "motionconv", "view", *args, "--no-browser", "--port", str(port)],
         stdout=subprocess.PIPE,
@@ -56,6 +58,9 @@ def viewing(*args: str):
     )
     try:
         line = run.stdout.readline().strip()
+        if asked == 0:
+            port = int(line.rpartition(":")[2]) if line.startswith("http://127.0.0.1:") else 0
+            assert port > 0, line
         assert line == f"http://127.0.0.1:{port}", (line, run.stderr.read() if run.poll() else "")
         yield line
     finally:
@@ -171,9 +176,11 @@ def test_walk01_stands_on_its_floor_where_our_kinematics_puts_it(browser, tmp_pa
     joints = projected(world_positions(motion)[0], view.position, view.look_at, view.fov)
     hits = near(figure_pixels, joints)
     assert hits.mean() > 0.9, joints[~hits]
-    # and not where they are not: the same points mirrored across the image miss
-    mirrored = np.stack([SIZE["width"] - joints[:, 0], joints[:, 1]], axis=1)
-    assert near(figure_pixels, mirrored).mean() < 0.3
+    # and not where they are not: the same points a figure's width aside miss (the
+    # camera is framed on the figure, so mirrored about the image they would not)
+    width = np.ptp(joints[:, 0])
+    aside = joints + [1.2 * width, 0.0]
+    assert near(figure_pixels, aside).mean() < 0.3
     # the docs' picture is this one (docs/view.md)
     if os.environ.get("MOTIONCONV_DOCS_SHOTS"):
         shutil.copy(shot, ROOT / "docs" / "view.png")
@@ -317,6 +324,64 @@ def test_a_clicked_joint_is_named(browser):
             )
         finally:
             page.close()
+
+
+def frame_text(page) -> str:
+    """What the timeline's clock says ("frame N of M, S s")."""
+    values = page.eval_on_selector_all("input", "els => els.map(e => e.value)")
+    return next(v for v in values if v.startswith("frame "))
+
+
+def screenshot(page) -> np.ndarray:
+    import io
+
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB")).astype(int)
+
+
+def test_play_in_the_page_advances_the_frame_and_pause_holds_it(browser):
+    """Pressed in the page (the play box), the clock runs: the frame number advances and
+    two screenshots a second apart differ; pressed again, it holds: the number and the
+    picture stay. The server was asked for any free port (0) and printed the one bound."""
+    with viewing(str(WALK01), "--frame", "0", port=0) as url:
+        page = browser.new_page(viewport=SIZE)
+        try:
+            page.goto(url)
+            page.get_by_text("walk01.bvh").first.wait_for(timeout=60_000)
+            page.wait_for_function(
+                "() => [...document.querySelectorAll('input')].some(i => i.value.startsWith("
+                "'frame 0 of'))",
+                timeout=60_000,
+            )
+            time.sleep(1)
+            assert frame_text(page).startswith("frame 0 of")
+            page.get_by_label("play").first.click()
+            time.sleep(0.5)
+            first, shot = frame_text(page), screenshot(page)
+            time.sleep(1.0)
+            second, later = frame_text(page), screenshot(page)
+            started = int(first.split()[1])
+            assert 0 < started < int(second.split()[1]), (first, second)
+            assert (np.abs(shot - later).max(axis=-1) > 60).sum() > 200  # the figure moved
+            page.get_by_label("play").first.click()  # pause
+            time.sleep(0.5)
+            held, shot = frame_text(page), screenshot(page)
+            time.sleep(1.0)
+            assert frame_text(page) == held
+            assert np.array_equal(screenshot(page), shot)
+        finally:
+            page.close()
+
+
+def test_the_camera_frames_the_figure_not_its_path(browser):
+    """walk01 walks a few metres: the page's camera is framed on the figure as it
+    stands, which fills a good part of the view's height (on the whole path it was a
+    speck)."""
+    with viewing(str(WALK01), "--frame", "0") as url:
+        mask = coloured(shoot(browser, url, "walk01.bvh"), ORANGE)
+    rows = np.flatnonzero(mask.any(axis=1))
+    assert rows.max() - rows.min() > 0.45 * SIZE["height"], (rows.min(), rows.max())
 
 
 def test_without_viser_the_command_names_the_install_line(tmp_path, capsys, monkeypatch):

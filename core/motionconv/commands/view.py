@@ -28,7 +28,9 @@ def add_command(sub: Any, common: argparse.ArgumentParser) -> None:
         "view", help="look at takes in the browser: scrub, play, compare", parents=[common]
     )
     view.add_argument("inputs", nargs="+", metavar="IN", help="one or more takes, side by side")
-    view.add_argument("--port", type=int, default=DEFAULT_PORT, help="local port (8080)")
+    view.add_argument(
+        "--port", type=int, default=DEFAULT_PORT, help="local port (8080; 0: any free one)"
+    )
     view.add_argument(
         "--no-browser", action="store_true", help="print the address only, open no browser"
     )
@@ -71,8 +73,10 @@ def _figures(args: argparse.Namespace) -> list:
 
 
 def _check_port(port: int) -> None:
-    if not 0 < port < 65536:
-        raise OptionError(f"--port {port}: not a port (1 to 65535)")
+    if not 0 <= port < 65536:
+        raise OptionError(f"--port {port}: not a port (0 to 65535; 0: any free one)")
+    if port == 0:
+        return
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
         try:
             probe.bind(("127.0.0.1", port))
@@ -93,7 +97,7 @@ def run_view(args: argparse.Namespace) -> int:
         raise MotionConvError(
             f"motionconv view needs the {exc.name or 'viser'} module: {pip_install('view')}"
         ) from None
-    url = f"http://127.0.0.1:{args.port}"
+    url = f"http://127.0.0.1:{viewer.port}"  # the port bound, not the one asked for
     print(url, flush=True)
     if not args.no_browser:
         webbrowser.open(url)

@@ -15,6 +15,7 @@ import contextlib
 import io
 import threading
 import time
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -125,18 +126,30 @@ class Camera:
     floor: float
 
 
-def camera(figures: list[Figure], shifts: list[np.ndarray]) -> Camera:
-    """A camera framed on the whole take (every figure, every frame): in front of it (+Z,
-    where a figure facing +Z looks), a little above and to its right, far enough that the
-    take's extent fills about two thirds of the view's height."""
-    points = np.concatenate([(f.positions + s).reshape(-1, 3) for f, s in zip(figures, shifts)])
-    low, high = np.nanmin(points, axis=0), np.nanmax(points, axis=0)
-    middle = (low + high) / 2
-    size = max(float(np.max(high - low)), 1.0)
+def camera(figures: list[Figure], shifts: list[np.ndarray], frame: int = 0) -> Camera:
+    """A camera framed on the figures, not on their paths: aimed at where they stand at
+    ``frame``, in front of them (+Z, where a figure facing +Z looks), a little above and
+    to their right, far enough that the figures as they stand (their extent within one
+    frame, the 95th percentile over the take) fill about two thirds of the view's height.
+    The floor grid covers the whole path."""
+    per_frame = []
+    for f, s in zip(figures, shifts):
+        at = min(frame, f.frame_count - 1)
+        per_frame.append(f.positions[np.r_[at, : f.frame_count]] + s)
+    count = min(len(p) for p in per_frame)
+    frames = np.concatenate([p[:count] for p in per_frame], axis=1)  # (1 + F, J..., 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a frame of NaN joints
+        low, high = np.nanmin(frames, axis=1), np.nanmax(frames, axis=1)
+    extent = np.nan_to_num(np.max(high - low, axis=1), nan=0.0)
+    size = max(float(np.percentile(extent[1:], 95)), 0.5)
+    middle = np.nan_to_num((low[0] + high[0]) / 2)
     fov = np.radians(45.0)
     distance = 0.75 * size / np.tan(fov / 2)
     ahead = np.array([0.35, 0.35, 1.0]) / np.linalg.norm([0.35, 0.35, 1.0])
-    return Camera(middle + distance * ahead, middle, float(fov), max(4.0, 2.0 * size))
+    path = np.concatenate([(f.positions + s).reshape(-1, 3) for f, s in zip(figures, shifts)])
+    span = float(np.nanmax(np.nanmax(path, axis=0) - np.nanmin(path, axis=0)))
+    return Camera(middle + distance * ahead, middle, float(fov), max(4.0, 2.0 * span + size))
 
 
 class Viewer:
@@ -149,8 +162,8 @@ class Viewer:
         self.shifts = side_by_side(figures)
         with contextlib.redirect_stdout(io.StringIO()):  # its banner: the command prints one
             self.server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
-        self.port = port
-        self._lock = threading.Lock()
+        self.port = self.server.get_port()  # the one bound (--port 0: any free one)
+        self._lock = threading.RLock()
         self._seconds = 0.0
         self._stop = threading.Event()
         self._build(frame)
@@ -160,7 +173,9 @@ class Viewer:
     def _build(self, frame: int | None) -> None:
         scene, gui = self.server.scene, self.server.gui
         scene.set_up_direction("+y")
-        view = camera(self.figures, self.shifts)
+        first = self.figures[0]
+        start = min(frame or 0, first.frame_count - 1)
+        view = camera(self.figures, self.shifts, start)
         scene.add_grid(
             "/floor",
             width=view.floor,
@@ -205,7 +220,6 @@ class Viewer:
                     visible=False,
                 )
             )
-        first = self.figures[0]
         with gui.add_folder("timeline"):
             self.frame = gui.add_slider(
                 "frame", min=0, max=max(first.frame_count - 1, 1), step=1, initial_value=0
@@ -217,8 +231,8 @@ class Viewer:
             self.picked = gui.add_text("joint", initial_value="(click a joint)", disabled=True)
         for f in self.figures:
             gui.add_markdown(f.info)
-        self.frame.on_update(lambda _: self._seek(self.frame.value / first.fps))
-        self._show(min(frame or 0, first.frame_count - 1) / first.fps)
+        self.frame.on_update(self._slid)
+        self._show(start / first.fps)
 
     def _picked(self, k: int, event: Any) -> None:
         f = self.figures[k]
@@ -227,6 +241,14 @@ class Viewer:
         self.picked.value = f"{f.label}: {f.names[j]}"
 
     # ---- the clock --------------------------------------------------------------------
+
+    def _slid(self, event: Any) -> None:
+        """The frame slider moved. viser calls this at once, in the same thread, when we
+        set the slider ourselves (``_show``): those events (no client) are ours, not a
+        user's, and are passed over."""
+        if getattr(event, "client", None) is None:
+            return
+        self._seek(self.frame.value / self.figures[0].fps)
 
     def _seek(self, seconds: float) -> None:
         if abs(seconds - self._seconds) > 0.5 / self.figures[0].fps:
