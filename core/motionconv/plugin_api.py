@@ -29,7 +29,7 @@ from .model import rotations as rotations
 from .model.blocks import map_blocks, rows_per_block
 from .model.names import unique_names
 from .model.ops import UNIT_METRES
-from .model.solve import solve_rotations
+from .model.solve import solve_pose, solve_rotations
 from .render.bones import bone_mesh
 from .rig.ground import MONOCULAR_KEY
 from .rig.humanoid import (
@@ -82,6 +82,7 @@ __all__ = [
     "rotations",
     "rows_per_block",
     "sampling",
+    "solve_pose",
     "solve_rotations",
     "unique_names",
     "warn",

@@ -12,7 +12,7 @@ The skeleton is the take's own: each bone's length is its median over the frames
 joint with several children (the pelvis, the chest) keeps the shape its children make in
 the take (a rigid fit of every frame's onto the family's neutral rest). Rest frames lie on
 the world axes, turned as SMPL's neutral body stands. The rotations are the ARKit path's
-solver's (``solve_rotations``): every joint lands on its position where the take is rigid.
+solver's (``solve_pose``): every joint lands on its position where the take is rigid.
 A generated take is not: each bone's spread over the take is reported when it passes
 SPREAD.
 """
@@ -30,8 +30,7 @@ from motionconv.plugin_api import (
     Motion,
     ReadError,
     Skeleton,
-    ops,
-    solve_rotations,
+    solve_pose,
     warn,
 )
 from motionconv.plugin_api import rotations as rot
@@ -248,9 +247,10 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
     root_q = fit_rotations(offsets[root_children], positions[:, root_children] - positions[:, :1])
     with np.errstate(invalid="ignore", divide="ignore"):
         try:
-            local = solve_rotations(skeleton, positions, np.arange(len(layout.names)), root_q)
+            local, solved = solve_pose(skeleton, positions, np.arange(len(layout.names)), root_q)
         except np.linalg.LinAlgError:
             local = np.full((len(positions), len(layout.names), 4), np.nan)
+            solved = np.full(positions.shape, np.nan)
     bad = ~np.isfinite(local).all(axis=(1, 2))
     if bad.any():  # a bone of no length, or joints piled on one point: no rotation says it
         raise ReadError(
@@ -263,9 +263,6 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
     # where a take is not rigid the solved joints stray from the file's: the figure is
     # moved, frame by frame, to where they agree with it best (least squares), which for a
     # rigid take is where it stands already
-    solved = ops.forward_kinematics(
-        Motion(skeleton=skeleton, fps=float(rate), rotations=local, translations=translations)
-    )[0]
     translations[:, 0] += (positions - solved).mean(axis=1)
     meta: dict[str, Any] = {"units": "m"}
     if layout is KIT:  # HumanML3D's joints are SMPL's, whose names need no table
@@ -281,41 +278,51 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
 def fit_rotations(rest: np.ndarray, seen: np.ndarray) -> np.ndarray:
     """(F, 4) the rotations taking offsets ``rest`` (C, 3) best onto ``seen`` (F, C, 3)
     (Kabsch, every frame at once)."""
-    h = np.einsum("ci,fcj->fij", rest, seen)
+    return rot.matrix_to_quat(fit_matrices(rest, seen))
+
+
+def fit_matrices(rest: np.ndarray, seen: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) the rotation matrices taking offsets ``rest`` (..., C, 3) best onto
+    ``seen`` (..., C, 3), broadcast over the leading axes (Kabsch: R = V diag(1, 1, d) Uᵀ
+    for H = Σ restᵀ seen = U S Vᵀ, d keeping it a rotation)."""
+    h = np.swapaxes(rest, -1, -2) @ seen
     u, _, vt = np.linalg.svd(h)
-    d = np.sign(np.linalg.det(np.einsum("fij,fjk->fik", u, vt)))
-    fix = np.ones((len(h), 3))
-    fix[:, 2] = d
-    m = np.einsum("fji,fj,fkj->fik", vt, fix, u)
-    return rot.matrix_to_quat(m)
+    d = np.sign(np.linalg.det(u @ vt))
+    vt[..., 2, :] *= np.where(d == 0, 1.0, d)[..., None]
+    return np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)
 
 
 def rest_offsets(layout: Layout, positions: np.ndarray) -> np.ndarray:
     """(J, 3) the take's own rest offsets: each bone's median length along the neutral
     direction; a joint's several children as the shape they make in the take, turned onto
-    the neutral one."""
+    the neutral one (joints with as many children solved together)."""
     parents = np.array(layout.parents)
     neutral = layout.neutral
     offsets = neutral.copy()
-    offsets[0] = neutral[0]
     bones = positions - positions[:, np.maximum(parents, 0)]
     lengths = np.median(np.linalg.norm(bones, axis=-1), axis=0)
-    for j in range(1, len(parents)):
-        direction = neutral[j] / max(np.linalg.norm(neutral[j]), 1e-12)
-        offsets[j] = direction * lengths[j]
+    norms = np.maximum(np.linalg.norm(neutral[1:], axis=1), 1e-12)
+    offsets[1:] = neutral[1:] / norms[:, None] * lengths[1:, None]
+    for kids in _sibling_groups(parents):  # (G, C): G joints with C children each
+        shape = offsets[kids]
+        seen = np.swapaxes(bones[:, kids], 0, 1)  # (G, F, C, 3)
+        for _ in range(3):  # fit each frame onto the shape, then the shape to the frames
+            back = seen @ fit_matrices(shape[:, None], seen)  # rows: Rᵀ applied
+            mean = np.median(back, axis=1)
+            shape = mean @ np.swapaxes(fit_matrices(mean, offsets[kids]), -1, -2)
+        offsets[kids] = shape
+    return offsets
+
+
+def _sibling_groups(parents: np.ndarray) -> list[np.ndarray]:
+    """The children of every joint that has several, as (G, C) index arrays, one per
+    number of children C."""
+    by_count: dict[int, list[np.ndarray]] = {}
     for p in range(len(parents)):
         children = np.flatnonzero(parents == p)
-        if len(children) < 2:
-            continue
-        shape = offsets[children]
-        seen = bones[:, children]
-        for _ in range(3):  # fit each frame onto the shape, then the shape to the frames
-            q = fit_rotations(shape, seen)
-            back = rot.quat_apply(rot.quat_conjugate(q)[:, None], seen)
-            mean = np.median(back, axis=0)
-            shape = rot.quat_apply(fit_rotations(mean, offsets[children][None])[0], mean)
-        offsets[children] = shape
-    return offsets
+        if len(children) >= 2:
+            by_count.setdefault(len(children), []).append(children)
+    return [np.array(group) for group in by_count.values()]
 
 
 def _report_spread(layout: Layout, positions: np.ndarray, path: Path) -> None:

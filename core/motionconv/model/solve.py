@@ -160,7 +160,24 @@ def solve_rotations(
     *,
     straight_degrees: float = STRAIGHT_DEGREES,
 ) -> np.ndarray:
-    """Local rotations (F, J, 4) that reproduce the recorded joints' positions.
+    """Local rotations (F, J, 4) that reproduce the recorded joints' positions (see
+    ``solve_pose``)."""
+    return solve_pose(
+        skeleton, positions, recorded, root_rotations, straight_degrees=straight_degrees
+    )[0]
+
+
+def solve_pose(
+    skeleton: Skeleton,
+    positions: np.ndarray,
+    recorded: np.ndarray | list[int],
+    root_rotations: np.ndarray | None = None,
+    *,
+    straight_degrees: float = STRAIGHT_DEGREES,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Local rotations (F, J, 4) that reproduce the recorded joints' positions, and where
+    they put every joint (F, J, 3, in the roots' space: what forward kinematics of those
+    rotations gives, found on the way; NaN for joints the plan does not reach).
 
     ``positions`` (F, J, 3) holds each recorded joint's position in the roots' space
     (other rows are ignored); ``recorded`` is a joint mask or list of indices; roots that
@@ -178,7 +195,6 @@ def solve_rotations(
     state = _State(skeleton, positions, plan, straight_degrees)
     for step in plan:
         j = step.joints[0]
-        p = int(parents[j])
         if step.kind == "root":
             state.world_pos[j] = (
                 positions[:, j] if is_recorded[j] else np.broadcast_to(rest_t[j], (frames, 3))
@@ -196,12 +212,16 @@ def solve_rotations(
         elif step.kind == "aim":
             state.world_rot[j] = state.aim(step)
         else:
-            state.world_rot[j] = rot.quat_multiply(state.world_rot[p], rest_q[j])
-        for k in step.joints:
-            local[:, k] = rot.quat_multiply(
-                rot.quat_conjugate(state.world_rot[int(parents[k])]), state.world_rot[k]
-            )
-    return rot.normalize(local)
+            state.world_rot[j] = state.rest_frame(j)
+    solved = [k for step in plan if step.kind != "root" for k in step.joints]
+    if solved:  # every joint's rotation relative to its parent's, all at once
+        world = np.stack([state.world_rot[k] for k in solved], axis=1)
+        above = np.stack([state.world_rot[int(parents[k])] for k in solved], axis=1)
+        local[:, solved] = rot.quat_multiply(rot.quat_conjugate(above), world)
+    placed = np.full((frames, skeleton.joint_count, 3), np.nan)
+    for j, where in state.world_pos.items():
+        placed[:, j] = where
+    return rot.normalize(local), placed
 
 
 class _State:
@@ -216,6 +236,7 @@ class _State:
         self.world_rot: dict[int, np.ndarray] = {}
         self.world_pos: dict[int, np.ndarray] = {}
         self.hinge_normals: dict[tuple[int, int, int], np.ndarray] = {}
+        self.rest_is_identity = np.all(skeleton.rest_rotations == (0.0, 0.0, 0.0, 1.0), axis=1)
         self.straight = np.sin(np.radians(straight_degrees))
         self.bent = np.sin(np.radians(max(CLEARLY_BENT_DEGREES, 2 * straight_degrees)))
 
@@ -227,7 +248,10 @@ class _State:
 
     def rest_frame(self, j: int) -> np.ndarray:
         """``j``'s world rotation if it kept its rest rotation relative to its parent."""
-        return rot.quat_multiply(self.world_rot[int(self.sk.parents[j])], self.sk.rest_rotations[j])
+        above = self.world_rot[int(self.sk.parents[j])]
+        if self.rest_is_identity[j]:  # most skeletons read from joints: nothing to turn
+            return above.copy()
+        return rot.quat_multiply(above, self.sk.rest_rotations[j])
 
     # -- fit -----------------------------------------------------------------------------
 
