@@ -271,3 +271,140 @@ def planted_lowest(clean: motionconv.Motion, out: motionconv.Motion) -> np.ndarr
     return np.concatenate(
         [ours[side]["lowest"][a:b] for side in ours for a, b in still_ankle_runs(clean, side)]
     )
+
+
+# ---- a phone's root, as the real takes measure (issue 41) -------------------------------
+
+# What four real iPhone takes measure at 24 fps (the recordings stay private): the ranges
+# the noise model is held to (``phone_statistics``), as (low, high).
+PHONE_RANGES = {
+    "residual median cm": (0.6, 2.3),  # hips across the floor against a 0.15 s Gaussian
+    "residual p95 cm": (3.9, 7.2),
+    "residual p99 cm": (7.6, 12.2),
+    "autocorrelation lag 1": (0.69, 0.80),
+    "autocorrelation lag 3": (0.05, 0.36),
+    "vertical jitter p95 cm": (0.9, 4.4),
+    "acceleration p99 m/s2": (46.0, 70.0),  # hips across the floor
+    "stance slide median cm": (1.7, 3.1),
+    "stance slide p95 cm": (3.1, 10.0),
+    "stance drift cm/s": (3.5, 5.2),
+}
+
+
+def _smooth_noise(rng: np.random.Generator, frames: int, sigma: float, dims: int) -> np.ndarray:
+    """(frames, dims) white noise smoothed by a Gaussian of ``sigma`` frames, unit std."""
+    white = rng.normal(0.0, 1.0, (frames + 8 * int(sigma + 1), dims))
+    taps = np.exp(-0.5 * (np.arange(-4 * int(sigma + 1), 4 * int(sigma + 1) + 1) / sigma) ** 2)
+    out = np.stack([np.convolve(white[:, d], taps, mode="valid") for d in range(dims)], -1)
+    return out[:frames] / out[:frames].std(axis=0)
+
+
+def phone_root(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
+    """``motion`` with its root moved as the real phone takes move it (at any frame rate,
+    calibrated at 24 fps): a float of 10-35 cm, a bob of 2-4 cm at 0.2-0.7 Hz and a dip of
+    3-8 cm for 0.3-0.6 s every few seconds; across the floor a jitter correlated over about
+    three frames at 24 fps, pops of 5-12 cm lasting 2-3 such frames every second or two,
+    and a drift of about 4 cm/s that turns every half second or so (the take's slow wander
+    taken out, so it does not walk away); up and down a correlated jitter of a centimetre."""
+    rng = np.random.default_rng(5000 + seed)
+    fps, frames = motion.fps, motion.frame_count
+    t = np.arange(frames) / fps
+    per_24 = fps / 24.0  # frames of this take per frame at 24 fps
+    across = rng.uniform(0.006, 0.008) * _smooth_noise(rng, frames, 2.5 * per_24, 2)
+    for _ in range(rng.poisson(max(1.0, t[-1] * 0.45))):  # the pops
+        middle, width = rng.uniform(0, t[-1]), rng.uniform(1.5, 2.0) / 24.0
+        way = rng.uniform(0, 2 * np.pi)
+        bump = np.clip(1 - np.abs(t - middle) / width, 0, 1)
+        bump = 0.5 - 0.5 * np.cos(np.pi * bump)
+        across += rng.uniform(0.07, 0.12) * bump[:, None] * [np.cos(way), np.sin(way)]
+    velocity = rng.uniform(0.025, 0.035) * _smooth_noise(rng, frames, 0.3 * fps, 2) / np.sqrt(2)
+    drift = np.cumsum(velocity, axis=0) / fps
+    drift -= _gaussian(drift, 1.0 * fps)
+    up = rng.uniform(0.10, 0.35) + rng.uniform(0.02, 0.04) * np.sin(
+        2 * np.pi * rng.uniform(0.2, 0.7) * t + rng.uniform(0, 2 * np.pi)
+    )
+    for _ in range(max(1, int(t[-1] // 4))):
+        middle, width = rng.uniform(0.5, max(0.6, t[-1] - 0.5)), rng.uniform(0.3, 0.6)
+        dip = np.clip(1 - np.abs(t - middle) / (width / 2), 0, 1)
+        up -= rng.uniform(0.03, 0.08) * (0.5 - 0.5 * np.cos(np.pi * dip))
+    up += rng.uniform(0.006, 0.01) * _smooth_noise(rng, frames, 1.3 * per_24, 1)[:, 0]
+    moved = motion.translations.copy()
+    moved[:, 0] += np.stack([across[:, 0] + drift[:, 0], up, across[:, 1] + drift[:, 1]], -1)
+    return motion.replace(translations=moved, meta={**motion.meta, MONOCULAR_KEY: True})
+
+
+def phone_like_take(motion: motionconv.Motion, seed: int) -> motionconv.Motion:
+    """``motion`` as the real phone takes measure: its feet (``phone_feet``), then its root
+    (``phone_root``)."""
+    return phone_root(phone_feet(motion, seed), seed)
+
+
+def _gaussian(values: np.ndarray, sigma: float) -> np.ndarray:
+    half = int(4 * sigma + 1)
+    kernel = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma) ** 2)
+    kernel /= kernel.sum()
+    padded = np.pad(values, ((half, half), (0, 0)), mode="edge")
+    return np.stack(
+        [np.convolve(padded[:, d], kernel, mode="valid") for d in range(values.shape[1])], -1
+    )
+
+
+def phone_statistics(
+    motion: motionconv.Motion, clean: motionconv.Motion | None = None
+) -> dict[str, float]:
+    """The measures of ``PHONE_RANGES``, of ``motion`` resampled to 24 fps: the hips (the
+    root) against their 0.15 s Gaussian-smoothed path, and the ankles over stance runs (an
+    ankle under 0.25 m/s and no more than 5 cm above the other ankle, 5 frames or more).
+    With ``clean`` (the take before its noise), the vertical jitter is the noise's alone
+    (a studio take's jumps are no phone's jitter)."""
+    take = motionconv.ops.resample(motion, 24.0) if motion.fps != 24.0 else motion
+    hips = world_positions(take)[:, 0]
+    height = hips[:, 1:2]
+    if clean is not None:
+        before = motionconv.ops.resample(clean, 24.0) if clean.fps != 24.0 else clean
+        height = height - world_positions(before)[:, 0, 1:2]
+    smooth = _gaussian(hips, 0.15 * 24)
+    residual = hips[:, [0, 2]] - smooth[:, [0, 2]]
+    size = np.linalg.norm(residual, axis=-1) * 100
+    lag = [
+        float(np.mean([np.corrcoef(residual[:-k, d], residual[k:, d])[0, 1] for d in range(2)]))
+        for k in (1, 3)
+    ]
+    vertical = np.abs(height - _gaussian(height, 0.15 * 24))[:, 0] * 100
+    accel = np.linalg.norm(np.diff(hips[:, [0, 2]], 2, axis=0), axis=-1) * 24**2
+    slides, drifts = stance_slides(take)
+    return {
+        "residual median cm": float(np.median(size)),
+        "residual p95 cm": float(np.percentile(size, 95)),
+        "residual p99 cm": float(np.percentile(size, 99)),
+        "autocorrelation lag 1": lag[0],
+        "autocorrelation lag 3": lag[1],
+        "vertical jitter p95 cm": float(np.percentile(vertical, 95)),
+        "acceleration p99 m/s2": float(np.percentile(accel, 99)),
+        "stance slide median cm": float(np.median(slides)) * 100 if len(slides) else np.nan,
+        "stance slide p95 cm": float(np.percentile(slides, 95)) * 100 if len(slides) else np.nan,
+        "stance drift cm/s": float(np.median(drifts)) * 100 if len(slides) else np.nan,
+    }
+
+
+def stance_slides(motion: motionconv.Motion) -> tuple[np.ndarray, np.ndarray]:
+    """Over the stance runs of ``phone_statistics``: each run's slide (m, the largest
+    distance across the floor between two of its ankle positions) and drift (m/s, its
+    ankle's straight-line speed fitted over the run)."""
+    both = feet(motion)
+    slides, drifts = [], []
+    for side, other in (("left", "right"), ("right", "left")):
+        ankle = both[side]["ankle"]
+        step = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * motion.fps
+        slow = np.concatenate([[False], step < 0.25])
+        low = ankle[:, 1] - both[other]["ankle"][:, 1] <= 0.05
+        for a, b in runs(slow & low):
+            if b - a < 5:
+                continue
+            across = ankle[a:b][:, [0, 2]]
+            apart = np.linalg.norm(across[:, None] - across[None], axis=-1)
+            slides.append(apart.max())
+            t = np.arange(b - a) / motion.fps
+            t = t - t.mean()
+            drifts.append(np.linalg.norm(t @ (across - across.mean(axis=0)) / (t @ t)))
+    return np.array(slides), np.array(drifts)

@@ -25,12 +25,15 @@ PYMO = CORPUS / "pymo-emotion-walk" / "AV_8Walk_Meredith_HVHA_Rep1.bvh"
 # the ankles. What is left is the clean take's own creep (a studio foot slides 1-5 cm over
 # a long contact, CMU's most) read as the root's wander, and the wander at the take's
 # ends, which nothing pins. The PyMO walk's own floor falls and rises by 4 cm along the
-# take (its contacts rest 2.5-6.6 cm up), which a monocular take cannot show.
+# take (its contacts rest 2.5-6.6 cm up), which a monocular take cannot show. Since the one
+# root solve (issue 41) this model's slow sway (1-2.5 cm at 0.15 Hz) is kept where no foot
+# shows it (the old per-contact creep fit, which took it out here, walked phone-like takes
+# 25 cm away): a few millimetres more than before on three of these.
 CLEAN = {
     "cmu 01_01": (CMU, 20, 20, 0.045, 0.04),
     "walk01": (WALK01, 6, 1, 0.03, 0.04),
     "the synthetic walk": (EXAMPLE, 4, 4, 0.03, 0.04),
-    "the pymo walk": (PYMO, 16, 1, 0.025, 0.045),
+    "the pymo walk": (PYMO, 16, 1, 0.03, 0.045),
 }
 
 
@@ -45,8 +48,8 @@ def test_a_take_made_monocular_stands_again(name, seed):
 # to tell a still foot from the root's jitter. CMU's root overall: a dip that straddles a
 # jump's take-off lifts the whole flight, at 24 fps as at 120 (the most for seed 2, 4.3 cm).
 AT_24_FPS = {
-    "cmu 01_01": (CMU, 20, 20, 0.045, 0.045),
-    "the synthetic walk": (EXAMPLE, 4, 4, 0.025, 0.02),
+    "cmu 01_01": (CMU, 20, 20, 0.05, 0.045),
+    "the synthetic walk": (EXAMPLE, 4, 4, 0.03, 0.02),
 }
 
 

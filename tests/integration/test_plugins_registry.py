@@ -124,7 +124,7 @@ def test_import_motionconv_loads_no_plugin_or_heavy_library():
 
     code = (
         "import sys, motionconv; "
-        "bad = [m for m in ('pxr', 'pygltflib', 'trimesh', 'motionconv_bvh') "
+        "bad = [m for m in ('pxr', 'pygltflib', 'trimesh', 'scipy', 'motionconv_bvh') "
         "if m in sys.modules]; print(bad)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

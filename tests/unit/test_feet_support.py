@@ -135,34 +135,6 @@ def wandering(seconds: float = 12.0, amplitude: float = 0.025):
     return lowest, ankles + across, balls + across, planted, sway
 
 
-def test_the_wander_is_read_off_the_planted_feet():
-    """A figure that sways 2.5 cm while its feet are planted comes back to where its
-    feet stand: the sway taken out to within a few millimetres (most of it), so each
-    contact stands where the last one left it."""
-    lowest, ankles, balls, planted, sway = wandering()
-    found = support.find_support(lowest, ankles, balls, FPS)
-    paths = [ankles[:, k][:, [0, 2]] for k in range(2)]
-    taken = support.wander(paths, [f.runs for f in found.feet], FPS)
-    left = sway + taken - np.mean(sway + taken, axis=0)  # what stays, up to one offset
-    edge = int(support.WANDER_SPAN * FPS)  # the ends are held, not followed
-    assert np.percentile(np.abs(left[edge:-edge]), 95) < 0.006
-    assert np.abs(sway[edge:-edge]).max() > 0.02  # and there was a sway to take out
-
-
-def test_a_creeping_foot_cannot_walk_the_figure_away():
-    """Feet that truly creep 2 cm a second in one direction on every contact (no sway):
-    the correction stays bounded, never the whole creep of the take."""
-    lowest, ankles, balls, planted, _ = gait(seconds=30.0)
-    t = np.arange(len(lowest)) / FPS
-    creep = 0.02 * t
-    ankles = ankles + (creep[:, None, None] * np.array([0, 0, 1]))
-    found = support.find_support(lowest, ankles, balls, FPS)
-    taken = support.wander(
-        [ankles[:, k][:, [0, 2]] for k in range(2)], [f.runs for f in found.feet], FPS
-    )
-    assert creep[-1] > 0.5 and np.abs(taken).max() < 0.15
-
-
 def test_the_jitter_is_taken_out_at_contacts_without_a_step():
     """The root's 5 mm jitter up and down cancels at contacts (the soles on the floor to
     within a millimetre), and where one foot's contact starts beside the other's (their
@@ -202,29 +174,6 @@ def test_a_sliding_lower_foot_still_holds_the_figure_up():
     assert not found.any_contact[middle].any()  # sliding: not planted
     lift = support.lift(lowest, found, FPS)
     assert np.abs((lowest.min(1) + lift)[middle]).max() < 0.03  # yet the dip is undone
-
-
-def test_feet_rolling_forward_at_every_step_are_not_a_wander():
-    """Each planted foot creeps 2.5 cm forward over its contact (heel to ball), the way
-    it points, at every step of a 20-second walk that turns back every 4 seconds: that is
-    the feet's own roll, and the correction stays within a few millimetres; read as the
-    root's, it would drag the figure about by centimetres."""
-    lowest, ankles, balls, planted, _ = gait(seconds=20.0)
-    t = np.arange(len(lowest)) / FPS
-    way = np.where((t // 4) % 2 == 0, 1.0, -1.0)  # the way the feet point: +x, then -x
-    rolled, headings = ankles.copy(), [np.zeros((len(t), 2)), np.zeros((len(t), 2))]
-    for k in range(2):
-        for start, stop in support.runs(planted[:, k]):
-            rolled[start:stop, k, 0] += way[start] * np.linspace(0.0, 0.025, stop - start)
-            headings[k][start:stop, 0] = way[start]  # a foot keeps its heading while down
-    found = support.find_support(lowest, rolled, balls, FPS)
-    paths = [rolled[:, k][:, [0, 2]] for k in range(2)]
-    assert found.count >= support.ROLL_CONTACTS
-    edge = int(support.WANDER_SPAN * FPS)
-    kept = support.wander(paths, [f.runs for f in found.feet], FPS, headings)[edge:-edge]
-    assert np.percentile(np.abs(kept - kept.mean(axis=0)), 95) < 0.005
-    misread = support.wander(paths, [f.runs for f in found.feet], FPS)[edge:-edge]
-    assert np.percentile(np.abs(misread - misread.mean(axis=0)), 95) > 0.01
 
 
 def test_a_foot_still_as_the_take_begins_is_planted_from_its_first_frame():

@@ -152,6 +152,19 @@ def edge_weights(mask: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray
     return smoothstep(1.0 - gap / max(1.0, width)), nearest
 
 
+def inside_weights(mask: np.ndarray, width: float, least: float = 1e-3) -> np.ndarray:
+    """(F,) weights, 0 where ``mask`` does not hold and, over each of its runs, rising
+    (``smoothstep``) from ``least`` to 1 over ``width`` frames in from each end (a run's
+    end at the take's own start or end is no edge): what is said over a run enters and
+    leaves without a jump."""
+    frames = len(mask)
+    index = np.arange(frames)
+    outside = np.concatenate([[-np.inf], np.flatnonzero(~mask), [np.inf]])
+    i = np.searchsorted(outside, index)
+    gap = np.minimum(outside[i] - index, index - outside[i - 1])
+    return np.where(mask, np.maximum(smoothstep(gap / max(1.0, width)), least), 0.0)
+
+
 def edge_ease(values: np.ndarray, mask: np.ndarray, width: float) -> np.ndarray:
     """(F, D) ``values`` where ``mask`` holds and, outside it, the nearest such frame's
     value eased to nothing over ``width`` frames (``edge_weights``): a correction made

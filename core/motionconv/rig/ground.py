@@ -13,14 +13,14 @@ feet change. Arrays over all frames; loops run over the two legs and the contact
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from ..model.signals import edge_ease
-from .feet import hold, leg_ik, stillness, support
+from .feet import hold, leg_ik, root_path, stillness, support
 from .pose import WorldPose
 from .roles import SIDES, leg_chain, match_roles
 from .schemes import HUMANOID_KEY
@@ -34,7 +34,7 @@ STUDIO_SLIDE = 0.025  # m: a studio take's planted foot moving less than this is
 @dataclass(frozen=True)
 class GroundReport:
     """What grounding did: the mode it ran in (``monocular``: the floor at y = 0, the
-    root's height per frame and its wander; ``studio``: the take's own floor kept), the
+    root's height per frame and its path across it; ``studio``: the take's own floor kept), the
     contacts found, the largest height correction (m), the largest slide removed (m) and
     the largest leg change (degrees); ``skipped`` says why nothing was done."""
 
@@ -127,12 +127,6 @@ def _root_of(motion: Motion, joint: int) -> int:
     return joint
 
 
-def _shifted(leg: LegPath, across: np.ndarray) -> LegPath:
-    """``leg`` with its ankle and ball moved across the floor by ``across`` (F, 2)."""
-    move = np.stack([across[:, 0], np.zeros(len(across)), across[:, 1]], axis=-1)
-    return replace(leg, ankle=leg.ankle + move, ball=leg.ball + move)
-
-
 def _slides(legs: list[LegPath], found: support.Support) -> np.ndarray:
     """Per leg (K, F, 2) how far its pinned point is from where it stands over its contact
     (the median), zero elsewhere."""
@@ -171,7 +165,7 @@ def _holds(
     legs: list[LegPath], found: support.Support, height: np.ndarray, fps: float
 ) -> list[hold.FootHold]:
     """Each foot's hold over its whole stances, from its points as the corrected take puts
-    them (its wander taken out, ``height`` added)."""
+    them (``height`` added)."""
     up = np.stack([np.zeros_like(height), height, np.zeros_like(height)], -1)
     return [
         hold.hold_foot(
@@ -213,27 +207,23 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     if not found.count:
         return motion, GroundReport(skipped="no foot bears weight anywhere in the take")
     height = support.lift(lowest, found, fps, floor)
-    drift = np.zeros((motion.frame_count, 2))
+    root = _root_of(motion, legs[0].upper)
     holds: list[hold.FootHold] = []
     planted = found.contacts
-    if floor is not None:  # a monocular take: no foot through the floor; its wander taken out
+    if floor is not None:  # a monocular take: no foot through the floor, one smooth root
         height = support.above_floor(height, lowest, found.noise, fps, floor)
-        headings = [(leg.ball - leg.ankle)[:, [0, 2]] for leg in legs]
-        paths = [f.pinned_path(leg.ankle, leg.ball) for leg, f in zip(legs, found.feet)]
-        drift = support.wander(paths, [f.runs for f in found.feet], fps, headings)
-        legs = [_shifted(leg, drift) for leg in legs]
         holds = _holds(legs, found, height, fps)
         off = np.stack([h.move[:, [0, 2]] for h in holds]) * planted[..., None]
+        across, shifts = _held_root(motion.translations[:, root][:, [0, 2]], holds, fps)
     else:  # a studio take's planted feet pivot and roll a little: left so
         off = _slides(legs, found)
         size = np.linalg.norm(off, axis=-1, keepdims=True)
         off = off * (support.dead_band(size, STUDIO_SLIDE) / np.maximum(size, 1e-12))
-    count = planted.sum(axis=0)
-    frames = np.flatnonzero(count)
-    agreed = (off * planted[..., None]).sum(axis=0)[frames] / count[frames, None]
-    across = support.fill_between(frames, agreed, motion.frame_count, fps)
-    move = np.stack([across[:, 0] + drift[:, 0], height, across[:, 1] + drift[:, 1]], -1)
-    root = _root_of(motion, legs[0].upper)
+        count = planted.sum(axis=0)
+        frames = np.flatnonzero(count)
+        agreed = (off * planted[..., None]).sum(axis=0)[frames] / count[frames, None]
+        across = support.fill_between(frames, agreed, motion.frame_count, fps)
+    move = np.stack([across[:, 0], height, across[:, 1]], -1)
     translations = motion.translations.copy()
     translations[:, root] += move
     rotations = motion.rotations.copy()
@@ -241,6 +231,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     for k, leg in enumerate(legs):
         if holds:  # held over its whole stance, whole while flat
             left = holds[k].move - np.stack([across[:, 0], np.zeros(len(across)), across[:, 1]], -1)
+            left[:, [0, 2]] += shifts[k]  # the spot where the solve holds the foot
             residual, yaw = hold.eased(holds[k], left, fps)
         else:
             own = np.where(planted[k][:, None], off[k] - across, 0.0)
@@ -263,6 +254,18 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     }
     meta = {**motion.meta, GROUND_REPORT_KEY: report.line(), stillness.HELD_KEY: held}
     return motion.replace(rotations=rotations, translations=translations, meta=meta), report
+
+
+def _held_root(
+    path: np.ndarray, holds: list[hold.FootHold], fps: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(F, 2) the root's correction across the floor that holds the feet over their
+    stances, and (K, F, 2) how far each foot's spot moved (``root_path``): one smooth
+    solve over the take, from the root's ``path`` (F, 2) and each foot's hold."""
+    spans = np.stack([h.span for h in holds])
+    moves = root_path.despiked_moves(np.stack([h.move[:, [0, 2]] for h in holds]), spans)
+    weights = root_path.hold_weights(spans, fps)
+    return root_path.root_correction(path, moves, weights, fps)
 
 
 def _degrees(turn: np.ndarray) -> float:

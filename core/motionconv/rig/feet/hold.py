@@ -18,7 +18,7 @@ height and speed over it, against thresholds scaled to the take's jitter:
   foot turns about it as it turns in the take;
 - no point of a held foot goes more than SINK below the floor.
 
-Positions come in already corrected (the root's height and wander taken out), so the
+Positions come in already corrected (the root's height taken out), so the
 floor is y = 0. Outside its stance the correction eases out over BLEND seconds, so nothing
 pops as the foot lifts. Arrays over all frames; loops run over the stances.
 """

@@ -9,7 +9,7 @@ do not move). Where a foot touches (a contact, or the lower foot sliding on the 
 sole belongs on the floor (y = 0): that sets the root's vertical correction there, its
 jitter taken out frame by frame and the rest eased (a studio take keeps its own floor, less
 a dead band for its centimetre of step-to-step variation); between contacts it is
-interpolated. The root's wander across the floor is read off the planted feet's creep.
+interpolated. The root's path across the floor is ``root_path``'s.
 Thresholds grow with the take's own jitter. Arrays over all frames; loops run over the two
 feet and the contacts.
 """
@@ -41,13 +41,6 @@ EASE = 0.02
 RAMP = 0.1  # s: a sole's say in the height grows over this from each end of its touch
 SHAKE = 0.05  # s: what a planted sole's height does faster than this is the root's jitter
 STUDIO_TREND = 4.0  # s: a studio take's floor follows only the median of its contacts over this
-# s: the root's wander is followed only on time scales shorter than this (a Gaussian's
-# sigma); slower than that, the take's own path is kept, so a misread contact cannot walk
-# the figure away
-WANDER_SPAN = 3.0
-# contacts a take needs before the feet's common forward roll is told from the wander (a
-# few contacts' median along the feet is the wander's own)
-ROLL_CONTACTS = 12
 # m: a foot point further below the floor than this (and the jitter) shows a dip where no
 # foot touches (in a jump's flight): the figure is lifted to within this of the floor
 BELOW_FLOOR = 0.015
@@ -206,52 +199,3 @@ def _shake(lowest: np.ndarray, support: Support, fps: float) -> np.ndarray:
         total += np.where(mask, stray, 0.0)
         count += mask
     return -np.where(count > 0, total / np.maximum(count, 1), 0.0)
-
-
-def wander(
-    paths: list[np.ndarray], contact_runs, fps: float, headings: list[np.ndarray] | None = None
-) -> np.ndarray:
-    """(F, 2) what to add to the root to take out its slow wander across the floor (a
-    monocular capture's drift), read off the planted feet: over each contact the planted
-    point's steady creep (a straight line fitted to it, so the frame-to-frame jitter does
-    not count) is the root's. Chained over the contacts that follow each other (and across
-    the gaps between them, at the rate it went), so consecutive contacts stand where the
-    truth's feet do, not only each one still; followed on time scales below WANDER_SPAN
-    only, so that a foot that truly creeps cannot walk the figure away; the creep all the
-    feet share along the way they point (each contact's heading from ``headings``, per
-    foot (F, 2)) is their roll, not the root's. ``paths``: per foot (F, 2) the planted
-    point's path (anything elsewhere)."""
-    frames = len(paths[0])
-    creeps, spans, aheads = [], [], []
-    for k, (path, found) in enumerate(zip(paths, contact_runs, strict=True)):
-        for start, stop in found:
-            if stop - start < 3:
-                continue
-            t = np.arange(stop - start) - (stop - start - 1) / 2
-            part = path[start:stop]
-            creeps.append((t @ (part - part.mean(axis=0))) / (t @ t))
-            spans.append((start, stop))
-            if headings is not None:
-                ahead = np.median(headings[k][start:stop], axis=0)
-                aheads.append(ahead / max(float(np.linalg.norm(ahead)), 1e-12))
-    if not creeps:
-        return np.zeros((frames, 2))
-    creeps = np.array(creeps)
-    if len(aheads) >= ROLL_CONTACTS:
-        # A foot rolls forward over its contact (heel to ball), the same way at every
-        # step: its own creep, not the root's, which wanders every way in turn.
-        aheads = np.array(aheads)
-        roll = float(np.median(np.sum(creeps * aheads, axis=1)))
-        creeps = creeps - roll * aheads
-    rate, count = np.zeros((frames, 2)), np.zeros(frames)
-    for creep, (start, stop) in zip(creeps, spans, strict=True):
-        rate[start:stop] += creep
-        count[start:stop] += 1
-    known = np.flatnonzero(count > 0)
-    if not len(known):
-        return np.zeros((frames, 2))
-    step = rate[known] / count[known, None]
-    # between contacts (a jump, a step in flight) the wander goes on as it went
-    step = np.stack([np.interp(np.arange(frames), known, step[:, c]) for c in range(2)], -1)
-    followed = -np.concatenate([np.zeros((1, 2)), np.cumsum(step[:-1], axis=0)])
-    return followed - smooth(followed, WANDER_SPAN * fps)
