@@ -102,7 +102,10 @@ def ground(motion: Motion, mode: str = "on") -> tuple[Motion, GroundReport]:
     monocular = mode == "monocular" or bool(motion.meta.get(MONOCULAR_KEY))
     if mode == "off" or (mode == "auto" and not monocular):
         return motion, GroundReport(skipped="not asked" if mode == "off" else "not monocular")
-    return rig_ground.ground(motion, 0.0 if monocular else None)
+    grounded, report = rig_ground.ground(motion, 0.0 if monocular else None)
+    if report.skipped:  # asked for and not done: said, never silent
+        warn(f"{report.line()}; the motion is written as it is", motion.meta.get("source_path"))
+    return grounded, report
 
 
 def split_rig_options(options: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:

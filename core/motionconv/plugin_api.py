@@ -40,6 +40,7 @@ from .rig.humanoid import (
     parent_role,
 )
 from .rig.schemes import HUMANOID_KEY
+from .rig.upright import up_axis as rest_up_axis
 
 __all__ = [
     "PICKLE_GLOBALS",
@@ -77,6 +78,7 @@ __all__ = [
     "parent_role",
     "parse_pairs",
     "progress",
+    "rest_up_axis",
     "read_isolated",
     "read_head",
     "rotations",

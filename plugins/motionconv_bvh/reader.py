@@ -14,6 +14,7 @@ from motionconv.plugin_api import (
     Skeleton,
     all_finite,
     ops,
+    rest_up_axis,
     rows_per_block,
     unique_names,
     warn,
@@ -52,7 +53,12 @@ def guess_units(height: float, names: tuple[str, ...] | list[str] = ()) -> tuple
 
 
 def guess_up(skeleton: Skeleton) -> str:
-    """Z when the rest pose's hips-to-head direction is mostly +Z, else Y."""
+    """Z when the rest pose stands along +Z (its head above its feet, ``rest_up_axis``:
+    video2bvh's files, whose head is the neck's End Site), or, where its feet or head are
+    not found by role, when its hips-to-head direction is mostly +Z; else Y."""
+    by_roles = rest_up_axis(skeleton)
+    if by_roles is not None:
+        return "Z" if by_roles == "+Z" else "Y"
     names = [n.lower() for n in skeleton.names]
     head = next((i for i, n in enumerate(names) if n.endswith("head")), None)
     if head is None:
@@ -73,7 +79,7 @@ def _upright(path: Path, motion: Motion, up: str) -> Motion:
         return motion
     if up == "auto":
         warn(
-            "the rest pose's spine runs along +Z: read as a Z-up file and turned Y-up "
+            "the rest pose stands along +Z: read as a Z-up file and turned Y-up "
             "(-r up=Y reads it as it is)",
             path,
         )

@@ -17,9 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import warn
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from ..model.signals import edge_ease
+from . import upright
 from .feet import hold, leg_ik, root_path, stillness, support
 from .pose import WorldPose
 from .roles import SIDES, leg_chain, match_roles
@@ -199,6 +201,14 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     joints = _leg_joints(motion)
     if not joints:
         return motion, GroundReport(skipped="no pair of legs found (upper leg, lower leg, foot)")
+    axis = upright.up_axis(motion.skeleton, motion.meta.get(HUMANOID_KEY))
+    if axis not in (None, "+Y"):  # grounded along its own up axis, turned Y-up
+        warn(
+            f"the rest pose stands along {axis} (its head above its feet): turned Y-up to "
+            "be grounded",
+            motion.meta.get("source_path"),
+        )
+        motion = upright.stood_up(motion, axis)
     posed = _pose(motion, joints)
     legs = _legs(motion, posed, joints)
     fps = motion.fps

@@ -117,20 +117,24 @@ SCHEMES: dict[str, dict[str, str | tuple[str, ...]]] = {
         "Foot": "{Side}Foot",
         "Toes": "{Side}Toe",
     },
-    "SMPL": {  # the SMPL body model's joints (SMPL-H's and SMPL-X's bodies too)
-        "hips": "Pelvis",
-        "spine": "Spine1",
-        "chest": "Spine3",
+    # the SMPL body model's joints (SMPL-H's and SMPL-X's bodies too), as the model papers
+    # write them (L_Hip), as smplx and the estimators built on it do (left_hip: WHAM,
+    # GVHMR, TRAM), and run together (LeftHip, lhip); the official FBX's m_avg_ prefix is
+    # taken off by name_key
+    "SMPL": {
+        "hips": ("Pelvis", "pelvis"),
+        "spine": ("Spine1", "spine_1"),
+        "chest": ("Spine3", "spine_3"),
         "neck": "Neck",
         "head": "Head",
-        "Shoulder": "{S}_Collar",
-        "UpperArm": "{S}_Shoulder",
-        "LowerArm": "{S}_Elbow",
-        "Hand": "{S}_Wrist",
-        "UpperLeg": "{S}_Hip",
-        "LowerLeg": "{S}_Knee",
-        "Foot": "{S}_Ankle",
-        "Toes": "{S}_Foot",
+        "Shoulder": ("{S}_Collar", "{side}_collar", "{Side}Collar", "{s}collar"),
+        "UpperArm": ("{S}_Shoulder", "{side}_shoulder", "{s}shoulder"),
+        "LowerArm": ("{S}_Elbow", "{side}_elbow", "{Side}Elbow", "{s}elbow"),
+        "Hand": ("{S}_Wrist", "{side}_wrist", "{Side}Wrist", "{s}wrist"),
+        "UpperLeg": ("{S}_Hip", "{side}_hip", "{Side}Hip", "{s}hip"),
+        "LowerLeg": ("{S}_Knee", "{side}_knee", "{Side}Knee", "{s}knee"),
+        "Foot": ("{S}_Ankle", "{side}_ankle", "{Side}Ankle", "{s}ankle"),
+        "Toes": ("{S}_Foot", "{side}_foot", "{S}_Toes", "{side}_toes"),
     },
     "Xsens": {  # MVN's segment names
         "hips": "Pelvis",
@@ -228,8 +232,9 @@ _SIDES = {
     "left": {"Side": "Left", "side": "left", "S": "L", "s": "l"},
     "right": {"Side": "Right", "side": "right", "S": "R", "s": "r"},
 }
-# Namespaces ("mixamorig:"), their underscore spelling, and Rigify's bone-kind prefixes.
-_PREFIX = re.compile(r"^(mixamorig\d*_|def-|org-)", re.IGNORECASE)
+# Namespaces ("mixamorig:"), their underscore spelling, Rigify's bone-kind prefixes, and
+# the SMPL FBX's model prefixes (m_avg_, f_avg_; SMPL-X's smplx_).
+_PREFIX = re.compile(r"^(mixamorig\d*_|def-|org-|[mf]_avg_|smplx?_)", re.IGNORECASE)
 
 
 def name_key(name: str) -> str:

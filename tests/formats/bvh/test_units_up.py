@@ -84,7 +84,7 @@ def test_a_cmu_thigh_measures_about_forty_centimetres():
 
 def test_a_z_up_file_is_turned_upright_with_a_warning_and_written_back_z_up(tmp_path):
     path = CORPUS / "makehuman" / "walk1.bvh"
-    with pytest.warns(MotionConvWarning, match="spine runs along \\+Z"):
+    with pytest.warns(MotionConvWarning, match="stands along \\+Z"):
         motion = motionconv.read(path)
     assert motion.meta["bvh:up_axis"] == "Z" and head_above_hips(motion) > 0.3
     lying = motionconv.read(path, up="Y")
