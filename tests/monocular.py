@@ -408,3 +408,17 @@ def stance_slides(motion: motionconv.Motion) -> tuple[np.ndarray, np.ndarray]:
             t = t - t.mean()
             drifts.append(np.linalg.norm(t @ (across - across.mean(axis=0)) / (t @ t)))
     return np.array(slides), np.array(drifts)
+
+
+def stance_runs_of(motion: motionconv.Motion) -> dict[str, list[tuple[int, int]]]:
+    """Per side, the stance runs of ``phone_statistics`` (an ankle under 0.25 m/s and no
+    more than 5 cm above the other ankle, 5 frames or more)."""
+    both = feet(motion)
+    out = {}
+    for side, other in (("left", "right"), ("right", "left")):
+        ankle = both[side]["ankle"]
+        step = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * motion.fps
+        slow = np.concatenate([[False], step < 0.25])
+        low = ankle[:, 1] - both[other]["ankle"][:, 1] <= 0.05
+        out[side] = [(a, b) for a, b in runs(slow & low) if b - a >= 5]
+    return out

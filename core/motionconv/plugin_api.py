@@ -39,6 +39,7 @@ from .rig.humanoid import (
     humanoid_roles,
     parent_role,
 )
+from .rig.leaf_tips import leaf_tips
 from .rig.schemes import HUMANOID_KEY
 from .rig.upright import up_axis as rest_up_axis
 
@@ -71,6 +72,7 @@ __all__ = [
     "bone_mesh",
     "convert_script",
     "hookimpl",
+    "leaf_tips",
     "humanoid_roles",
     "map_blocks",
     "ops",

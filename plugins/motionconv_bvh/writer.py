@@ -15,7 +15,16 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from motionconv.plugin_api import Motion, WriteError, ops, progress, unique_names, warn
+from motionconv.plugin_api import (
+    HUMANOID_KEY,
+    Motion,
+    WriteError,
+    leaf_tips,
+    ops,
+    progress,
+    unique_names,
+    warn,
+)
 from motionconv.plugin_api import rotations as rot
 
 from .number_text import format_rows
@@ -172,6 +181,7 @@ def _hierarchy_text(
     for j, p in enumerate(sk.parents):
         if p >= 0:
             children[int(p)].append(j)
+    leaves = leaf_tips(sk, motion.meta.get(HUMANOID_KEY))
     tips: dict[int, list[np.ndarray]] = {}
     for p, off in zip(sk.tip_parents, sk.tip_offsets):
         tips.setdefault(int(p), []).append(off)
@@ -196,9 +206,8 @@ def _hierarchy_text(
         plan = plans[j]
         lines.append(f"{pad}\tCHANNELS {len(plan)}" + "".join(" " + c for c in plan))
         joint_tips = tips.get(j, [])
-        if not children[j] and not joint_tips:
-            own = sk.rest_translations[j]
-            joint_tips = [own if np.linalg.norm(own) > 0 else np.zeros(3)]
+        if not children[j] and not joint_tips:  # a leaf the skeleton gives no end
+            joint_tips = [leaves[j]]
         for off in joint_tips:
             lines += [f"{pad}\tEnd Site", f"{pad}\t{{", f"{pad}\t\tOFFSET {vec(off)}", f"{pad}\t}}"]
         stack.append((j, depth, True))

@@ -9,12 +9,12 @@ from typing import Any
 
 from .. import __version__
 from ..io.plugins import host
-from . import convert, formats, info, plugins, preview, retarget, view
+from . import check, convert, formats, info, plugins, preview, retarget, view
 from .common import PROG, common_flags, run
 
 # The core's own commands, one module each; plugins add theirs through the
 # ``motionconv_add_commands`` hook.
-COMMANDS = (convert, info, formats, plugins, preview, retarget, view)
+COMMANDS = (convert, info, check, formats, plugins, preview, retarget, view)
 
 
 def build_parser() -> argparse.ArgumentParser:

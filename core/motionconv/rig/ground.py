@@ -23,6 +23,7 @@ from ..model import rotations as rot
 from ..model.signals import edge_ease
 from . import upright
 from .feet import hold, leg_ik, root_path, stillness, support
+from .leaf_tips import leaf_tips
 from .pose import WorldPose
 from .roles import SIDES, leg_chain, match_roles
 from .schemes import HUMANOID_KEY
@@ -100,17 +101,20 @@ def _pose(motion: Motion, joints: list[tuple[int, int, int, int | None]]) -> Wor
 
 def _legs(motion: Motion, posed: WorldPose, joints) -> list[LegPath]:
     sk = motion.skeleton
+    ends = leaf_tips(sk, motion.meta.get(HUMANOID_KEY))
     out = []
     for upper, lower, foot, toes in joints:
         under = np.flatnonzero(ops.subtree_mask(sk, [foot]))
         points = [np.stack([posed.pos[j] for j in under], axis=1)]
         tips = np.flatnonzero(np.isin(sk.tip_parents, under)) if len(sk.tip_parents) else []
-        if len(tips):
-            parents = sk.tip_parents[tips]
-            ends = rot.quat_apply(
-                np.stack([posed.rot[p] for p in parents], 1), sk.tip_offsets[tips]
-            )
-            points.append(np.stack([posed.pos[p] for p in parents], 1) + ends)
+        parents, offsets = list(sk.tip_parents[tips]), list(sk.tip_offsets[tips])
+        for joint, offset in ends.items():  # leaves with no end of their own: as written
+            if joint in under:
+                parents.append(joint)
+                offsets.append(offset)
+        if parents:
+            turned = rot.quat_apply(np.stack([posed.rot[p] for p in parents], 1), np.array(offsets))
+            points.append(np.stack([posed.pos[p] for p in parents], 1) + turned)
         cloud = np.concatenate(points, axis=1)
         ankle = posed.pos[foot]
         if toes is not None:

@@ -32,8 +32,9 @@ FREE = 0.07  # s: with no foot planted, the root's path is smoothed over about t
 EASE = 0.04  # s: a planted foot's weight in the solve grows over this from each end of its hold
 DESPIKE = 5  # frames: an ankle's jump of a frame or two is the leg's to absorb, not the root's
 # a stance's spot may shift from where it was read, at this cost per frame of it against
-# holding the foot (small: the feet, chained one to the next, say where the root drifts)
-SPOT = 0.05
+# holding the foot (as much: the feet chained one to the next move the root a little, a
+# foot's own roll or slide cannot walk it away)
+SPOT = 1.0
 CUT_SPEED = 15.0  # m/s: the root going faster than this for a frame is a cut in the take
 
 
