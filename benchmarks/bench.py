@@ -84,8 +84,8 @@ def view_opening(take_file: Path, label: str, out: Path):
     import motionconv
 
     try:
+        from motionconv.ground.grounding import planted_feet
         from motionconv.render.viewer import Viewer, figure
-        from motionconv.rig.ground import planted_feet
     except ImportError:
         return None
     start = time.perf_counter()

@@ -8,9 +8,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 import motionconv
+from motionconv.body.roles import match_roles
+from motionconv.ground.grounding import MONOCULAR_KEY
 from motionconv.model.signals import runs
-from motionconv.rig.ground import MONOCULAR_KEY
-from motionconv.rig.roles import match_roles
 
 from .support import feet, world_positions
 

@@ -23,8 +23,8 @@ from scipy.spatial.transform import Rotation
 import motionconv
 from motionconv import ops
 from motionconv import rotations as rot
+from motionconv.body.roles import match_roles
 from motionconv.model import Motion
-from motionconv.rig.roles import match_roles
 
 # ---- where the data is ---------------------------------------------------------------
 

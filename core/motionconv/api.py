@@ -8,14 +8,14 @@ from pathlib import Path
 from typing import Any
 
 from .errors import ModelError, MotionConvError, OptionError, ReadError, WriteError, warn
+from .ground import grounding as rig_ground
+from .ground.grounding import GROUND_REPORT_KEY, MONOCULAR_KEY, GroundReport
 from .io.atomic import atomic_output, check_output
 from .io.plugins import registry
 from .io.registry import FormatSpec, Option
 from .model import Motion, Skeleton
 from .model.losses import losses
-from .rig import ground as rig_ground
 from .rig import retarget as rig_retarget
-from .rig.ground import GROUND_REPORT_KEY, MONOCULAR_KEY, GroundReport
 from .rig.mapping import Mapping, parse_mapping
 
 
@@ -88,7 +88,8 @@ def ground(motion: Motion, mode: str = "on") -> tuple[Motion, GroundReport]:
     on the floor, between such contacts the correction is interpolated (a jump keeps its
     height), and a planted foot stays where it landed (the root moves where the feet
     agree, two-bone leg IK where they do not). A monocular take is put on y = 0, its
-    height corrected frame by frame and its wander across the floor taken out; a studio
+    height corrected frame by frame and its path across the floor solved once over the take
+    so that planted feet hold without a step; a studio
     take keeps its own floor and only what strays from it is corrected. ``mode``:
 
     - ``auto``: monocular captures (``meta["capture:monocular"]``, which the ARKit reader

@@ -7,6 +7,14 @@ its reader and writer work on the neutral model with the helpers below.
 
 from __future__ import annotations
 
+from .body.humanoid import (
+    HUMANOID_BONES_KEY,
+    HUMANOID_PARENT,
+    HUMANOID_ROLES,
+    humanoid_roles,
+    parent_role,
+)
+from .body.schemes import HUMANOID_KEY
 from .commands.common import (
     add_ground_flag,
     add_reading_flags,
@@ -16,6 +24,9 @@ from .commands.common import (
 )
 from .commands.script import convert_script
 from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
+from .ground.grounding import MONOCULAR_KEY
+from .ground.leaf_tips import leaf_tips
+from .ground.upright import up_axis as rest_up_axis
 from .io import progress
 from .io.hookspecs import hookimpl
 from .io.isolated import memory_cap, read_isolated
@@ -31,17 +42,6 @@ from .model.names import unique_names
 from .model.ops import UNIT_METRES
 from .model.solve import solve_pose, solve_rotations
 from .render.bones import bone_mesh
-from .rig.ground import MONOCULAR_KEY
-from .rig.humanoid import (
-    HUMANOID_BONES_KEY,
-    HUMANOID_PARENT,
-    HUMANOID_ROLES,
-    humanoid_roles,
-    parent_role,
-)
-from .rig.leaf_tips import leaf_tips
-from .rig.schemes import HUMANOID_KEY
-from .rig.upright import up_axis as rest_up_axis
 
 __all__ = [
     "PICKLE_GLOBALS",

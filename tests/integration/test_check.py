@@ -10,8 +10,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import motionconv
+from motionconv.body.roles import match_roles
 from motionconv.commands.main import main
-from motionconv.rig.roles import match_roles
 
 from ..monocular import stance_runs_of, studio
 from ..support import EXAMPLE, read, world_positions

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import motionconv
-from motionconv.rig.ground import MONOCULAR_KEY
-from motionconv.rig.roles import match_roles
+from motionconv.body.roles import match_roles
+from motionconv.ground.grounding import MONOCULAR_KEY
 
 from ..monocular import monocular, planted_ankle_runs, resting_level, studio
 from ..support import CMU, CORPUS, EXAMPLE, feet, read, threejs_positions, world_positions
@@ -175,8 +175,8 @@ def test_the_preview_draws_a_dot_under_each_planted_foot(tmp_path):
     from PIL import Image
 
     from motionconv.commands.main import main
+    from motionconv.ground.grounding import planted_feet
     from motionconv.render.preview import PLANT_COLOUR
-    from motionconv.rig.ground import planted_feet
 
     green = np.array([int(PLANT_COLOUR[i : i + 2], 16) for i in (1, 3, 5)])
 

@@ -120,7 +120,7 @@ def test_the_retarget_plants_the_feet_grounding_held_and_no_others():
     retarget that follows plants inside those frames only (a foot grounding left in the
     air is not pulled to the floor), and away from them the target's legs are the
     source's."""
-    from motionconv.rig.feet.stillness import HELD_KEY
+    from motionconv.ground.feet.stillness import HELD_KEY
 
     source = phone_take(first_frames(read(CMU), 1200), 1)
     grounded, _ = motionconv.ground(source, "monocular")

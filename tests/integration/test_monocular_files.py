@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import motionconv
+from motionconv.body.roles import match_roles
 from motionconv.commands.main import main
 from motionconv.model import rotations as rot
-from motionconv.rig.roles import match_roles
 
 from ..monocular import stance_runs_of
 from ..support import ROOT, feet, world_positions

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 import motionconv
 from motionconv import ops, retarget
-from motionconv.rig.roles import match_roles
+from motionconv.body.roles import match_roles
 
 from ..support import (
     CMU,

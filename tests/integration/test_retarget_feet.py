@@ -11,8 +11,8 @@ import pytest
 import motionconv
 from motionconv import ops, retarget
 from motionconv import rotations as rot
+from motionconv.body.roles import match_roles
 from motionconv.commands.main import main
-from motionconv.rig.roles import match_roles
 
 from ..support import (
     CMU,

@@ -14,8 +14,8 @@ import pytest
 
 from motionconv import Skeleton, ops, retarget
 from motionconv import rotations as rot
-from motionconv.rig.roles import match_roles
-from motionconv.rig.schemes import ROLES
+from motionconv.body.roles import match_roles
+from motionconv.body.schemes import ROLES
 
 from ..support import EXAMPLE, bone_angles, read, reshaped
 

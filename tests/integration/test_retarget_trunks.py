@@ -161,7 +161,7 @@ def test_zero_length_joints_in_the_source_trunk_change_nothing(make):
 def test_roles_move_off_joints_that_sit_on_their_parent_role():
     """CMU's spine and neck roles are the joints after LowerBack and Neck; ARKit's spine
     is spine_2 (spine_1 sits on the hips). What the retarget report counts is unchanged."""
-    from motionconv.rig.roles import match_roles
+    from motionconv.body.roles import match_roles
 
     cmu = match_roles(read(CMU).skeleton)
     sk = read(CMU).skeleton

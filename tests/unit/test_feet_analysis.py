@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from motionconv.body.pose import WorldPose, place
+from motionconv.ground.feet import contact, stillness, support, toes
+from motionconv.ground.feet import geometry as feet
 from motionconv.model import Skeleton
 from motionconv.model import rotations as rot
 from motionconv.model.signals import runs
-from motionconv.rig.feet import contact, stillness, support, toes
-from motionconv.rig.feet import geometry as feet
-from motionconv.rig.pose import WorldPose, place
 
 FPS = 60.0
 X = np.array([1.0, 0.0, 0.0])

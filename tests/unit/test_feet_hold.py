@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from motionconv.ground.feet import hold
 from motionconv.model.signals import edge_ease, edge_weights, smoothstep
-from motionconv.rig.feet import hold
 
 FPS = 60.0
 FOOT = 0.15  # m from the ankle to the ball

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from motionconv.rig.feet import leg_ik, support
+from motionconv.ground import leg_ik
+from motionconv.ground.feet import support
 
 FPS = 60.0
 

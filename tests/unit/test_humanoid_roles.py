@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from motionconv.body.humanoid import HUMANOID_PARENT, HUMANOID_ROLES, humanoid_roles, parent_role
+from motionconv.body.schemes import ROLES
 from motionconv.model import Skeleton
-from motionconv.rig.humanoid import HUMANOID_PARENT, HUMANOID_ROLES, humanoid_roles, parent_role
-from motionconv.rig.schemes import ROLES
 
 
 def chain_skeleton(names_parents: list[tuple[str, str | None]]) -> Skeleton:

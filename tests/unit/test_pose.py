@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from motionconv.body.pose import WorldPose
 from motionconv.model import Motion, Skeleton, ops
 from motionconv.model import rotations as rot
-from motionconv.rig.pose import WorldPose
 
 
 def chain() -> Motion:

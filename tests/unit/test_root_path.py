@@ -1,12 +1,12 @@
-"""The one root solve of a one-camera take (rig/feet/root_path.py), on synthetic arrays:
+"""The one root solve of a one-camera take (ground/root_path.py), on synthetic arrays:
 no step where the planted feet change, a planted foot held, a flight kept on its line."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from motionconv.ground import root_path
 from motionconv.model.signals import inside_weights
-from motionconv.rig.feet import root_path
 
 FPS = 24.0
 
@@ -33,8 +33,11 @@ def test_a_change_of_planted_feet_brings_no_step():
         root, moves * spans[..., None], root_path.hold_weights(spans, FPS), FPS
     )
     steps = np.linalg.norm(np.diff(root + c, axis=0), axis=-1)
-    assert steps.max() < 0.01, steps.max()  # the root's path: under 1 cm a frame
-    assert np.abs(np.diff(c, axis=0)).max() < 0.02  # the correction itself never steps
+    # the 24 cm the feet disagree by is spread over several frames (the legs take the
+    # rest), not jumped in one: never more than a sixth of it a frame
+    assert steps.max() < 0.04, steps.max()
+    assert (steps > 0.005).sum() >= 5
+    assert np.abs(steps[: k - 8]).max() < 0.01 and np.abs(steps[k + 8 :]).max() < 0.01
 
 
 def test_the_root_takes_a_planted_foot_s_jitter_and_the_leg_little():

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import motionconv
+from motionconv.body.roles import match_roles
+from motionconv.body.schemes import ROLES
 from motionconv.model import Skeleton
-from motionconv.rig.roles import match_roles
-from motionconv.rig.schemes import ROLES
 
 SMPLX_BODY = [  # smplx's JOINT_NAMES, the first 22 (the body), and their parents
     ("pelvis", -1), ("left_hip", 0), ("right_hip", 0), ("spine1", 0), ("left_knee", 1),

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import motionconv
-from motionconv.rig.upright import stood_up, up_axis
+from motionconv.ground.upright import stood_up, up_axis
 
 from ..monocular import monocular, studio
 from ..support import CMU, read, world_positions

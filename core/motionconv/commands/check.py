@@ -8,7 +8,7 @@ import json
 from typing import Any
 
 from ..api import read
-from ..rig.measures import TakeMeasures, measure
+from ..ground.measures import TakeMeasures, measure
 from .common import add_reading_flags, parse_pairs
 
 _POPS_SHOWN = 8

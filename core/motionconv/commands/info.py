@@ -8,10 +8,10 @@ import sys
 from typing import Any
 
 from ..api import read
+from ..body.roles import match_roles
+from ..body.schemes import HUMANOID_KEY, ROLES
 from ..errors import MotionConvError
 from ..model import Motion, ops
-from ..rig.roles import match_roles
-from ..rig.schemes import HUMANOID_KEY, ROLES
 from .common import PROG, add_reading_flags, parse_pairs
 
 _SUMMARY_KEYS = ("format", "joints", "frames", "fps", "duration_s", "height_m", "units", "tips")

@@ -9,9 +9,9 @@ from typing import Any
 
 from ..api import ground, read
 from ..errors import WriteError
+from ..ground.grounding import MONOCULAR_KEY, planted_feet
 from ..io.atomic import atomic_path, check_output
 from ..render.preview import Feet, preview
-from ..rig.ground import MONOCULAR_KEY, planted_feet
 from .common import add_ground_flag, add_reading_flags, parse_pairs
 
 

@@ -15,8 +15,8 @@ from typing import Any
 
 from ..api import ground, read
 from ..errors import MotionConvError, MotionConvWarning, OptionError
+from ..ground.grounding import planted_feet
 from ..io.install import pip_install
-from ..rig.ground import planted_feet
 from .common import add_ground_flag, add_reading_flags, parse_pairs
 from .info import describe
 

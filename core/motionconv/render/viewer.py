@@ -72,7 +72,7 @@ class Figure:
 
 def figure(motion: Motion, label: str, planted: np.ndarray, info: str) -> Figure:
     """A motion as a figure (``planted``: (F, K, 3), NaN while not planted, as
-    ``rig.ground.planted_feet`` gives them)."""
+    ``ground.grounding.planted_feet`` gives them)."""
     positions = ops.forward_kinematics(motion)[0]  # the model's metres
     return Figure(
         label,

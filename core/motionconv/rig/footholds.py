@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .feet import contact
-from .feet import geometry as feet
+from ..ground.feet import contact
+from ..ground.feet import geometry as feet
 from .stance import Stance
 
 LOW = 25  # the floor: this percentile of where the source's still feet rest

@@ -17,18 +17,19 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..body.pose import WorldPose
+from ..body.roles import SIDES, leg_chain
+from ..ground import leg_ik
+from ..ground.feet import contact
+from ..ground.feet import geometry as feet
+from ..ground.feet import toes as toes_
+from ..ground.leg_ik import REACH
 from ..model import Motion
 from ..model import rotations as rot
 from ..model.signals import rolling_max, smooth
 from . import footholds
 from . import stance as stance_
-from .feet import contact, leg_ik
-from .feet import geometry as feet
-from .feet import toes as toes_
-from .feet.leg_ik import REACH
 from .plan import RetargetPlan
-from .pose import WorldPose
-from .roles import SIDES, leg_chain
 from .source_world import SourceWorld
 
 
@@ -252,7 +253,7 @@ def _hip_height(hip: np.ndarray, ankle: np.ndarray, length: np.ndarray) -> np.nd
 def _reach(
     leg: Leg, goal: np.ndarray, weight: np.ndarray, forward: np.ndarray, posed: WorldPose
 ) -> tuple[WorldPose, float]:
-    """Two-bone IK (``feet.leg_ik``) toward ``goal`` blended by ``weight``: the thigh and
+    """Two-bone IK (``ground.leg_ik``) toward ``goal`` blended by ``weight``: the thigh and
     shin (and the joints between) turn, the foot keeps its world orientation. ``forward``
     (F, 3): the way the foot points, for a straight leg's bend plane. A blending foot
     reaches as far as the leg goes (the hips keep planted legs within REACH). Returns the

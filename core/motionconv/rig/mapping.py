@@ -11,8 +11,8 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..body.schemes import ROLES
 from ..errors import MotionConvError
-from .schemes import ROLES
 
 
 @dataclass

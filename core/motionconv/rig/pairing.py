@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..body.roles import RoleMatch, match_roles, settle
+from ..body.schemes import ROLES, name_key, role_named
 from ..errors import MotionConvError
 from ..model import Skeleton
 from .mapping import Mapping, mapping_from_pairs, where
-from .roles import RoleMatch, match_roles, settle
-from .schemes import ROLES, name_key, role_named
 
 MappingLike = Mapping | dict | None
 

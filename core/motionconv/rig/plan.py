@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..body.roles import SIDES, leg_chain
+from ..ground.feet import geometry as feet
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
-from .feet import geometry as feet
 from .pairing import Pairing
-from .roles import SIDES, leg_chain
 
 # From the hips the alignment follows the spine; from the chest, the neck.
 _TOWARD = {"hips": ("spine", "chest", "neck", "head"), "chest": ("neck", "head")}

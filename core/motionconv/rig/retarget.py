@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..body.pose import WorldPose, place
+from ..body.schemes import HUMANOID_KEY
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from . import legs
 from .pairing import MappingLike, pair_skeletons
 from .plan import RetargetPlan
-from .pose import WorldPose, place
-from .schemes import HUMANOID_KEY
 from .source_world import SourceWorld
 
 

@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..ground.feet import contact, stillness
+from ..ground.feet import geometry as feet
+from ..ground.feet import toes as toes_
+from ..ground.held import held_feet
 from ..model import Motion, ops
 from ..model import rotations as rot
-from .feet import contact, stillness
-from .feet import geometry as feet
-from .feet import toes as toes_
 from .source_world import SourceWorld
 
 # A rest pose is taken to stand its feet flat unless the take's feet stand, heel down,
@@ -53,7 +54,7 @@ def find_stance(motion: Motion, source: SourceWorld, source_feet: list[int]) -> 
     balls = [source_ball(motion, source, f) for f in source_feet]
     ankles = [source.position(f) for f in source_feet]
     still = stillness.analyse(np.stack(ankles, axis=1), np.stack(balls, axis=1), fps)
-    held = held_by_grounding(motion, source_feet)
+    held = held_feet(motion, source_feet)
     if held is None:
         floor = contact.floor_height(lowest, balls, still, fps)
         held = [None] * len(source_feet)
@@ -64,20 +65,6 @@ def find_stance(motion: Motion, source: SourceWorld, source_feet: list[int]) -> 
         for k, h in enumerate(held)
     ]
     return Stance(floor, still.noise, lowest, balls, plants, ankles)
-
-
-def held_by_grounding(motion: Motion, source_feet: list[int]) -> list[np.ndarray] | None:
-    """(F,) per foot the frames grounding held it on the floor (``stillness.HELD_KEY``),
-    when this motion is what grounding made (every foot named, every mask one per frame);
-    else None, and the feet are analysed afresh."""
-    held = motion.meta.get(stillness.HELD_KEY)
-    if not isinstance(held, dict):
-        return None
-    names = [motion.skeleton.names[f] for f in source_feet]
-    masks = [np.asarray(held.get(n, ()), dtype=bool) for n in names]
-    if any(m.shape != (motion.frame_count,) for m in masks):
-        return None
-    return masks
 
 
 def source_ball(motion: Motion, source: SourceWorld, foot: int) -> np.ndarray:
@@ -105,7 +92,7 @@ def heel_down(ankle: np.ndarray, planted: np.ndarray, noise: float) -> np.ndarra
         return planted
     height = ankle[:, 1]
     lowest = np.percentile(height[planted], 5)
-    return planted & (height <= lowest + HEEL_UP + 2 * noise)
+    return planted & (height <= lowest + HEEL_UP + stillness.STILL.drift_share * noise)
 
 
 def standing_tilt(

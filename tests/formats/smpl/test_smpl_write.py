@@ -10,7 +10,7 @@ import pytest
 
 import motionconv
 from motionconv import ops
-from motionconv.rig.roles import match_roles
+from motionconv.body.roles import match_roles
 
 from ...support import (
     CMU,

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model import rotations as rot
+from ..model import rotations as rot
 
 REACH = 0.995  # the farthest a leg stretches, of thigh plus shin
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...body.pose import WorldPose, place
 from ...model import Skeleton, ops
 from ...model import rotations as rot
-from ..pose import WorldPose, place
 from . import geometry as feet
 
 

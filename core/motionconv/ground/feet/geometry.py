@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...body.pose import WorldPose
 from ...model import Skeleton, ops
 from ...model import rotations as rot
-from ..pose import WorldPose
 
 UP = np.array([0.0, 1.0, 0.0])
 

@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..body.roles import SIDES, leg_chain, match_roles
+from ..body.schemes import HUMANOID_KEY
 from ..errors import MotionConvError
 from ..model import Motion, ops
 from ..model import rotations as rot
 from ..model.signals import runs
-from .roles import SIDES, leg_chain, match_roles
-from .schemes import HUMANOID_KEY
 
 STANCE_SPEED = 0.25  # m/s: an ankle slower than this (frame to frame, in 3D) may be planted
 STANCE_ABOVE = 0.05  # m: and no more than this above the other ankle

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..body.roles import SIDES, match_roles
 from ..model import Skeleton, ops
 from ..model import rotations as rot
-from .roles import SIDES, match_roles
 
 TOE_TIP = 0.4  # of the ankle-to-ball length across the floor: the toes beyond the ball
 

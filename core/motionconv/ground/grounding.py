@@ -17,18 +17,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..body.pose import WorldPose
+from ..body.roles import SIDES, leg_chain, match_roles
+from ..body.schemes import HUMANOID_KEY
 from ..errors import warn
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from ..model.signals import edge_ease
-from . import upright
-from .feet import hold, leg_ik, root_path, stillness, support
+from . import leg_ik, root_path, upright
+from .feet import hold, stillness, support
+from .held import held_feet
 from .leaf_tips import leaf_tips
-from .pose import WorldPose
-from .roles import SIDES, leg_chain, match_roles
-from .schemes import HUMANOID_KEY
 
-BLEND = 0.1  # s: a planted leg eases into and out of its spot over this
+BLEND = stillness.STILL.blend  # s: a planted leg eases into and out of its spot over this
 MONOCULAR_KEY = "capture:monocular"  # meta a reader sets on one-camera captures
 GROUND_REPORT_KEY = "ground:report"  # meta: the report's line, for the command line
 STUDIO_SLIDE = 0.025  # m: a studio take's planted foot moving less than this is left alone
@@ -156,12 +157,9 @@ def planted_feet(motion: Motion) -> np.ndarray:
         return empty
     legs = _legs(motion, _pose(motion, joints), joints)
     ankles = np.stack([leg.ankle for leg in legs], axis=1)
-    held = motion.meta.get(stillness.HELD_KEY)
-    names = [motion.skeleton.names[leg.foot] for leg in legs]
-    if isinstance(held, dict) and all(
-        np.shape(held.get(n)) == (motion.frame_count,) for n in names
-    ):  # what grounding held, as it held it: not analysed again
-        planted = np.stack([np.asarray(held[n], dtype=bool) for n in names], axis=1)
+    held = held_feet(motion, [leg.foot for leg in legs])
+    if held is not None:  # what grounding held, as it held it: not analysed again
+        planted = np.stack(held, axis=1)
     else:
         planted = _support(legs, motion.fps).contacts.T
     return np.where(planted[..., None], ankles, np.nan)

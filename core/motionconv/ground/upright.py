@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..body.roles import match_roles
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
-from .roles import match_roles
 
 AXES = {"+X": (1, 0, 0), "-X": (-1, 0, 0), "+Y": (0, 1, 0), "-Y": (0, -1, 0)}
 AXES.update({"+Z": (0, 0, 1), "-Z": (0, 0, -1)})

@@ -76,12 +76,18 @@ def find_plants(
     keep to them, and as grounding took the jitter out there none is allowed for in the
     height (a foot it left standing in the air is not pulled down to the floor)."""
     path = smooth(ball, max(1.0, stillness.STILL.smoothing * fps))
-    low = height < HEIGHT + 3 * noise if held is None else held & (height < HEIGHT)
+    low = (
+        height < HEIGHT + stillness.STILL.height_share * noise
+        if held is None
+        else held & (height < HEIGHT)
+    )
     mask = stillness.clean(low & foot.ball_still, fps)
-    mask = _rejoin(mask, path, fps, 2 * DRIFT + 2 * noise)
+    mask = _rejoin(mask, path, fps, 2 * DRIFT + stillness.STILL.drift_share * noise)
     if held is not None:
         mask &= held  # a foot grounding let go between two plants lifted there
-    mask = stillness.clean(_near_middle(mask, path, DRIFT + 2 * noise), fps)
+    mask = stillness.clean(
+        _near_middle(mask, path, DRIFT + stillness.STILL.drift_share * noise), fps
+    )
     return _planted(mask, fps)
 
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...model.signals import edge_ease, rolling_median, runs, wobble
-from .stillness import floor_speed, leaps
+from .stillness import STILL, floor_speed, leaps
 
 LIFT = 0.015  # m above the floor (and 3x the jitter): a foot's lowest point higher has left it
 DRAG_SPEED = 0.6  # m/s across the floor (and 10x the jitter): slower, a drag; faster, a swing
@@ -40,7 +40,7 @@ HEEL_UP = 0.005  # m: a heel this far above where it stands over the ball (and 3
 HEEL_SHAKE = 0.05
 TURN = np.radians(10.0)  # a foot turned farther than this from its held heading is pivoting
 SINK = 0.005  # m: a held foot's lowest point is kept no lower than this below the floor
-BLEND = 0.1  # s: the correction eases in and out over this outside a stance
+BLEND = STILL.blend  # s: the correction eases in and out over this outside a stance
 DESPIKE = 5  # frames: a rolling median this wide takes out a frame or two of a jumping ankle
 
 
@@ -91,7 +91,10 @@ def stances(
     """The stances (start, stop) around each contact: the frames on either side of it
     where the foot stays on the floor (``sole``: its lowest point's height over it, (F,))
     and slower than a drag may be (``pace``, (F,) m/s), not in flight."""
-    down = (sole < LIFT + 3 * noise) & (pace < DRAG_SPEED + 10 * noise) & ~flight
+    down = (sole < LIFT + STILL.height_share * noise) & (
+        pace < DRAG_SPEED + STILL.jitter_share * noise
+    )
+    down &= ~flight
     down |= contact
     return [(a, b) for a, b in runs(down) if contact[a:b].any()]
 
@@ -168,7 +171,7 @@ def _stance(path_a, path_b, facing, contact, noise, fps, start, stop):
     goal = np.where(flat[:, None], spot, ball_spot - turned(ahead, yaw))
     held_at = np.where(flat[:, None], path_a[start:stop][:, [0, 2]], path_b[start:stop][:, [0, 2]])
     aim = np.where(flat[:, None], goal, ball_spot)
-    strays = np.linalg.norm(held_at - aim, axis=-1) > REACH + 3 * noise
+    strays = np.linalg.norm(held_at - aim, axis=-1) > REACH + STILL.height_share * noise
     strays &= ~contact[start:stop]
     first, last = core[0] - start, core[-1] - start
     before = np.flatnonzero(strays[:first])

@@ -38,7 +38,7 @@ DEAD_BAND = 0.01  # m: vertical corrections this small are a studio take's varia
 # s: the corrections are smoothed over this (a Gaussian's sigma); little, since a planted
 # foot's jitter is the root's, and following it takes it out
 EASE = 0.02
-RAMP = 0.1  # s: a sole's say in the height grows over this from each end of its touch
+RAMP = stillness.STILL.blend  # s: a sole's say in the height grows over this from each end
 SHAKE = 0.05  # s: what a planted sole's height does faster than this is the root's jitter
 STUDIO_TREND = 4.0  # s: a studio take's floor follows only the median of its contacts over this
 # m: a foot point further below the floor than this (and the jitter) shows a dip where no
@@ -109,13 +109,14 @@ def find_support(lowest: np.ndarray, ankles: np.ndarray, balls: np.ndarray, fps:
     noise = still.noise
     lower = lowest.min(axis=1)
     resting = rolling_median(lower, round(RESTING * fps))
-    flight = lower - resting > RISE + 3 * noise
+    share = stillness.STILL.height_share * noise
+    flight = lower - resting > RISE + share
     records = []
     for k, foot in enumerate(still.feet):
-        low = lowest[:, k] - lower < LOWER_BY + 3 * noise
+        low = lowest[:, k] - lower < LOWER_BY + share
         mask = stillness.clean(foot.still & low & ~flight, fps)
         found = tuple(runs(mask))
-        lowest_foot = lowest[:, k] - lower < 3 * noise + 1e-9
+        lowest_foot = lowest[:, k] - lower < share + 1e-9
         touch = mask | stillness.clean((foot.pace < TOUCH_SPEED) & lowest_foot & ~flight, fps)
         pins = tuple(pinned_at_ball(ankles[a:b, k], balls[a:b, k]) for a, b in found)
         records.append(FootSupport(mask, found, touch, pins))
@@ -129,7 +130,8 @@ def above_floor(
     lowest foot point (``lowest``: (F, K) per foot, before the correction) through the
     ``floor`` by more than BELOW_FLOOR (and the jitter): a dip where no foot touches,
     which nothing else sees, costs no more than that."""
-    under = floor - (lowest.min(axis=1) + height) - (BELOW_FLOOR + 3 * noise)
+    under = floor - (lowest.min(axis=1) + height)
+    under -= BELOW_FLOOR + stillness.STILL.height_share * noise
     width = max(1, round(EASE * fps))
     deficit = np.maximum(under, 0.0)
     held = rolling_max(deficit, 2 * width + 1)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...model.signals import inside_weights, rolling_median
+from ..model.signals import inside_weights, rolling_median
 
 HELD = 0.06  # s: with a foot planted, the root follows what holds it within about this
 FREE = 0.07  # s: with no foot planted, the root's path is smoothed over about this
@@ -118,7 +118,9 @@ def root_correction(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape
     )
     normal = (system.T @ system).tocsc()
-    solved = np.asarray(spsolve(normal, system.T @ np.concatenate(rhs))).reshape(-1, 2)
+    # the normal matrix is symmetric: an ordering of A + Aᵀ keeps its factor sparse
+    solved = spsolve(normal, system.T @ np.concatenate(rhs), permc_spec="MMD_AT_PLUS_A")
+    solved = np.asarray(solved).reshape(-1, 2)
     shifts = np.zeros(moves.shape)
     shifts[foot, frame] = solved[frames + stance[foot, frame]]
     return solved[:frames], shifts

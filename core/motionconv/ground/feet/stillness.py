@@ -38,6 +38,12 @@ class Thresholds:
     min_run: float = 0.1  # a still run shorter than this is not one
     min_gap: float = 0.06  # a gap shorter than this inside a still run is closed
     leap: float = 0.05  # a foot jumping this far (and 6x the jitter) in one frame: a cut
+    leap_share: float = 6.0  # the jitter times this is added to ``leap``
+    # every height and length margin (a sole on the floor, a foot in flight, a held point
+    # strayed) grows by the jitter times this; a drift or a heel's rise by twice the jitter
+    height_share: float = 3.0
+    drift_share: float = 2.0
+    blend: float = 0.1  # a correction made over contacts eases in and out over this
 
     def limit(self, noise: float) -> float:
         """The speed (m/s) a still foot stays under in a take whose jitter is ``noise``."""
@@ -66,7 +72,10 @@ def path_speed(points: np.ndarray, fps: float) -> np.ndarray:
 def leaps(points: np.ndarray, noise: float) -> np.ndarray:
     """(F,) the frames either side of a leap of ``points`` (F, 3) across the floor farther
     than LEAP (plus the jitter's share) in one frame: a cut, which smoothing would hide."""
-    step = np.linalg.norm(np.diff(points[:, [0, 2]], axis=0), axis=-1) > STILL.leap + 6 * noise
+    step = (
+        np.linalg.norm(np.diff(points[:, [0, 2]], axis=0), axis=-1)
+        > STILL.leap + STILL.leap_share * noise
+    )
     out = np.zeros(len(points), dtype=bool)
     out[:-1] |= step
     out[1:] |= step
