@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import edge_ease, rolling_median, runs, wobble
-from .stillness import STILL, floor_speed, leaps
+from ...model.signals import edge_ease, runs, wobble
+from .stillness import STILL, despiked, floor_speed, leaps
 
 LIFT = 0.015  # m above the floor (and 3x the jitter): a foot's lowest point higher has left it
 DRAG_SPEED = 0.6  # m/s across the floor (and 10x the jitter): slower, a drag; faster, a swing
@@ -41,7 +41,6 @@ HEEL_SHAKE = 0.05
 TURN = np.radians(10.0)  # a foot turned farther than this from its held heading is pivoting
 SINK = 0.005  # m: a held foot's lowest point is kept no lower than this below the floor
 BLEND = STILL.blend  # s: the correction eases in and out over this outside a stance
-DESPIKE = 5  # frames: a rolling median this wide takes out a frame or two of a jumping ankle
 
 
 @dataclass(frozen=True)
@@ -57,14 +56,6 @@ class FootHold:
     move: np.ndarray
     yaw: np.ndarray
     cut: np.ndarray  # (F,) the frames either side of a cut in the take: nothing eases across
-
-
-def despiked(points: np.ndarray) -> np.ndarray:
-    """(F, D) ``points`` with a frame or two that jumps away and comes back taken out (a
-    rolling median of DESPIKE frames, per coordinate); smooth motion passes unchanged."""
-    if len(points) < DESPIKE:
-        return points.copy()
-    return np.stack([rolling_median(points[:, c], DESPIKE) for c in range(points.shape[1])], -1)
 
 
 def heading(ankle: np.ndarray, ball: np.ndarray) -> np.ndarray:

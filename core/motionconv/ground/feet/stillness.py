@@ -19,12 +19,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...model.signals import closed_runs, smooth, speed, wobble
+from ...model.signals import closed_runs, rolling_median, smooth, speed, wobble
 
 # meta: {foot joint name: (F,) bool} the frames grounding holds each foot on its floor, so
 # a retarget that follows plants the feet grounding planted and no others (a foot that
 # stands still in the air is not pulled down to a floor it is not on)
 HELD_KEY = "ground:held"
+POP_FRAMES = 5  # frames: a rolling median this wide takes out a pop of 2-3 frames
 
 
 @dataclass(frozen=True)
@@ -110,12 +111,34 @@ class Stillness:
 
 
 def pace_of(ankle: np.ndarray, ball: np.ndarray, fps: float, noise: float) -> FootStillness:
-    """One foot's stillness from its ankle and ball paths (F, 3)."""
+    """One foot's stillness from its ankle and ball paths (F, 3). Its pace is read off the
+    paths with a frame or two that jumps across the floor and comes back taken out
+    (``steady``: a phone's pop moves a planted foot for 2-3 frames, and would split its
+    contact); a leap that does not come back is a cut."""
     cut = leaps(ankle, noise)
+    ankle, ball = steady(ankle), steady(ball)
     pace = np.where(cut, np.inf, np.minimum(floor_speed(ankle, fps), floor_speed(ball, fps)))
     limit = STILL.limit(noise)
     ball_still = (path_speed(ball, fps) < limit) & ~cut
     return FootStillness(pace, cut, pace < limit, ball_still)
+
+
+def despiked(points: np.ndarray, columns: tuple[int, ...] | None = None) -> np.ndarray:
+    """(F, D) ``points`` with a frame or two that jumps away and comes back taken out: a
+    rolling median of POP_FRAMES frames of each of ``columns`` (all by default); smooth
+    motion passes (nearly) unchanged."""
+    if len(points) < POP_FRAMES:
+        return points.copy()
+    out = points.copy()
+    for axis in range(points.shape[1]) if columns is None else columns:
+        out[:, axis] = rolling_median(points[:, axis], POP_FRAMES)
+    return out
+
+
+def steady(points: np.ndarray) -> np.ndarray:
+    """(F, 3) ``points`` with a jump across the floor of a frame or two taken out
+    (``despiked`` floor coordinates; the height kept: a jump's take-off is real)."""
+    return despiked(points, (0, 2))
 
 
 def analyse(ankles: np.ndarray, balls: np.ndarray, fps: float) -> Stillness:
