@@ -37,12 +37,12 @@ def test_the_still_speed_grows_with_the_jitter():
 
 
 def test_a_pop_of_two_frames_does_not_split_a_still_foot():
-    """A phone's pop moves a planted foot 8 cm for two frames and back: the foot is still
-    throughout (its pace is read with the pop taken out), while a foot that truly steps
-    away is not."""
+    """A phone's pop moves a planted foot 8 cm over three frames and back (4 cm a frame:
+    no cut): the foot is still throughout (its pace is read with the pop taken out),
+    while a foot that truly steps away is not."""
     frames, fps = 48, 24.0
     ankle = np.zeros((frames, 3))
-    ankle[20:22, 0] = 0.08
+    ankle[19:22, 0] = (0.04, 0.08, 0.04)
     found = stillness.pace_of(ankle, ankle.copy(), fps, 0.002)
     assert found.still.all()
     stepping = np.zeros((frames, 3))
