@@ -37,15 +37,18 @@ def test_the_still_speed_grows_with_the_jitter():
 
 
 def test_a_pop_of_two_frames_does_not_split_a_still_foot():
-    """A phone's pop moves a planted foot 8 cm over three frames and back (4 cm a frame:
-    no cut): the foot is still throughout (its pace is read with the pop taken out),
-    while a foot that truly steps away is not."""
+    """A phone's pop moves a planted foot 8 cm for two frames and back (a leap, were it
+    not back so soon): the foot is still throughout (its pace is read with the pop taken
+    out), while a foot that truly steps away is not, and a leap that stays is a cut."""
     frames, fps = 48, 24.0
     ankle = np.zeros((frames, 3))
-    ankle[19:22, 0] = (0.04, 0.08, 0.04)
+    ankle[20:22, 0] = 0.08
     found = stillness.pace_of(ankle, ankle.copy(), fps, 0.002)
     assert found.still.all()
     stepping = np.zeros((frames, 3))
     stepping[20:, 0] = np.minimum(np.arange(28) * 0.05, 0.4)  # 1.2 m/s, then stands again
     moved = stillness.pace_of(stepping, stepping.copy(), fps, 0.002)
     assert not moved.still[22:26].any() and moved.still[:18].all() and moved.still[-10:].all()
+    cut = np.zeros((frames, 3))
+    cut[30:, 0] = 1.0
+    assert stillness.pace_of(cut, cut.copy(), fps, 0.002).cut[29:31].all()

@@ -25,7 +25,9 @@ from ...model.signals import closed_runs, rolling_median, smooth, speed, wobble
 # a retarget that follows plants the feet grounding planted and no others (a foot that
 # stands still in the air is not pulled down to a floor it is not on)
 HELD_KEY = "ground:held"
-POP_FRAMES = 5  # frames: a rolling median this wide takes out a pop of 2-3 frames
+POP_FRAMES = 5  # frames: a rolling median this wide takes out a frame or two of a jump
+POP = 0.06  # s: a pop across the floor this short (two frames at 24 fps) is no motion
+POP_SIZE = 0.015  # m: and a frame this far off its neighbours' median is in a pop
 
 
 @dataclass(frozen=True)
@@ -111,34 +113,41 @@ class Stillness:
 
 
 def pace_of(ankle: np.ndarray, ball: np.ndarray, fps: float, noise: float) -> FootStillness:
-    """One foot's stillness from its ankle and ball paths (F, 3). Its pace is read off the
-    paths with a frame or two that jumps across the floor and comes back taken out
-    (``steady``: a phone's pop moves a planted foot for 2-3 frames, and would split its
-    contact); a leap that does not come back is a cut."""
+    """One foot's stillness from its ankle and ball paths (F, 3). Its pace and its cuts
+    are read off the paths with a pop across the floor taken out (``steady``: a phone's
+    pop moves a planted foot for a couple of frames, and would split its contact); a leap
+    that does not come back is a cut."""
+    ankle, ball = steady(ankle, fps), steady(ball, fps)
     cut = leaps(ankle, noise)
-    ankle, ball = steady(ankle), steady(ball)
     pace = np.where(cut, np.inf, np.minimum(floor_speed(ankle, fps), floor_speed(ball, fps)))
     limit = STILL.limit(noise)
     ball_still = (path_speed(ball, fps) < limit) & ~cut
     return FootStillness(pace, cut, pace < limit, ball_still)
 
 
-def despiked(points: np.ndarray, columns: tuple[int, ...] | None = None) -> np.ndarray:
+def despiked(
+    points: np.ndarray, columns: tuple[int, ...] | None = None, width: int = POP_FRAMES
+) -> np.ndarray:
     """(F, D) ``points`` with a frame or two that jumps away and comes back taken out: a
-    rolling median of POP_FRAMES frames of each of ``columns`` (all by default); smooth
-    motion passes (nearly) unchanged."""
-    if len(points) < POP_FRAMES:
+    rolling median of ``width`` frames of each of ``columns`` (all by default); smooth
+    motion passes (nearly) unchanged. A jump at the take's first or last frame stays (the
+    edges are held): a cut there is kept."""
+    if len(points) < width:
         return points.copy()
     out = points.copy()
     for axis in range(points.shape[1]) if columns is None else columns:
-        out[:, axis] = rolling_median(points[:, axis], POP_FRAMES)
+        out[:, axis] = rolling_median(points[:, axis], width)
     return out
 
 
-def steady(points: np.ndarray) -> np.ndarray:
-    """(F, 3) ``points`` with a jump across the floor of a frame or two taken out
-    (``despiked`` floor coordinates; the height kept: a jump's take-off is real)."""
-    return despiked(points, (0, 2))
+def steady(points: np.ndarray, fps: float) -> np.ndarray:
+    """(F, 3) ``points`` with a pop across the floor of up to POP seconds taken out: the
+    frames that stray more than POP_SIZE from their rolling median (``despiked`` floor
+    coordinates) take its value; the rest, and the height, are kept exactly (a jump's
+    take-off is real, and so is a foot's slow drift near the still-foot speed)."""
+    median = despiked(points, (0, 2), 2 * max(2, round(POP * fps)) + 1)
+    stray = np.linalg.norm((points - median)[:, [0, 2]], axis=-1) > POP_SIZE
+    return np.where(stray[:, None], median, points)
 
 
 def analyse(ankles: np.ndarray, balls: np.ndarray, fps: float) -> Stillness:
