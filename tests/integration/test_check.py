@@ -121,3 +121,11 @@ def test_the_table_and_a_take_without_legs(clean, tmp_path, capsys):
     assert main(["check", str(arm)]) == 1
     said = capsys.readouterr().err.strip().splitlines()
     assert len(said) == 1 and "no pair of legs" in said[0]
+
+
+def test_a_take_too_short_for_a_stance_gives_json_with_nothing_measured(clean, tmp_path, capsys):
+    short = clean.replace(
+        rotations=clean.rotations[:3], translations=clean.translations[:3], times=None, valid=None
+    )
+    out = checked(short, tmp_path, capsys)  # null, not NaN (which is not JSON)
+    assert out["feet"]["left"]["stances"] == 0 and out["feet"]["left"]["slide_p95"] is None

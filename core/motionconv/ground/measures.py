@@ -67,8 +67,10 @@ class TakeMeasures:
     against: Against | None = None
 
     def as_dict(self) -> dict:
+        """Plain data for JSON: a measure with nothing to measure (a foot with no stance)
+        is None, not NaN (which JSON does not have)."""
         out = {
-            "feet": {side: vars(foot) for side, foot in self.feet.items()},
+            "feet": {side: _plain(vars(foot)) for side, foot in self.feet.items()},
             "float_median_m": self.float_median,
             "hips_accel_p99_m_s2": self.hips_accel_p99,
             "bone_spread_m": self.bone_spread,
@@ -78,6 +80,10 @@ class TakeMeasures:
         if self.against is not None:
             out["against"] = vars(self.against)
         return out
+
+
+def _plain(values: dict) -> dict:
+    return {k: None if isinstance(v, float) and v != v else v for k, v in values.items()}
 
 
 def _legs(motion: Motion) -> dict[str, tuple[int, int, int]]:
