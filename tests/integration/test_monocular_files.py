@@ -2,7 +2,9 @@
 (video2bvh: Z-up, millimetres, no Head joint, hips that never move), converted to BVH with
 ``--ground monocular`` beside ``--ground off``, read back and measured with the tests' own
 helpers: the feet on the floor and still, the hips no shakier than studio mocap, the legs
-turned little and the upper body not at all."""
+turned less than 15 degrees at any frame (cxk's feet drift apart by up to 30 cm while both
+are planted: holding them fully would bend its legs 20 degrees, so they give a little) and
+the upper body not at all."""
 
 from __future__ import annotations
 
@@ -101,7 +103,7 @@ def test_its_hips_are_smooth_and_its_body_keeps_its_pose(converted, name):
             j, k = roles[f"{side}{a}"], roles[f"{side}{b}"]
             u, v = ours[:, k] - ours[:, j], theirs[:, k] - theirs[:, j]
             cos = np.sum(u * v, -1) / np.linalg.norm(u, axis=-1) / np.linalg.norm(v, axis=-1)
-            assert np.percentile(np.degrees(np.arccos(np.clip(cos, -1, 1))), 99) < 15.0
+            assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 15.0
 
 
 def test_cxk_is_read_upright_in_metres():

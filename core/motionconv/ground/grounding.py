@@ -33,6 +33,8 @@ BLEND = stillness.STILL.blend  # s: a planted leg eases into and out of its spot
 MONOCULAR_KEY = "capture:monocular"  # meta a reader sets on one-camera captures
 GROUND_REPORT_KEY = "ground:report"  # meta: the report's line, for the command line
 STUDIO_SLIDE = 0.025  # m: a studio take's planted foot moving less than this is left alone
+# degrees: holding a foot never turns a thigh or a shin farther than this from the take's
+LEGS_AT_MOST = 12.0
 
 
 @dataclass(frozen=True)
@@ -253,7 +255,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         if not np.any(residual) and not np.any(yaw):
             continue
         hip, knee, ankle = (posed.pos[j] + move for j in (leg.upper, leg.lower, leg.foot))
-        turns = leg_ik.reach(hip, knee, ankle, ankle + residual)
+        turns = _reach_within(hip, knee, ankle, residual)
         for joint, local in _turned_leg(motion.skeleton, posed, leg, turns, yaw).items():
             rotations[:, joint] = local
         turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
@@ -278,6 +280,36 @@ def _held_root(
     moves = root_path.despiked_moves(np.stack([h.move[:, [0, 2]] for h in holds]), spans)
     weights = root_path.hold_weights(spans, fps)
     return root_path.root_correction(path, moves, weights, fps)
+
+
+def _bone_turns(hip, knee, ankle, turns: leg_ik.LegTurns) -> np.ndarray:
+    """(F,) the larger of the angles (degrees) the thigh's and the shin's directions turn
+    through by ``turns``."""
+    thigh = knee - hip
+    shin = ankle - knee
+    new_thigh = rot.quat_apply(turns.thigh, thigh)
+    new_shin = rot.quat_apply(rot.quat_multiply(turns.shin, turns.thigh), shin)
+
+    def angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        size = np.linalg.norm(u, axis=-1) * np.linalg.norm(v, axis=-1)
+        cos = np.einsum("fi,fi->f", u, v) / np.maximum(size, 1e-12)
+        return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+    return np.maximum(angle(thigh, new_thigh), angle(shin, new_shin))
+
+
+def _reach_within(hip, knee, ankle, residual: np.ndarray) -> leg_ik.LegTurns:
+    """The leg's IK toward ``ankle + residual``, where that would turn the thigh or the
+    shin more than LEGS_AT_MOST from the take's (a foot the take slides far while both
+    feet are planted, an estimator's feet drifting apart), only as far as that: the leg
+    keeps the take's pose within it, and the foot gives way a little instead."""
+    turns = leg_ik.reach(hip, knee, ankle, ankle + residual)
+    turned = _bone_turns(hip, knee, ankle, turns)
+    over = turned > LEGS_AT_MOST
+    if not over.any():
+        return turns
+    scale = np.where(over, LEGS_AT_MOST / np.maximum(turned, 1e-9), 1.0)
+    return leg_ik.reach(hip, knee, ankle, ankle + residual * scale[:, None])
 
 
 def _degrees(turn: np.ndarray) -> float:
