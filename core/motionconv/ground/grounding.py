@@ -277,7 +277,7 @@ def _held_root(
     stances, and (K, F, 2) how far each foot's spot moved (``root_path``): one smooth
     solve over the take, from the root's ``path`` (F, 2) and each foot's hold."""
     spans = np.stack([h.span for h in holds])
-    moves = root_path.despiked_moves(np.stack([h.move[:, [0, 2]] for h in holds]), spans)
+    moves = np.stack([h.move[:, [0, 2]] for h in holds])
     weights = root_path.hold_weights(spans, fps)
     return root_path.root_correction(path, moves, weights, fps)
 

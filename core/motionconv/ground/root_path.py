@@ -25,12 +25,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.signals import inside_weights, rolling_median
+from ..model.signals import inside_weights
 
 HELD = 0.06  # s: with a foot planted, the root follows what holds it within about this
 FREE = 0.07  # s: with no foot planted, the root's path is smoothed over about this
 EASE = 0.04  # s: a planted foot's weight in the solve grows over this from each end of its hold
-DESPIKE = 5  # frames: an ankle's jump of a frame or two is the leg's to absorb, not the root's
 # a stance's spot may shift from where it was read, at this cost per frame of it against
 # holding the foot (as much: the feet chained one to the next move the root a little, a
 # foot's own roll or slide cannot walk it away)
@@ -41,18 +40,6 @@ CUT_SPEED = 15.0  # m/s: the root going faster than this for a frame is a cut in
 def hold_weights(spans: np.ndarray, fps: float) -> np.ndarray:
     """(K, F) each foot's weight in the solve from its held frames ``spans`` (K, F)."""
     return np.stack([inside_weights(span, EASE * fps) for span in spans])
-
-
-def despiked_moves(moves: np.ndarray, spans: np.ndarray) -> np.ndarray:
-    """(K, F, 2) the moves that hold each foot, with a frame or two that jumps away and
-    comes back taken out (a rolling median of DESPIKE frames inside each foot's hold)."""
-    if moves.shape[1] < DESPIKE:
-        return moves
-    out = np.empty_like(moves)
-    for k in range(len(moves)):  # the feet (two)
-        for axis in range(moves.shape[2]):
-            out[k, :, axis] = rolling_median(moves[k, :, axis], DESPIKE)
-    return np.where(spans[..., None], out, moves)
 
 
 def cuts(root: np.ndarray, fps: float) -> np.ndarray:

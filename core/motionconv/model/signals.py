@@ -109,8 +109,11 @@ def wobble(path: np.ndarray, sigma_frames: float) -> float:
 
 
 def rolling_median(values: np.ndarray, width: int) -> np.ndarray:
-    """(F,) the median of ``values`` over ``width`` frames centred on each (edges held)."""
-    return np.median(_windows(values, width), axis=-1)
+    """(F,) the median of ``values`` over ``width`` frames centred on each (edges held):
+    the middle of each window's odd count, found by partition (no mean of two, no sort)."""
+    windows = _windows(values, width)
+    half = windows.shape[-1] // 2
+    return np.partition(np.ascontiguousarray(windows), half, axis=-1)[..., half]
 
 
 def rolling_max(values: np.ndarray, width: int) -> np.ndarray:
