@@ -13,6 +13,7 @@ feet change. Arrays over all frames; loops run over the two legs and the contact
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +21,7 @@ import numpy as np
 from ..body.pose import WorldPose
 from ..body.roles import SIDES, leg_chain, match_roles
 from ..body.schemes import HUMANOID_KEY
-from ..errors import warn
+from ..errors import ModelError, warn
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from ..model.signals import edge_ease
@@ -241,6 +242,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     translations = motion.translations.copy()
     translations[:, root] += move
     rotations = motion.rotations.copy()
+    changed: list[int] = []
     turned = 0.0
     for k, leg in enumerate(legs):
         if holds:  # held over its whole stance, whole while flat
@@ -258,6 +260,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         turns = _reach_within(hip, knee, ankle, residual)
         for joint, local in _turned_leg(motion.skeleton, posed, leg, turns, yaw).items():
             rotations[:, joint] = local
+            changed.append(joint)
         turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
     slide = float(np.linalg.norm(off, axis=-1).max())
     mode = "studio" if floor is None else "monocular"
@@ -267,7 +270,7 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         for k, leg in enumerate(legs)
     }
     meta = {**motion.meta, GROUND_REPORT_KEY: report.line(), stillness.HELD_KEY: held}
-    return motion.replace(rotations=rotations, translations=translations, meta=meta), report
+    return _with_legs(motion, rotations, translations, meta, changed), report
 
 
 def _held_root(
@@ -282,20 +285,29 @@ def _held_root(
     return root_path.root_correction(path, moves, weights, fps)
 
 
-def _bone_turns(hip, knee, ankle, turns: leg_ik.LegTurns) -> np.ndarray:
-    """(F,) the larger of the angles (degrees) the thigh's and the shin's directions turn
-    through by ``turns``."""
-    thigh = knee - hip
-    shin = ankle - knee
-    new_thigh = rot.quat_apply(turns.thigh, thigh)
-    new_shin = rot.quat_apply(rot.quat_multiply(turns.shin, turns.thigh), shin)
+def _with_legs(
+    motion: Motion, rotations: np.ndarray, translations: np.ndarray, meta: dict, changed: list
+) -> Motion:
+    """``motion`` with its new rotations and translations: only the leg joints grounding
+    turned (``changed``) are checked (finite, renormalised), the rest being the validated
+    take's own, so a 10-minute take is not checked joint by joint again."""
+    if changed:
+        legs = rotations[:, changed]
+        if not np.isfinite(legs).all():
+            raise ModelError("grounding turned a leg to a non-finite rotation")
+        rotations[:, changed] = rot.normalize(legs)
+    fields = {f.name: getattr(motion, f.name) for f in dataclasses.fields(motion)}
+    fields.update(rotations=rotations, translations=translations, meta=meta)
+    return Motion.with_unit_rotations(**fields)
 
-    def angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        size = np.linalg.norm(u, axis=-1) * np.linalg.norm(v, axis=-1)
-        cos = np.einsum("fi,fi->f", u, v) / np.maximum(size, 1e-12)
-        return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
-    return np.maximum(angle(thigh, new_thigh), angle(shin, new_shin))
+def _bone_turns(turns: leg_ik.LegTurns) -> np.ndarray:
+    """(F,) the larger of the angles (degrees) the thigh and the shin turn through by
+    ``turns`` (the thigh's turn, and the shin's after it: what bounds how far each bone's
+    direction moves)."""
+    thigh = np.abs(turns.thigh[:, 3])
+    shin = np.abs(rot.quat_multiply(turns.shin, turns.thigh)[:, 3])
+    return np.degrees(2 * np.arccos(np.clip(np.minimum(thigh, shin), 0.0, 1.0)))
 
 
 def _reach_within(hip, knee, ankle, residual: np.ndarray) -> leg_ik.LegTurns:
@@ -304,7 +316,7 @@ def _reach_within(hip, knee, ankle, residual: np.ndarray) -> leg_ik.LegTurns:
     feet are planted, an estimator's feet drifting apart), only as far as that: the leg
     keeps the take's pose within it, and the foot gives way a little instead."""
     turns = leg_ik.reach(hip, knee, ankle, ankle + residual)
-    turned = _bone_turns(hip, knee, ankle, turns)
+    turned = _bone_turns(turns)
     over = turned > LEGS_AT_MOST
     if not over.any():
         return turns
