@@ -234,15 +234,10 @@ def planted_slides(out: motionconv.Motion) -> np.ndarray:
     floor) from its mean."""
     both = feet(out)
     slides = []
-    for side, other in (("left", "right"), ("right", "left")):
-        ankle = both[side]["ankle"]
-        step = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * out.fps
-        slow = np.concatenate([[False], step < 0.25])
-        low = ankle[:, 1] - both[other]["ankle"][:, 1] <= 0.05
-        for a, b in runs(slow & low):
-            if b - a >= 5:
-                across = ankle[a:b][:, [0, 2]]
-                slides.append(2 * np.linalg.norm(across - across.mean(axis=0), axis=-1).max())
+    for side, found in stance_runs_of(out).items():
+        for a, b in found:
+            across = both[side]["ankle"][a:b][:, [0, 2]]
+            slides.append(2 * np.linalg.norm(across - across.mean(axis=0), axis=-1).max())
     return np.array(slides)
 
 
@@ -393,15 +388,9 @@ def stance_slides(motion: motionconv.Motion) -> tuple[np.ndarray, np.ndarray]:
     ankle's straight-line speed fitted over the run)."""
     both = feet(motion)
     slides, drifts = [], []
-    for side, other in (("left", "right"), ("right", "left")):
-        ankle = both[side]["ankle"]
-        step = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * motion.fps
-        slow = np.concatenate([[False], step < 0.25])
-        low = ankle[:, 1] - both[other]["ankle"][:, 1] <= 0.05
-        for a, b in runs(slow & low):
-            if b - a < 5:
-                continue
-            across = ankle[a:b][:, [0, 2]]
+    for side, found in stance_runs_of(motion).items():
+        for a, b in found:
+            across = both[side]["ankle"][a:b][:, [0, 2]]
             apart = np.linalg.norm(across[:, None] - across[None], axis=-1)
             slides.append(apart.max())
             t = np.arange(b - a) / motion.fps

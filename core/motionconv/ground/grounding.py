@@ -261,7 +261,9 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         for joint, local in _turned_leg(motion.skeleton, posed, leg, turns, yaw).items():
             rotations[:, joint] = local
             changed.append(joint)
-        turned = max(turned, _degrees(turns.thigh), _degrees(turns.shin))
+        turned = max(
+            turned, float(_turn_degrees(turns.thigh).max()), float(_turn_degrees(turns.shin).max())
+        )
     slide = float(np.linalg.norm(off, axis=-1).max())
     mode = "studio" if floor is None else "monocular"
     report = GroundReport(found.count, float(np.abs(height).max()), slide, turned, mode=mode)
@@ -305,9 +307,13 @@ def _bone_turns(turns: leg_ik.LegTurns) -> np.ndarray:
     """(F,) the larger of the angles (degrees) the thigh and the shin turn through by
     ``turns`` (the thigh's turn, and the shin's after it: what bounds how far each bone's
     direction moves)."""
-    thigh = np.abs(turns.thigh[:, 3])
-    shin = np.abs(rot.quat_multiply(turns.shin, turns.thigh)[:, 3])
-    return np.degrees(2 * np.arccos(np.clip(np.minimum(thigh, shin), 0.0, 1.0)))
+    shin = rot.quat_multiply(turns.shin, turns.thigh)
+    return np.maximum(_turn_degrees(turns.thigh), _turn_degrees(shin))
+
+
+def _turn_degrees(turn: np.ndarray) -> np.ndarray:
+    """(F,) the angle (degrees) of each turn (F, 4)."""
+    return np.degrees(2 * np.arccos(np.clip(np.abs(turn[:, 3]), 0.0, 1.0)))
 
 
 def _reach_within(hip, knee, ankle, residual: np.ndarray) -> leg_ik.LegTurns:
@@ -322,11 +328,6 @@ def _reach_within(hip, knee, ankle, residual: np.ndarray) -> leg_ik.LegTurns:
         return turns
     scale = np.where(over, LEGS_AT_MOST / np.maximum(turned, 1e-9), 1.0)
     return leg_ik.reach(hip, knee, ankle, ankle + residual * scale[:, None])
-
-
-def _degrees(turn: np.ndarray) -> float:
-    """The largest angle (degrees) of per-frame turns (F, 4)."""
-    return float(np.degrees(2 * np.arccos(np.clip(np.abs(turn[:, 3]), 0.0, 1.0))).max())
 
 
 def _turned_leg(

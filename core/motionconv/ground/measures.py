@@ -133,8 +133,11 @@ def _foot(
     )
 
 
-def _ball(motion: Motion, positions: np.ndarray, roles: dict, side: str, foot: int) -> np.ndarray:
+def _ball(
+    motion: Motion, posed: tuple[np.ndarray, np.ndarray], roles: dict, side: str, foot: int
+) -> np.ndarray:
     """(F, 3) the ball of a foot: its toes joint, else its End Site, else its ankle."""
+    positions, world_rot = posed[0], posed[1][:, foot]
     toes = roles.get(f"{side}Toes")
     if toes is not None:
         return positions[:, toes]
@@ -142,7 +145,6 @@ def _ball(motion: Motion, positions: np.ndarray, roles: dict, side: str, foot: i
     tips = np.flatnonzero(sk.tip_parents == foot)
     if not len(tips):
         return positions[:, foot]
-    world_rot = ops.forward_kinematics(motion)[1][:, foot]
     return positions[:, foot] + rot.quat_apply(world_rot, sk.tip_offsets[tips[0]])
 
 
@@ -185,7 +187,11 @@ def _angles(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _against(
-    motion: Motion, raw: Motion, legs: dict[str, tuple[int, int, int]], hips: int
+    motion: Motion,
+    posed: tuple[np.ndarray, np.ndarray],
+    raw: Motion,
+    legs: dict[str, tuple[int, int, int]],
+    hips: int,
 ) -> Against:
     if raw.frame_count != motion.frame_count:
         raise MotionConvError(
@@ -196,7 +202,7 @@ def _against(
     if missing:
         raise MotionConvError(f"the take to check against has no joint {missing[0]!r}")
     order = np.array([raw.skeleton.index(n) for n in motion.skeleton.names])
-    ours, world_rot = ops.forward_kinematics(motion)
+    ours, world_rot = posed
     theirs_all, their_rot = ops.forward_kinematics(raw)
     theirs, their_rot = theirs_all[:, order], their_rot[:, order]
     leg_angles = []
@@ -233,11 +239,12 @@ def measure(motion: Motion, against: Motion | None = None) -> TakeMeasures:
     legs = _legs(motion)
     roles = match_roles(motion.skeleton, motion.meta.get(HUMANOID_KEY)).roles
     hips = roles.get("hips", int(np.flatnonzero(motion.skeleton.parents < 0)[0]))
-    positions = ops.forward_kinematics(motion)[0]
+    posed = ops.forward_kinematics(motion)  # once: positions and rotations
+    positions = posed[0]
     ankles = {side: positions[:, leg[2]] for side, leg in legs.items()}
     lowest = {side: ops.lowest_under(motion, [leg[2]]) for side, leg in legs.items()}
     stances = stance_runs(ankles, motion.fps)
-    balls = {side: _ball(motion, positions, roles, side, leg[2]) for side, leg in legs.items()}
+    balls = {side: _ball(motion, posed, roles, side, leg[2]) for side, leg in legs.items()}
     feet = {side: _foot(ankles[side], balls[side], lowest[side], stances[side]) for side in legs}
     lower = np.minimum(*lowest.values())
     spread, bone = _bone_spread(motion, positions)
@@ -248,5 +255,5 @@ def measure(motion: Motion, against: Motion | None = None) -> TakeMeasures:
         bone_spread=spread,
         bone_spread_name=bone,
         pops=_pops(motion, positions, hips),
-        against=None if against is None else _against(motion, against, legs, hips),
+        against=None if against is None else _against(motion, posed, against, legs, hips),
     )
