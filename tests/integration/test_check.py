@@ -129,3 +129,15 @@ def test_a_take_too_short_for_a_stance_gives_json_with_nothing_measured(clean, t
     )
     out = checked(short, tmp_path, capsys)  # null, not NaN (which is not JSON)
     assert out["feet"]["left"]["stances"] == 0 and out["feet"]["left"]["slide_p95"] is None
+
+
+def test_against_another_take_is_one_line_naming_it(clean, tmp_path, capsys):
+    take, other = tmp_path / "take.bvh", tmp_path / "other.bvh"
+    motionconv.write(clean, take)
+    short = clean.replace(
+        rotations=clean.rotations[:9], translations=clean.translations[:9], times=None, valid=None
+    )
+    motionconv.write(short, other)
+    assert main(["check", str(take), "--against", str(other), "-q"]) == 1
+    said = capsys.readouterr().err.strip().splitlines()
+    assert len(said) == 1 and str(other) in said[0] and "same take" in said[0]

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..body.roles import SIDES, leg_chain, match_roles
 from ..body.schemes import HUMANOID_KEY
-from ..errors import MotionConvError
+from ..errors import ReadError
 from ..model import Motion, ops
 from ..model import rotations as rot
 from ..model.signals import runs
@@ -91,8 +91,9 @@ def _legs(motion: Motion) -> dict[str, tuple[int, int, int]]:
     legs = {side: leg_chain(roles.get, side) for side in SIDES}
     found = {side: leg for side, leg in legs.items() if leg is not None}
     if len(found) < 2:
-        raise MotionConvError(
-            "no pair of legs found (upper leg, lower leg, foot): nothing to check"
+        raise ReadError(
+            motion.meta.get("source_path"),
+            "no pair of legs found (upper leg, lower leg, foot): nothing to check",
         )
     return found  # type: ignore[return-value]
 
@@ -194,13 +195,17 @@ def _against(
     hips: int,
 ) -> Against:
     if raw.frame_count != motion.frame_count:
-        raise MotionConvError(
-            f"the take to check against has {raw.frame_count} frames, this one "
-            f"{motion.frame_count}: they must be the same take"
+        raise ReadError(
+            raw.meta.get("source_path"),
+            f"has {raw.frame_count} frames where the take checked against it has "
+            f"{motion.frame_count}: --against needs the same take",
         )
     missing = [n for n in motion.skeleton.names if n not in raw.skeleton.names]
     if missing:
-        raise MotionConvError(f"the take to check against has no joint {missing[0]!r}")
+        raise ReadError(
+            raw.meta.get("source_path"),
+            f"has no joint {missing[0]!r}: --against needs the same take's skeleton",
+        )
     order = np.array([raw.skeleton.index(n) for n in motion.skeleton.names])
     ours, world_rot = posed
     theirs_all, their_rot = ops.forward_kinematics(raw)
