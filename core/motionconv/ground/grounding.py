@@ -3,14 +3,15 @@ a planted foot stays where it landed.
 
 The take is analysed once (``feet.support``, read off the one still-foot analysis,
 ``feet.stillness``: contacts, jitter, flight; the root's vertical correction), then
-solved: the root moves (up or down per frame; across the floor where the planted feet
-agree), and where they disagree each planted leg reaches its spot with two-bone IK
-(``feet.leg_ik``), blended over BLEND seconds at each contact's edges; a one-camera take's
-feet are held over their whole stances (``feet.hold``). Every joint above the hips keeps
-its local rotation; only the root's translation and, near contacts, the thighs, shins and
-feet change. Arrays over all frames; loops run over the two legs and the contacts.
+solved: the root moves up or down per frame, and across the floor a studio take's root
+moves where its planted feet agree, a one-camera take's along one smooth path over the
+whole take (``root_path``) that holds its feet over their whole stances (``feet.hold``);
+what is left each planted leg reaches with two-bone IK (``leg_ik``), eased at the
+contacts' edges, never turning a thigh or shin more than LEGS_AT_MOST. Every joint above
+the hips keeps its local rotation; only the root's translation and, near contacts, the
+thighs, shins and feet change. Arrays over all frames; loops run over the two legs and the
+contacts.
 """
-
 from __future__ import annotations
 
 import dataclasses
