@@ -12,6 +12,7 @@ the hips keeps its local rotation; only the root's translation and, near contact
 thighs, shins and feet change. Arrays over all frames; loops run over the two legs and the
 contacts.
 """
+
 from __future__ import annotations
 
 import dataclasses
