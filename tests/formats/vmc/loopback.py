@@ -91,18 +91,47 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def _udp_ports_in_use() -> set[int] | None:
+    """The local UDP ports the kernel lists as bound (Linux's /proc/net/udp and udp6), or
+    None where there is no such table."""
+    ports: set[int] = set()
+    found = False
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            with open(table) as rows:
+                next(rows)
+                for row in rows:
+                    ports.add(int(row.split()[1].rsplit(":", 1)[1], 16))
+            found = True
+        except OSError:
+            continue
+    return ports if found else None
+
+
+def _bound_by_someone(port: int) -> bool:
+    """Whether something holds UDP ``port``. Read from the kernel's table where there is
+    one: a probe that binds the port itself would, for that instant, take it from the
+    command starting to listen ("Address already in use"), which is how this once failed."""
+    ports = _udp_ports_in_use()
+    if ports is not None:
+        return port in ports
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError:
+            return True
+    return False
+
+
 def wait_until_bound(port: int, thread: threading.Thread, timeout: float = 10.0) -> None:
-    """Return once something listens on UDP ``port`` of loopback (binding it fails), or
-    fail when ``thread`` ended first or ``timeout`` passed: no fixed sleep to guess by."""
+    """Return once something listens on UDP ``port`` of loopback, or fail when ``thread``
+    ended first or ``timeout`` passed: no fixed sleep to guess by."""
     import time
 
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-            try:
-                probe.bind(("127.0.0.1", port))
-            except OSError:
-                return
+        if _bound_by_someone(port):
+            return
         if not thread.is_alive():
             raise AssertionError("the command ended before it listened")
         time.sleep(0.01)
