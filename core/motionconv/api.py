@@ -24,12 +24,14 @@ def formats() -> list[FormatSpec]:
     return registry().all()
 
 
-def read(path: os.PathLike | str, format: str | None = None, **options: Any) -> Motion:
+def read(path: os.PathLike | str, /, format: str | None = None, **options: Any) -> Motion:
     """Read a motion file into the neutral model (metres, +Y up)."""
     path = Path(path)
     if not path.exists():
         raise ReadError(path, "no such file")
-    if path.is_dir():
+    if path.is_dir() and not any(
+        (path / inner).is_file() for f in registry().all() for inner in f.folder_files
+    ):
         raise ReadError(path, "is a folder, not a file")
     spec = registry().for_reading(path, format)
     opts = spec.check_options(options, "read")

@@ -24,6 +24,7 @@ from .commands.common import (
 )
 from .commands.script import convert_script
 from .errors import ModelError, MotionConvWarning, ReadError, WriteError, warn
+from .ground.feet_path import path_from_feet, root_never_moves
 from .ground.grounding import MONOCULAR_KEY
 from .ground.leaf_tips import leaf_tips
 from .ground.upright import up_axis as rest_up_axis
@@ -40,6 +41,7 @@ from .model import rotations as rotations
 from .model.blocks import map_blocks, rows_per_block
 from .model.names import unique_names
 from .model.ops import UNIT_METRES
+from .model.signals import smooth as smooth_frames
 from .model.solve import solve_pose, solve_rotations
 from .render.bones import bone_mesh
 
@@ -79,13 +81,16 @@ __all__ = [
     "memory_cap",
     "parent_role",
     "parse_pairs",
+    "path_from_feet",
     "progress",
     "rest_up_axis",
+    "root_never_moves",
     "read_isolated",
     "read_head",
     "rotations",
     "rows_per_block",
     "sampling",
+    "smooth_frames",
     "solve_pose",
     "solve_rotations",
     "unique_names",

@@ -50,8 +50,21 @@ _JUMP = (
 
 def sniff(head: bytes) -> bool:
     """A motcap take by its layout: version 1.4's object whose first key is "moto" or
-    "frame", or an array of arrays of number triplets (version 1.3)."""
-    return bool(_V14.match(head) or _V13.match(head))
+    "frame", or an array of samples of 17 number triplets (version 1.3; a video
+    estimator's 33 landmarks a frame are not one)."""
+    if _V14.match(head):
+        return True
+    return bool(_V13.match(head)) and first_sample_size(head) in (None, TRIPLETS)
+
+
+def first_sample_size(head: bytes) -> int | None:
+    """How many triplets the first sample of ``[[[x, y, z], ...], ...]`` holds (None when
+    the head ends before it does)."""
+    squeezed = b"".join(head.split())
+    end = squeezed.find(b"]]", 2)
+    if end < 0:
+        return None
+    return squeezed[2 : end + 1].count(b"[")
 
 
 def joint_label(index: int) -> str:

@@ -48,8 +48,32 @@ JOINTS_READ = (
         str,
         "auto",
         "the positions' length unit; auto: metres, or millimetres or centimetres when the "
-        "figure stands that many units tall (with a warning)",
+        "figure stands that many units tall, or its bones are that many times an adult's "
+        "(with a warning)",
         ("auto", "m", "cm", "mm"),
+    ),
+    Option(
+        "layout",
+        str,
+        "auto",
+        "the joints' layout; auto: by the joint count (22 HumanML3D, 21 KIT-ML, 17 "
+        "Human3.6M, 33 BlazePose, 25 Kinect v2)",
+        ("auto", "humanml3d", "kit", "h36m", "blazepose", "kinect"),
+    ),
+    Option(
+        "up",
+        str,
+        "auto",
+        "a video estimator's up axis; auto: the way its head stands above its feet",
+        ("auto", "X", "Y", "Z", "+X", "-X", "+Y", "-Y", "+Z", "-Z"),
+    ),
+    Option(
+        "path",
+        str,
+        "auto",
+        "a video estimator's root-relative take (hips that never move): auto recovers its "
+        "path over the floor from its planted feet; off keeps the file's root",
+        ("auto", "off"),
     ),
 )
 
@@ -87,7 +111,11 @@ SMPL_KEYS = (
     b"num_betas",
     b"mocap_time_length",
 )
-JOINT_SHAPES = ((22, 3), (21, 3), (66,), (263,), (251,))
+JOINT_SHAPES = ((22, 3), (21, 3), (66,), (263,), (251,), (17, 3), (33, 3), (33, 4), (25, 3))
+JOINT_SHAPES += ((543, 3), (51,), (99,))
+# .npz members that hold a video lifter's joints (DigiGait's pose_3d, ...)
+JOINT_MEMBERS = (b"pose_3d", b"positions_3d", b"keypoints_3d", b"keypoints3d", b"joints_3d")
+JOINT_MEMBERS += (b"joints3d", b"pred_3d", b"kpts3d", b"poses_3d")
 
 
 def _npy_shape(head: bytes) -> tuple[tuple[int, ...], bool] | None:
@@ -149,7 +177,15 @@ def sniff_smpl(head: bytes) -> bool:
 
 
 def sniff_joints(head: bytes) -> bool:
-    """A ``.npy`` of joint positions (by its shape), or MDM's pickled dict of them."""
+    """A ``.npy`` of joint positions (by its shape), MDM's pickled dict of them, an
+    ``.npz`` whose first member is a lifter's joints, a landmark JSON or a Kinect CSV."""
+    from .video_files import is_kinect_csv, is_landmark_json
+
+    if head.startswith(b"PK\x03\x04"):
+        name_length = int.from_bytes(head[26:28], "little")
+        return head[30 : 30 + name_length].removesuffix(b".npy") in JOINT_MEMBERS
+    if is_landmark_json(head) or is_kinect_csv(head):
+        return True
     shape = _npy_shape(head)
     if shape is None:
         return False
@@ -183,12 +219,18 @@ def motionconv_register_formats(register) -> None:
             name="joints",
             extensions=(".npy",),
             description="joint positions: HumanML3D new_joints (22), KIT-ML (21), MDM "
-            "results.npy (one sample)",
+            "results.npy (one sample); video estimators: Human3.6M-17 (VideoPose3D, "
+            "MotionBERT), BlazePose-33 (MediaPipe JSON, FreeMoCap), Kinect v2 CSV",
             reader="motionconv_smpl.joints:read_joints",
             writer="motionconv_smpl.writers:write_joints",
             prepare="motionconv_smpl.writers:prepare_joints",
             sniff=sniff_joints,
             read_options=JOINTS_READ,
             write_options=JOINTS_WRITE,
+            folder_files=(
+                "output_data/mediapipe_body_3d_xyz.npy",
+                "mediapipe_body_3d_xyz.npy",
+                "output_data/mediapipe_skeleton_3d.npy",
+            ),
         )
     )

@@ -27,6 +27,7 @@ import numpy as np
 
 from motionconv.plugin_api import (
     HUMANOID_KEY,
+    MONOCULAR_KEY,
     Motion,
     ReadError,
     Skeleton,
@@ -35,10 +36,12 @@ from motionconv.plugin_api import (
 )
 from motionconv.plugin_api import rotations as rot
 
-from . import containers
+from . import sources, video_take
 from .features import WIDTHS, joints_from_features
 from .isolation import damage_is_a_read_error, read_in_child
+from .layout import Layout
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES, sided_roles
+from .video_layouts import BLAZEPOSE, H36M, KINECT, VIDEO_LAYOUTS
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
 FARTHEST = 1e6  # a joint this far from the origin (in any unit) is damage, not motion
@@ -79,19 +82,6 @@ KIT_ROLES = {
 }
 
 
-@dataclass(frozen=True)
-class Layout:
-    """A joint layout: names, parents, the neutral rest offsets (their directions and
-    rough lengths), roles, and its dataset's frame rate."""
-
-    name: str
-    names: tuple[str, ...]
-    parents: tuple[int, ...]
-    neutral: np.ndarray
-    roles: dict[str, str]
-    fps: float
-
-
 HUMANML3D = Layout(
     "HumanML3D",
     BODY,
@@ -103,7 +93,30 @@ HUMANML3D = Layout(
 KIT = Layout(
     "KIT-ML", KIT_NAMES, KIT_PARENTS, 0.1 * np.array(KIT_DIRECTIONS, float), KIT_ROLES, KIT_FPS
 )
-LAYOUTS = {22: HUMANML3D, 21: KIT}
+LAYOUTS = {22: HUMANML3D, 21: KIT, **VIDEO_LAYOUTS}
+BY_NAME = {
+    "humanml3d": HUMANML3D,
+    "kit": KIT,
+    "h36m": H36M,
+    "blazepose": BLAZEPOSE,
+    "kinect": KINECT,
+}
+# keys under which an .npz of a video lifter's output holds its (F, J, 3) joints
+ARRAY_KEYS = (
+    "pose_3d",
+    "positions_3d",
+    "keypoints_3d",
+    "keypoints3d",
+    "joints_3d",
+    "joints3d",
+    "pred_3d",
+    "kpts3d",
+    "poses_3d",
+    "joints",
+    "positions",
+    "data",
+)
+FREEMOCAP_WHOLE = 543  # FreeMoCap's body, hands and face: the body's 33 come first
 
 
 @dataclass(frozen=True)
@@ -114,21 +127,34 @@ class Take:
     positions: np.ndarray
     fps: float | None
     text: str = ""
+    times: np.ndarray | None = None  # (F,) s, where the file gives them (Kinect)
 
 
-def read_joints(path: Path, *, fps: float | None, sample: int, units: str) -> Motion:
-    """Read ``path`` in a child process (``isolation``). The options arrive validated,
-    with their defaults, from the plugin's option table."""
-    options = {"fps": fps, "sample": sample, "units": units}
-    return read_in_child("motionconv_smpl.joints:read_joints_here", Path(path), options)
+def read_joints(file: Path, **options: Any) -> Motion:
+    """Read ``file`` in a child process (``isolation``). The options arrive validated,
+    with their defaults, from the plugin's option table (``path`` is ``path_mode`` here)."""
+    options["path_mode"] = options.pop("path", "auto")
+    return read_in_child("motionconv_smpl.joints:read_joints_here", Path(file), options)
 
 
-def read_joints_here(path: Path, *, fps: float | None, sample: int, units: str) -> Motion:
+def read_joints_here(
+    path: Path,
+    *,
+    fps: float | None = None,
+    sample: int = 0,
+    units: str = "auto",
+    layout: str = "auto",
+    up: str = "auto",
+    path_mode: str = "auto",
+) -> Motion:
     """The read itself, in this process: what the child runs."""
     path = Path(path)
     with damage_is_a_read_error(path, "joint positions"):
-        data = containers.load_any(path)
-        take = take_of(data, path, sample)
+        source = sources.load_source(path)
+        data = source.data
+        take = take_of(data, path, sample, layout)
+        if take.layout.video:
+            return _video_motion(take, source, path, fps, units, up, path_mode)
         positions = take.positions * _metres(take.positions, units, path)
         motion = to_motion(Take(take.layout, positions, take.fps, take.text), path, fps)
         if isinstance(data, dict):  # MDM: what else the file holds, for motionconv info
@@ -138,17 +164,61 @@ def read_joints_here(path: Path, *, fps: float | None, sample: int, units: str) 
         return motion
 
 
-def take_of(data: Any, path: Path, sample: int = 0) -> Take:
-    """The take a loaded file holds: an array of joints, or MDM's dict of samples."""
+def _video_motion(take: Take, source, path: Path, fps, units: str, up: str, path_mode: str):
+    """A video estimator's take: its landmarks made ready (``video_take``), solved, and
+    marked as a one-camera capture (grounded as one, its roles named)."""
+    ready = video_take.prepare(
+        take.positions,
+        take.layout,
+        path,
+        times=source.times,
+        fps=fps,
+        units=units,
+        up=up,
+        keep_path=path_mode == "off",
+    )
+    motion = to_motion(Take(take.layout, ready.positions, fps or ready.fps), path, fps)
+    motion.meta[MONOCULAR_KEY] = True
+    motion.meta[HUMANOID_KEY] = dict(take.layout.roles)
+    if ready.assumed:
+        motion.meta["joints:assumed"] = "; ".join(ready.assumed)
+    if source.read_from is not None:
+        motion.meta["joints:file"] = str(source.read_from)
+    return motion
+
+
+def take_of(data: Any, path: Path, sample: int = 0, layout: str = "auto") -> Take:
+    """The take a loaded file holds: an array of joints, an .npz holding one, or MDM's
+    dict of samples."""
+    if isinstance(data, dict) and "motion" not in data:
+        data = _array_in(data, path)
     if isinstance(data, dict):
         return _mdm_sample(data, path, sample)
     if not isinstance(data, np.ndarray):
         raise ReadError(path, f"holds a {type(data).__name__}, not an array of joint positions")
-    return Take(*_layout_of(data, path), None)
+    return Take(*_layout_of(data, path, layout), None)
 
 
-def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
+def _array_in(data: dict, path: Path) -> np.ndarray:
+    """The joints array of an .npz (DigiGait's ``pose_3d``, or its one (F, J, 3) array)."""
+    for key in ARRAY_KEYS:
+        if key in data and isinstance(data[key], np.ndarray):
+            return data[key]
+    arrays = [v for v in data.values() if isinstance(v, np.ndarray) and v.ndim == 3]
+    if len(arrays) == 1:
+        return arrays[0]
+    keys = ", ".join(map(str, list(data)[:12]))
+    raise ReadError(path, f"holds no array of joint positions (keys: {keys})")
+
+
+def _layout_of(data: np.ndarray, path: Path, name: str = "auto") -> tuple[Layout, np.ndarray]:
     shape = data.shape
+    if data.ndim == 3 and shape[-1] == 4 and shape[1] in VIDEO_LAYOUTS:
+        data = data[..., :3]  # MediaPipe's x, y, z and visibility
+    if data.ndim == 3 and shape[1] == FREEMOCAP_WHOLE:
+        data = data[:, :33]
+    if data.ndim == 2 and shape[-1] in (51, 99):
+        data = data.reshape(len(data), -1, 3)
     if data.ndim in (3, 4) and shape[0] == 1 and (data.ndim == 4 or shape[-1] != 3):
         data = data[0]  # one sample, as MoMask and T2M-GPT save them: (1, F, ...)
     if data.ndim == 2 and shape[-1] in (66, 63):
@@ -158,14 +228,24 @@ def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
             bad = int(np.argmax(~np.isfinite(data).all(axis=1)))
             raise ReadError(path, "a feature is not a finite number", frame=bad)
         data = joints_from_features(np.asarray(data, dtype=np.float64))
-    if data.ndim != 3 or data.shape[1:] not in ((22, 3), (21, 3)):
+    widths = {layout.file_width: layout for layout in LAYOUTS.values()}
+    if data.ndim != 3 or data.shape[-1] != 3 or data.shape[1] not in widths:
         raise ReadError(
             path,
             f"holds an array of shape {shape}: expected joint positions (F, 22, 3) "
-            "(HumanML3D), (1, F, 22, 3), (F, 66) or KIT-ML's (F, 21, 3)",
+            "(HumanML3D), (1, F, 22, 3), (F, 66), KIT-ML's (F, 21, 3), Human3.6M's "
+            "(F, 17, 3), BlazePose's (F, 33, 3) or Kinect's (F, 25, 3)",
+        )
+    layout = widths[data.shape[1]] if name == "auto" else BY_NAME[name]
+    if layout.file_width != data.shape[1]:
+        raise ReadError(
+            path, f"holds {data.shape[1]} joints a frame: {layout.name} has {layout.file_width}"
         )
     positions = np.asarray(data, dtype=np.float64)
-    bad = ~(np.isfinite(positions) & (np.abs(positions) < FARTHEST)).all(axis=(1, 2))
+    finite = np.isfinite(positions)
+    if layout.video:  # a landmark the estimator lost is NaN: repaired, and said
+        finite |= np.isnan(positions)
+    bad = ~(finite & ~(np.abs(positions) >= FARTHEST)).all(axis=(1, 2))
     if bad.any():
         raise ReadError(
             path,
@@ -174,7 +254,7 @@ def _layout_of(data: np.ndarray, path: Path) -> tuple[Layout, np.ndarray]:
         )
     if len(positions) < 1:
         raise ReadError(path, "holds no frames")
-    return LAYOUTS[positions.shape[1]], positions
+    return layout, positions
 
 
 def _mdm_sample(data: dict, path: Path, sample: int) -> Take:
@@ -247,7 +327,13 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
     root_q = fit_rotations(offsets[root_children], positions[:, root_children] - positions[:, :1])
     with np.errstate(invalid="ignore", divide="ignore"):
         try:
-            local, solved = solve_pose(skeleton, positions, np.arange(len(layout.names)), root_q)
+            local, solved = solve_pose(
+                skeleton,
+                positions,
+                np.arange(len(layout.names)),
+                root_q,
+                bones_as_recorded=layout.video,
+            )
         except np.linalg.LinAlgError:
             local = np.full((len(positions), len(layout.names), 4), np.nan)
             solved = np.full(positions.shape, np.nan)
@@ -339,7 +425,7 @@ def _report_spread(layout: Layout, positions: np.ndarray, path: Path) -> None:
         for j in worst
     )
     warn(
-        f"{len(over)} bone(s) change length over the take (a generated take is not rigid; "
-        f"each is read at its median length): {listed}",
+        f"{len(over)} bone(s) change length over the take (a generated or estimated take is "
+        f"not rigid; each is read at its median length): {listed}",
         path,
     )

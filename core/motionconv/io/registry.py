@@ -116,6 +116,9 @@ class FormatSpec:
     cannot_hold: tuple[str, ...] = ()
     extra: str | None = None  # the pip extra that installs this format's libraries
     claims: tuple[str, ...] = ()  # extensions only this format uses: read even unsniffed
+    # Files inside a folder that make the folder this format's (FreeMoCap's output folder):
+    # a folder holding one of them is read by this format, the reader given the folder.
+    folder_files: tuple[str, ...] = ()
     # Meta keys of this format's that describe a file's layout (channel orders, units,
     # axes), not its timing: a motion retargeted onto a rig read from such a file keeps
     # the rig's, so the writer lays the output out as the rig was.
@@ -220,6 +223,8 @@ class Registry:
         if name:
             return self._require(self.get(name), "read", path)
         readers = [f for f in self.all() if f.can_read]
+        if Path(path).is_dir():
+            return self._for_folder(Path(path), readers)
         head = read_head(path)
         sniffed = [f for f in readers if f.sniff is not None and head and _safe_sniff(f, head)]
         if sniffed:
@@ -240,6 +245,12 @@ class Registry:
             f"{flag('--from', 'format= (read) or from_format= (convert)')}",
             [f.name for f in readers],
         )
+
+    def _for_folder(self, folder: Path, readers: list[FormatSpec]) -> FormatSpec:
+        for spec in readers:
+            if any((folder / inner).is_file() for inner in spec.folder_files):
+                return spec
+        raise UnknownFormatError(f"{folder}: is a folder no format reads", [])
 
     def target(self, name_or_extension: str) -> tuple[FormatSpec, str | None]:
         """A writable format named by its name (``usd``) or one of its extensions (``glb``,

@@ -174,6 +174,7 @@ def solve_pose(
     root_rotations: np.ndarray | None = None,
     *,
     straight_degrees: float = STRAIGHT_DEGREES,
+    bones_as_recorded: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Local rotations (F, J, 4) that reproduce the recorded joints' positions, and where
     they put every joint (F, J, 3, in the roots' space: what forward kinematics of those
@@ -193,6 +194,7 @@ def solve_pose(
     is_recorded = _recorded_mask(recorded, skeleton.joint_count)
     plan = solve_plan(skeleton, is_recorded)
     state = _State(skeleton, positions, plan, straight_degrees)
+    state.from_recorded = is_recorded if bones_as_recorded else None
     for step in plan:
         j = step.joints[0]
         if step.kind == "root":
@@ -239,6 +241,13 @@ class _State:
         self.rest_is_identity = np.all(skeleton.rest_rotations == (0.0, 0.0, 0.0, 1.0), axis=1)
         self.straight = np.sin(np.radians(straight_degrees))
         self.bent = np.sin(np.radians(max(CLEARLY_BENT_DEGREES, 2 * straight_degrees)))
+        self.from_recorded: np.ndarray | None = None  # aim bones from recorded parents
+
+    def start(self, j: int) -> np.ndarray:
+        """Where an aimed bone from ``j`` starts: the solved joint, or the recorded one."""
+        if self.from_recorded is not None and self.from_recorded[j]:
+            return self.positions[:, j]
+        return self.world_pos[j]
 
     def place(self, j: int) -> None:
         p = int(self.sk.parents[j])
@@ -276,7 +285,7 @@ class _State:
     def aim(self, step: Step) -> np.ndarray:
         j, target = step.joints[0], step.target
         reference = self.rest_frame(j)
-        bone = self.positions[:, target] - self.world_pos[j]
+        bone = self.positions[:, target] - self.start(j)
         if step.hinge is None:
             rest_dir = rot.quat_apply(reference, self.sk.rest_translations[target])
             return rot.quat_multiply(rot.shortest_arc(rest_dir, bone), reference)
@@ -305,7 +314,7 @@ class _State:
         """The bend plane's unit normal (F, 3), world: sign kept continuous from frame to
         frame, held from the last clearly bent frame while the limb is (nearly) straight."""
         a, b, c = hinge
-        first = self.positions[:, b] - self.world_pos[a]
+        first = self.positions[:, b] - self.start(a)
         second = self.positions[:, c] - self.positions[:, b]
         raw = rot.cross(first, second)
         size = np.linalg.norm(raw, axis=-1)
