@@ -227,6 +227,7 @@ def motionconv_register_formats(register) -> None:
             sniff=sniff_joints,
             read_options=JOINTS_READ,
             write_options=JOINTS_WRITE,
+            claims=(".npy",),  # an array no sniffer knows: its reader says what it holds
             folder_files=(
                 "output_data/mediapipe_body_3d_xyz.npy",
                 "mediapipe_body_3d_xyz.npy",
