@@ -29,6 +29,7 @@ from .skeleton import builtin
 
 RATE = 24.0  # the recorder's frame rate (its 1/24 s clock)
 TRIPLETS = 17
+LANDMARK_COUNTS = (25, 33)  # a Kinect's joints, BlazePose's landmarks: the joints format's
 JOINTS = (3, 4, 8, 9, 18, 19, 20, 21, 22, 47, 51, 63, 64, 65, 66)  # ARKit indices, triplets 0-14
 ANCHOR_POSITION, ANCHOR_ANGLES = 15, 16
 POSITION_SCALE_14, ANGLE_SCALE_14 = 1e-5, 1e-2  # version 1.4's integers to metres, radians
@@ -51,10 +52,11 @@ _JUMP = (
 def sniff(head: bytes) -> bool:
     """A motcap take by its layout: version 1.4's object whose first key is "moto" or
     "frame", or an array of samples of 17 number triplets (version 1.3; a video
-    estimator's 33 landmarks a frame are not one)."""
+    estimator's 25 or 33 landmarks a frame are not one; any other count is a damaged
+    sample, which the reader names)."""
     if _V14.match(head):
         return True
-    return bool(_V13.match(head)) and first_sample_size(head) in (None, TRIPLETS)
+    return bool(_V13.match(head)) and first_sample_size(head) not in LANDMARK_COUNTS
 
 
 def first_sample_size(head: bytes) -> int | None:

@@ -23,6 +23,7 @@ from .video_layouts import KINECT_JOINTS
 # the keys that hold one frame's 3D landmarks (first found wins), and a take's frames
 LANDMARK_KEYS = ("keypoints3D", "worldLandmarks", "poseWorldLandmarks", "world_landmarks")
 FRAME_KEYS = ("frames", "poses", "results", "landmarks", "keypoints")
+BARE_COUNTS = (25, 33)  # landmarks a frame in a bare JSON array of a video estimator's
 LARGEST_JSON = 1 << 30  # bytes: a landmark file larger than this is not one
 KINECT_TICK = 1e-7  # s: the Kinect SDK's timestamps count 100 ns
 # FreeMoCap's output folder: its body landmarks, newest layout first
@@ -52,10 +53,15 @@ def is_landmark_json(head: bytes) -> bool:
         return False
     if any(f'"{key}"'.encode() in head for key in LANDMARK_KEYS):
         return True
-    squeezed = b"".join(text[:64].split())
+    squeezed = b"".join(text.split())
     if squeezed.startswith(b'[[{"'):  # frames of {"x": ..., "y": ..., "z": ...} points
         return b'"x"' in head and b'"z"' in head
-    return squeezed.startswith(b"[[[") and squeezed[3:4] in b"-0123456789."
+    if not (squeezed.startswith(b"[[[") and squeezed[3:4] in b"-0123456789."):
+        return False
+    # bare [[[x, y, z], ...], ...]: a Kinect's 25 joints or BlazePose's 33 a frame (17
+    # triplets are an ARKit recorder's motcap take)
+    end = squeezed.find(b"]]", 2)
+    return end > 0 and squeezed[2 : end + 1].count(b"[") in BARE_COUNTS
 
 
 def load_landmark_json(path: Path) -> np.ndarray:
