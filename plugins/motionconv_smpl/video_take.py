@@ -204,7 +204,7 @@ def _with_path(joints, layout, fps: float, path: Path, assumed: list[str]) -> np
     ankles = np.stack([_role_points(joints, layout, f"{s}Foot") for s in sides], axis=1)
     if not root_never_moves(joints[:, 0], ankles):
         return joints
-    points = np.concatenate([_foot_points(joints, layout, s) for s in sides], axis=1)
+    points = np.concatenate([_foot_points(joints, layout, s, fps) for s in sides], axis=1)
     across = path_from_feet(points, fps)
     _say(
         "the root never moves across the floor (root-relative): its path is recovered from "
@@ -219,13 +219,16 @@ def _with_path(joints, layout, fps: float, path: Path, assumed: list[str]) -> np
 
 
 FOOT = (0.07, 0.13)  # m: an adult's ankle above the floor, and its toes ahead of the ankle
+LANDING = 0.03  # s: the ankle's height is smoothed over this to tell it coming down
+SINKING = 0.05  # m/s: an ankle coming down faster than this is landing on its heel
 
 
-def _foot_points(joints, layout, side: str) -> np.ndarray:
+def _foot_points(joints, layout, side: str, fps: float) -> np.ndarray:
     """(F, P, 3) a foot's points: the ankle and every landmark under it (heel, toes). A
     layout with the ankle alone (Human3.6M) gets its toes where an adult's are, ahead of
     the ankle the way the figure faces and on the floor, closer in as the heel rises, so
-    that the foot rolls onto them as a foot does."""
+    that the foot rolls onto them as a foot does; while the ankle comes down (the heel
+    landing first) they are in the air, at the ankle's height."""
     foot = layout.index(layout.roles[f"{side}Foot"])
     under = [k for k, p in enumerate(layout.parents) if p == foot]
     if under:
@@ -242,4 +245,7 @@ def _foot_points(joints, layout, side: str) -> np.ndarray:
     rise = np.clip(ankle[:, 1] - floor, 0.0, reach)
     toes = ankle + forward * np.sqrt(reach**2 - rise**2)[:, None]
     toes[:, 1] = np.maximum(floor, ankle[:, 1] - reach)  # a raised foot's toes hang below
+    # a foot coming down lands on its heel, under the ankle: its toes are still in the air
+    sinking = np.gradient(smooth(ankle[:, 1], LANDING * fps)) * fps < -SINKING
+    toes[sinking, 1] = ankle[sinking, 1]
     return np.stack([ankle, toes], axis=1)

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..model.signals import smooth
 
-SETTLE = 0.015  # m: a foot this much lower than the other one bears (nearly) all the weight
+SETTLE = 0.005  # m: a point this much lower than another bears (nearly) all the weight
 SWING_SPEED = 1.5  # m/s across the floor: a foot moving this fast relative to the hips swings
 STILL_ROOT = 0.01  # m: a root that moves less than this across the floor never moves
 MOVING_FEET = 0.10  # m: ... while a foot sweeps this far across it: the take is root-relative
