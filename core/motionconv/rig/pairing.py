@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from ..body.roles import RoleMatch, match_roles, settle
 from ..body.schemes import ROLES, name_key, role_named
 from ..errors import MotionConvError
@@ -161,8 +163,13 @@ def _pairs_by_name(
 ) -> list[tuple[int, int, str]]:
     """Joints outside the role set that both skeletons name alike (after namespaces),
     kept only where they hang from corresponding pairs: the fingers, toes and face of two
-    rigs of one family move as in the source instead of keeping their rest."""
+    rigs of one family move as in the source instead of keeping their rest. A joint between
+    two paired joints (a Spine2 between the spine and the chest in both) is paired only where
+    both rigs shape that stretch alike: else the chord from the one to the other would bend
+    by the two rigs' different proportions (3.3 degrees on MakeHuman onto SMPL), where left
+    unpaired it points where the source's does."""
     s_of_t = {t: s for s, t, _ in pairs}
+    shapes = _ChainShapes(source, target, s_of_t)  # the same dict: it grows as pairs are found
     taken_s = set(s_of_t.values())
     by_key = {name_key(n): j for j, n in enumerate(source.names)}
     found: list[tuple[int, int, str]] = []
@@ -174,10 +181,56 @@ def _pairs_by_name(
         up_s = _paired_ancestor(source, s, taken_s)
         if up_t is None or up_s is None or s_of_t[up_t] != up_s:
             continue
+        if not shapes.alike(t, s, up_t):
+            continue
         s_of_t[t] = s
         taken_s.add(s)
         found.append((s, t, source.names[s]))
     return found
+
+
+class _ChainShapes:
+    """Whether a joint sits in both rigs' rest poses where its pair says: the same share
+    of the way, and the same turn off the line, from the paired joint above it to the
+    nearest paired joint below it (joints with none below always sit alike)."""
+
+    ALIKE = 0.02  # of the stretch's length, in either direction
+
+    def __init__(self, source: Skeleton, target: Skeleton, s_of_t: dict[int, int]) -> None:
+        from ..model import ops
+
+        self.s_of_t = s_of_t
+        self.target = target
+        self.ps = ops.rest_world(source)[1]
+        self.pt = ops.rest_world(target)[1]
+
+    def _below(self, t: int) -> int | None:
+        """The nearest joint under ``t`` (breadth first) that is paired."""
+        parents = self.target.parents
+        level = [t]
+        while level:
+            level = [int(c) for c in np.flatnonzero(np.isin(parents, level))]
+            for c in level:
+                if c in self.s_of_t:
+                    return c
+        return None
+
+    def alike(self, t: int, s: int, up_t: int) -> bool:
+        below = self._below(t)
+        if below is None:
+            return True
+        up_s, below_s = self.s_of_t[up_t], self.s_of_t[below]
+        spans = [self.pt[below] - self.pt[up_t], self.ps[below_s] - self.ps[up_s]]
+        sizes = [float(np.linalg.norm(v)) for v in spans]
+        if min(sizes) < 1e-9:
+            return True
+        where_t = (self.pt[t] - self.pt[up_t]) / sizes[0]
+        where_s = (self.ps[s] - self.ps[up_s]) / sizes[1]
+        # compared in each stretch's own frame: along it, and off it
+        along = [float(np.dot(w, v / n)) for w, v, n in zip((where_t, where_s), spans, sizes)]
+        off = [float(np.linalg.norm(w - a * v / n)) for w, a, v, n in
+               zip((where_t, where_s), along, spans, sizes)]  # fmt: skip
+        return abs(along[0] - along[1]) < self.ALIKE and abs(off[0] - off[1]) < self.ALIKE
 
 
 def _paired_ancestor(skeleton: Skeleton, joint: int, paired) -> int | None:

@@ -66,7 +66,7 @@ def _turned_onto(ours: np.ndarray, theirs: np.ndarray) -> np.ndarray:
     (the Kinect faces its sensor: the file's heading is the camera's)."""
     a, b = ours.reshape(-1, 3)[:, [0, 2]], theirs.reshape(-1, 3)[:, [0, 2]]
     h = a.T @ b
-    turn = np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+    turn = -np.arctan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
     c, s = np.cos(turn), np.sin(turn)
     return ours @ np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]).T
 
