@@ -8,13 +8,14 @@ to a Motion whose rotations are solved from the positions.
 - MDM's ``results.npy``: a pickled dict, ``motion`` (N, 22, 3, F), ``text``, ``lengths``;
   one sample is read (``sample``), trimmed to its length.
 
-The skeleton is the take's own: each bone's length is its median over the frames, and a
-joint with several children (the pelvis, the chest) keeps the shape its children make in
-the take (a rigid fit of every frame's onto the family's neutral rest). Rest frames lie on
-the world axes, turned as SMPL's neutral body stands. The rotations are the ARKit path's
-solver's (``solve_pose``): every joint lands on its position where the take is rigid.
-A generated take is not: each bone's spread over the take is reported when it passes
-SPREAD.
+The skeleton is the take's own: each bone's length is the middle of its 10th and 90th
+percentiles over the frames, and a joint with several children (the pelvis, the chest)
+keeps the shape its children make in the take (a rigid fit of every frame's onto the
+family's neutral rest). Rest frames lie on the world axes, turned as SMPL's neutral body
+stands. The rotations are the ARKit path's solver's (``solve_pose``): every joint lands on
+its position where the take is rigid. A generated or estimated take is not: its joints are
+first moved to the nearest rigid figure (``rigid``), and each bone's spread over the take
+is reported when it passes SPREAD.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from . import sources, video_take
 from .features import WIDTHS, joints_from_features
 from .isolation import damage_is_a_read_error, read_in_child
 from .layout import Layout
+from .rigid import nearest_rigid
 from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES, sided_roles
 from .video_layouts import BLAZEPOSE, H36M, KINECT, VIDEO_LAYOUTS
 
@@ -323,6 +325,9 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
         rest_rotations=np.tile([0.0, 0.0, 0.0, 1.0], (len(layout.names), 1)),
     )
     _report_spread(layout, positions, path)
+    positions_in = positions
+    # the nearest rigid figure first: each length error shared by both ends of its bone
+    positions = nearest_rigid(positions, parents, offsets)
     root_children = np.flatnonzero(parents == 0)
     root_q = fit_rotations(offsets[root_children], positions[:, root_children] - positions[:, :1])
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -349,7 +354,7 @@ def to_motion(take: Take, path: Path, fps: float | None) -> Motion:
     # where a take is not rigid the solved joints stray from the file's: the figure is
     # moved, frame by frame, to where they agree with it best (least squares), which for a
     # rigid take is where it stands already
-    translations[:, 0] += (positions - solved).mean(axis=1)
+    translations[:, 0] += (positions_in - solved).mean(axis=1)
     meta: dict[str, Any] = {"units": "m"}
     if layout is KIT:  # HumanML3D's joints are SMPL's, whose names need no table
         meta[HUMANOID_KEY] = dict(layout.roles)
@@ -379,14 +384,17 @@ def fit_matrices(rest: np.ndarray, seen: np.ndarray) -> np.ndarray:
 
 
 def rest_offsets(layout: Layout, positions: np.ndarray) -> np.ndarray:
-    """(J, 3) the take's own rest offsets: each bone's median length along the neutral
+    """(J, 3) the take's own rest offsets: each bone's length (above) along the neutral
     direction; a joint's several children as the shape they make in the take, turned onto
     the neutral one (joints with as many children solved together)."""
     parents = np.array(layout.parents)
     neutral = layout.neutral
     offsets = neutral.copy()
     bones = positions - positions[:, np.maximum(parents, 0)]
-    lengths = np.median(np.linalg.norm(bones, axis=-1), axis=0)
+    seen = np.linalg.norm(bones, axis=-1)
+    # the middle of the lengths' 10th and 90th percentiles: robust to a few wild frames, and
+    # central to the range a generated bone sweeps (a median sits where it lingers)
+    lengths = 0.5 * (np.percentile(seen, 10, axis=0) + np.percentile(seen, 90, axis=0))
     norms = np.maximum(np.linalg.norm(neutral[1:], axis=1), 1e-12)
     offsets[1:] = neutral[1:] / norms[:, None] * lengths[1:, None]
     for kids in _sibling_groups(parents):  # (G, C): G joints with C children each
@@ -426,6 +434,6 @@ def _report_spread(layout: Layout, positions: np.ndarray, path: Path) -> None:
     )
     warn(
         f"{len(over)} bone(s) change length over the take (a generated or estimated take is "
-        f"not rigid; each is read at its median length): {listed}",
+        f"not rigid; each bone takes one length): {listed}",
         path,
     )
