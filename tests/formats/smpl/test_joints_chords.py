@@ -21,16 +21,14 @@ SOURCES = {
 }
 # the role joints' columns in HumanML3D's 22 (SMPL's order)
 COLUMN = {"hips": 0, "spine": 3, "chest": 9, "neck": 12, "head": 15}
+SIDED = {"UpperLeg": 1, "LowerLeg": 4, "Foot": 7, "UpperArm": 16, "LowerArm": 18, "Hand": 20}
 for _side, _first in (("left", 0), ("right", 1)):
-    COLUMN.update(
-        {f"{_side}UpperLeg": 1 + _first, f"{_side}LowerLeg": 4 + _first, f"{_side}Foot": 7 + _first,
-         f"{_side}UpperArm": 16 + _first, f"{_side}LowerArm": 18 + _first, f"{_side}Hand": 20 + _first}
-    )  # fmt: skip
+    COLUMN.update({f"{_side}{part}": column + _first for part, column in SIDED.items()})
+LIMBS = (("UpperArm", "LowerArm"), ("LowerArm", "Hand"), ("UpperLeg", "LowerLeg"))
+LIMBS += (("LowerLeg", "Foot"),)
 CHORDS = [("hips", "spine"), ("spine", "chest"), ("chest", "neck"), ("neck", "head")] + [
-    (f"{s}{a}", f"{s}{b}")
-    for s in ("left", "right")
-    for a, b in (("UpperArm", "LowerArm"), ("LowerArm", "Hand"), ("UpperLeg", "LowerLeg"), ("LowerLeg", "Foot"))
-]  # fmt: skip
+    (f"{s}{a}", f"{s}{b}") for s in ("left", "right") for a, b in LIMBS
+]
 
 
 @pytest.mark.parametrize("name", list(SOURCES))
