@@ -27,7 +27,7 @@ from ..errors import ModelError, warn
 from ..model import Motion, Skeleton, ops
 from ..model import rotations as rot
 from ..model.signals import edge_ease
-from . import leg_ik, root_path, upright
+from . import feet_path, leg_ik, root_path, upright
 from .feet import hold, stillness, support
 from .held import held_feet
 from .leaf_tips import leaf_tips
@@ -218,6 +218,10 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
         motion = upright.stood_up(motion, axis)
     posed = _pose(motion, joints)
     legs = _legs(motion, posed, joints)
+    if floor is not None and _walks_on_the_spot(motion, legs):
+        motion = _walked(motion, legs)  # a root-relative take: its path from its feet
+        posed = _pose(motion, joints)
+        legs = _legs(motion, posed, joints)
     fps = motion.fps
     lowest = np.stack([leg.lowest for leg in legs], axis=1)
     found = _support(legs, fps)
@@ -275,6 +279,30 @@ def ground(motion: Motion, floor: float | None = 0.0) -> tuple[Motion, GroundRep
     }
     meta = {**motion.meta, GROUND_REPORT_KEY: report.line(), stillness.HELD_KEY: held}
     return _with_legs(motion, rotations, translations, meta, changed), report
+
+
+def _walks_on_the_spot(motion: Motion, legs: list[LegPath]) -> bool:
+    """Whether the take's root never moves across the floor while its feet sweep over it
+    (a video lifter's hips-centred joints, cxk.bvh's dancer)."""
+    root = motion.translations[:, _root_of(motion, legs[0].upper)]
+    return feet_path.root_never_moves(root, np.stack([leg.ankle for leg in legs], axis=1))
+
+
+def _walked(motion: Motion, legs: list[LegPath]) -> Motion:
+    """``motion`` with its root moved over the floor against its planted feet
+    (``feet_path``), said in a warning."""
+    points = np.stack([p for leg in legs for p in (leg.ankle, leg.ball)], axis=1)
+    across = feet_path.path_from_feet(points, motion.fps)
+    warn(
+        "the root never moves across the floor (root-relative): its path is recovered from "
+        "the planted feet",
+        motion.meta.get("source_path"),
+    )
+    translations = motion.translations.copy()
+    root = _root_of(motion, legs[0].upper)
+    translations[:, root, 0] += across[:, 0]
+    translations[:, root, 2] += across[:, 1]
+    return motion.replace(translations=translations)
 
 
 def _held_root(
