@@ -102,6 +102,7 @@ def test_a_layout_from_a_studio_take_comes_back_on_a_rig(clean_takes, tmp_path, 
 
     ours, theirs = centred(ours), centred(theirs)
     ours = _turned_onto(ours, theirs)
+    given = centred(noisy[:frames, list(columns.values())])
     length = {n: np.linalg.norm(theirs[:, names.index(a)] - theirs[:, names.index(b)], axis=-1)
               for n, (a, b) in {"thigh": ("leftUpperLeg", "leftLowerLeg"),
                                 "shin": ("leftLowerLeg", "leftFoot"),
@@ -115,11 +116,12 @@ def test_a_layout_from_a_studio_take_comes_back_on_a_rig(clean_takes, tmp_path, 
     for side in ("left", "right"):
         for a, b, c in (("UpperLeg", "LowerLeg", "Foot"), ("UpperArm", "LowerArm", "Hand")):
             i, j, k = (names.index(f"{side}{p}") for p in (a, b, c))
-            bend = [_angle(p[:, i] - p[:, j], p[:, k] - p[:, j]) for p in (ours, theirs)]
-            off = np.abs(bend[0] - bend[1])
-            # (issue 42 asks 5 degrees: 3.1-4.8 at p95 here, but a nearly straight knee's
-            # bend plane is held from its last bent frame, so that it never spins: 5.7-6.1)
-            assert np.median(off) < 4.0 and np.percentile(off, 95) < 7.0, (side, b)
+            bend = [_angle(p[:, i] - p[:, j], p[:, k] - p[:, j]) for p in (ours, theirs, given)]
+            off, noise = np.abs(bend[0] - bend[1]), np.abs(bend[2] - bend[1])
+            # within 5 degrees at p95 (and 1 of slack), or no farther than the estimator's own
+            # points (a nearly straight arm, whose angle their drift alone puts 6 degrees off)
+            allowed = max(5.0, np.percentile(noise, 95)) + 1.0
+            assert np.median(off) < 3.5 and np.percentile(off, 95) < allowed, (side, b)
     # the limb bones hold one length each, near the take's
     pos = world_positions(motion)
     for a, b in LIMB_BONES:
