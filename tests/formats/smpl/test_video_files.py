@@ -72,8 +72,7 @@ def test_a_freemocap_folder_reads_in_millimetres(tmp_path):
 def test_a_human36m_take_goes_onto_a_mixamo_rig_without_a_mapping(tmp_path):
     out = tmp_path / "on_mixamo.bvh"
     code = main(
-        ["convert", str(DATA / "digigait_demo_data.npz"), str(out), "-w", f"rig={MIXAMO_NAMED}"]
-        + ["-q"]
+        ["retarget", str(DATA / "digigait_demo_data.npz"), str(MIXAMO_NAMED), str(out), "-q"]
     )
     assert code == 0
     moved = read(out)
