@@ -219,7 +219,7 @@ def _with_path(joints, layout, fps: float, path: Path, assumed: list[str]) -> np
     return moved
 
 
-FOOT = (0.07, 0.13)  # m: an adult's ankle above the floor, and its toes ahead of the ankle
+FOOT = (0.06, 0.13)  # m: a lifter's ankle point above the floor, and the toes ahead of it
 LANDING = 0.03  # s: the ankle's height is smoothed over this to tell it coming down
 SINKING = 0.05  # m/s: an ankle coming down faster than this is landing on its heel
 

@@ -158,10 +158,9 @@ def test_a_root_relative_walk_walks_again(clean_takes, tmp_path, layout):
     truth = hips[:, [0, 2]]
     ours_distance = np.linalg.norm(walked[-1] - walked[0])
     true_distance = np.linalg.norm(truth[-1] - truth[0])
-    # BlazePose's heels and toes show which point of the foot bears weight (4-7% short over
-    # seeds 4-6); Human3.6M has ankles alone: its toes are put where an adult's are, so the
-    # foot rolls onto them (walk01 0-2% off, this walk 3-7% long)
-    share = {"blazepose": 0.05, "h36m": 0.08}[layout]
+    # BlazePose's heels and toes show which point of the foot bears weight; Human3.6M has
+    # ankles alone: its toes are put where an adult's are, so the foot rolls onto them
+    share = 0.05
     assert abs(ours_distance / true_distance - 1.0) < share, (ours_distance, true_distance)
     kept = motionconv.read(path, fps=FPS, path="off")
     assert np.ptp(world_positions(kept)[:, 0, [0, 2]], axis=0).max() < 0.03  # the rigid fit
