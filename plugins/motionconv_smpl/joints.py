@@ -394,7 +394,7 @@ def rest_offsets(layout: Layout, positions: np.ndarray) -> np.ndarray:
     seen = np.linalg.norm(bones, axis=-1)
     # the middle of the lengths' 10th and 90th percentiles: robust to a few wild frames, and
     # central to the range a generated bone sweeps (a median sits where it lingers)
-    lengths = 0.5 * (np.percentile(seen, 10, axis=0) + np.percentile(seen, 90, axis=0))
+    lengths = np.percentile(seen, (10, 90), axis=0).mean(axis=0)
     norms = np.maximum(np.linalg.norm(neutral[1:], axis=1), 1e-12)
     offsets[1:] = neutral[1:] / norms[:, None] * lengths[1:, None]
     for kids in _sibling_groups(parents):  # (G, C): G joints with C children each

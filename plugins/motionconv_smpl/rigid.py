@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-ROUNDS = 20  # projections: lengths then agree within 3 mm (the solve makes them exact)
+ROUNDS = 12  # projections: lengths then agree within a few mm (the solve makes them exact)
 OVER = 1.8  # each round steps this far past the mean correction: as near in a third the rounds
 
 
