@@ -400,7 +400,7 @@ def rest_offsets(layout: Layout, positions: np.ndarray) -> np.ndarray:
     for kids in _sibling_groups(parents):  # (G, C): G joints with C children each
         shape = offsets[kids]
         seen = np.swapaxes(bones[:, kids], 0, 1)  # (G, F, C, 3)
-        for _ in range(3):  # fit each frame onto the shape, then the shape to the frames
+        for _ in range(2):  # fit each frame onto the shape, then the shape to the frames
             back = seen @ fit_matrices(shape[:, None], seen)  # rows: Rᵀ applied
             mean = np.median(back, axis=1)
             shape = mean @ np.swapaxes(fit_matrices(mean, offsets[kids]), -1, -2)
