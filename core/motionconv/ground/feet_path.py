@@ -20,7 +20,9 @@ SETTLE = 0.005  # m: a point this much lower than another bears (nearly) all the
 SWING_SPEED = 1.5  # m/s across the floor: a foot moving this fast relative to the hips swings
 STILL_ROOT = 0.01  # m: a root that moves less than this across the floor never moves
 MOVING_FEET = 0.10  # m: ... while a foot sweeps this far across it: the take is root-relative
-SMOOTH = 0.03  # s: the feet's velocities are smoothed over this (a Gaussian's sigma)
+SMOOTH = 0.0  # s: the feet's paths smoothed over this first (a Gaussian's sigma): none, as
+# a reader's joints come smoothed already, and 0.03 s more blurred the hand-over from one
+# foot to the other (a BlazePose walk came out 3-7% short; 0-5% with none)
 STILL_SPEED = 0.4  # m/s over the floor: a foot slower than this is (nearly) still
 ROUNDS = 4  # times the weights are found again from the path found so far
 
