@@ -46,6 +46,7 @@ from .skeletons import BODY, BODY_OFFSETS, BODY_PARENTS, PELVIS_REST, ROLES, sid
 from .video_layouts import BLAZEPOSE, H36M, KINECT, VIDEO_LAYOUTS
 
 SPREAD = 0.01  # m: a bone whose length varies more than this over the take is reported
+LISTED = 6  # the most changing bones named in that report; the rest are counted
 FARTHEST = 1e6  # a joint this far from the origin (in any unit) is damage, not motion
 HUMANML3D_FPS = 20.0
 KIT_FPS = 12.5
@@ -430,8 +431,10 @@ def _report_spread(layout: Layout, positions: np.ndarray, path: Path) -> None:
     worst = over[np.argsort(-spread[over])]
     listed = ", ".join(
         f"{layout.names[parents[j + 1]]}-{layout.names[j + 1]} {spread[j] * 100:.1f} cm"
-        for j in worst
+        for j in worst[:LISTED]
     )
+    if len(worst) > LISTED:
+        listed += f", and {len(worst) - LISTED} more of up to {spread[worst[LISTED]] * 100:.1f} cm"
     warn(
         f"{len(over)} bone(s) change length over the take (a generated or estimated take is "
         f"not rigid; each bone takes one length): {listed}",
