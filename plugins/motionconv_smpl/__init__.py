@@ -38,7 +38,8 @@ JOINTS_READ = (
         "fps",
         float,
         None,
-        "the frame rate; default: MDM's 20, else the layout's (HumanML3D 20, KIT-ML 12.5) "
+        "the frame rate; default: MDM's 20, a Kinect CSV's timestamps, else the layout's "
+        "(HumanML3D 20, KIT-ML 12.5, the video layouts 30) "
         "with a warning",
         above=0,
     ),
