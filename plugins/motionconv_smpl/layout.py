@@ -5,7 +5,7 @@ layouts (HumanML3D, KIT-ML: ``joints``) and the video estimators' (``video_layou
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,7 +32,6 @@ class Layout:
     width: int = 0
     video: bool = False
     ahead: tuple[tuple[str, str], ...] = ()
-    aliases: tuple[str, ...] = field(default=())
 
     @property
     def file_width(self) -> int:

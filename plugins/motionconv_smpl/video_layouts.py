@@ -123,7 +123,6 @@ H36M = _layout(
     H36M_ROLES,
     17,
     ahead=(("Thorax", "Nose"),),
-    aliases=("h36m", "human3.6m", "videopose3d", "motionbert"),
 )
 
 # ---- BlazePose-33 ---------------------------------------------------------------------------
@@ -212,7 +211,6 @@ BLAZEPOSE = _layout(
     BLAZEPOSE_ROLES,
     33,
     ahead=(("left_heel", "left_foot_index"), ("right_heel", "right_foot_index")),
-    aliases=("blazepose", "mediapipe", "freemocap"),
 )
 
 # ---- Kinect v2-25 ---------------------------------------------------------------------------
@@ -278,7 +276,6 @@ KINECT = _layout(
     KINECT_ROLES,
     25,
     ahead=(("AnkleLeft", "FootLeft"), ("AnkleRight", "FootRight")),
-    aliases=("kinect", "kinect2", "kinect-v2"),
 )
 
 VIDEO_LAYOUTS = {17: H36M, 33: BLAZEPOSE, 25: KINECT}

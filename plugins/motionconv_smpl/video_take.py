@@ -20,7 +20,6 @@ from motionconv.plugin_api import smooth_frames as smooth
 
 from .layout import Layout
 
-AXES = {"+X": 0, "-X": 0, "+Y": 1, "-Y": 1, "+Z": 2, "-Z": 2}
 SNAP_DEGREES = 25.0  # an up direction this close to an axis is that axis
 UNIT_SCALES = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 SMOOTH = 0.015  # s: the estimator's jitter is smoothed over this (a Gaussian's sigma: more
