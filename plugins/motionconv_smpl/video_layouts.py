@@ -77,6 +77,19 @@ def _ordered(rows: list[Row]) -> list[Row]:
     return out
 
 
+LIMB_ROLES = ("UpperLeg", "LowerLeg", "Foot", "UpperArm", "LowerArm", "Hand")
+
+
+def _limb_roles(joints: tuple[str, ...], name: str) -> dict[str, str]:
+    """The limbs' roles, both sides: ``joints`` the joint part of each of LIMB_ROLES, named
+    by ``name`` with {side} (left), {Side} (Left) or {S} (L) for the side."""
+    return {
+        f"{side}{role}": name.format(side=side, Side=side.title(), S=side[0].upper(), joint=joint)
+        for side in ("left", "right")
+        for role, joint in zip(LIMB_ROLES, joints, strict=True)
+    }
+
+
 # ---- Human3.6M-17 -------------------------------------------------------------------------
 
 H36M_ROWS: list[Row] = [
@@ -104,18 +117,7 @@ H36M_ROLES = {
     "chest": "Thorax",
     "neck": "Nose",
     "head": "Head",
-    **{
-        f"{side}{role}": f"{s}{joint}"
-        for side, s in (("left", "L"), ("right", "R"))
-        for role, joint in (
-            ("UpperLeg", "Hip"),
-            ("LowerLeg", "Knee"),
-            ("Foot", "Ankle"),
-            ("UpperArm", "Shoulder"),
-            ("LowerArm", "Elbow"),
-            ("Hand", "Wrist"),
-        )
-    },
+    **_limb_roles(("Hip", "Knee", "Ankle", "Shoulder", "Elbow", "Wrist"), "{S}{joint}"),
 }
 H36M = _layout(
     "Human3.6M-17",
@@ -192,18 +194,7 @@ BLAZEPOSE_ROLES = {
     "spine": "trunk_centre",
     "chest": "shoulders_centre",
     "head": "head_centre",
-    **{
-        f"{side}{role}": f"{side}_{joint}"
-        for side in ("left", "right")
-        for role, joint in (
-            ("UpperLeg", "hip"),
-            ("LowerLeg", "knee"),
-            ("Foot", "ankle"),
-            ("UpperArm", "shoulder"),
-            ("LowerArm", "elbow"),
-            ("Hand", "wrist"),
-        )
-    },
+    **_limb_roles(("hip", "knee", "ankle", "shoulder", "elbow", "wrist"), "{side}_{joint}"),
 }
 BLAZEPOSE = _layout(
     "BlazePose-33",
@@ -257,18 +248,7 @@ KINECT_ROLES = {
     "chest": "SpineShoulder",
     "neck": "Neck",
     "head": "Head",
-    **{
-        f"{side.lower()}{role}": f"{joint}{side}"
-        for side in ("Left", "Right")
-        for role, joint in (
-            ("UpperLeg", "Hip"),
-            ("LowerLeg", "Knee"),
-            ("Foot", "Ankle"),
-            ("UpperArm", "Shoulder"),
-            ("LowerArm", "Elbow"),
-            ("Hand", "Wrist"),
-        )
-    },
+    **_limb_roles(("Hip", "Knee", "Ankle", "Shoulder", "Elbow", "Wrist"), "{joint}{Side}"),
 }
 KINECT = _layout(
     "Kinect-v2-25",
