@@ -195,3 +195,37 @@ def test_edge_ease_carries_the_edge_value_out_and_nothing_else():
     assert np.array_equal(out[mask], values[mask])
     assert np.allclose(out[3] / out[3, 0], [1, -1]) and 0 < out[3, 0] < 5  # eased edge 5
     assert 0 < out[11, 0] < 9 and out[15:].max() == 0 and out[:1].max() == 0
+
+
+# ---- a standing foot whose ankle bobs (a Kinect's): held flat throughout ----------------
+
+
+def _standing_foot(seconds: float, bob: float, roll: float, fps: float = 30.0):
+    """A foot standing still for ``seconds``: its ball on the floor at z = 0.13, its ankle
+    bobbing ``bob`` m up and down (an estimator's wobble) and, over the middle third,
+    moving ``roll`` m forward across the floor as a heel rising about the ball does."""
+    frames = int(seconds * fps)
+    t = np.arange(frames) / fps
+    ankle = np.zeros((frames, 3))
+    ankle[:, 1] = 0.07 + 0.5 * bob * (1 - np.cos(2 * np.pi * 0.8 * t))
+    middle = np.clip((t - seconds / 3) / (seconds / 3), 0.0, 1.0)
+    ankle[:, 2] = roll * np.sin(np.pi * middle) ** 2
+    ball = np.tile([0.0, 0.0, 0.13], (frames, 1))
+    sole = np.zeros(frames)
+    contact = np.ones(frames, dtype=bool)
+    return ankle, ball, sole, contact, np.zeros(frames, dtype=bool)
+
+
+def test_a_standing_foot_whose_ankle_only_bobs_is_held_flat():
+    """7 cm of vertical wobble over a still foot is not a heel rising: the ankle is held on
+    its spot for the whole stance (held by the ball, it slid 3.5 cm on a Kinect take)."""
+    held = hold.hold_foot(*_standing_foot(3.0, bob=0.07, roll=0.005), noise=0.001, fps=30.0)
+    assert held.span.all() and held.flat.all()
+    assert np.abs(held.move[:, [0, 2]]).max() < 0.01  # the ankle kept where it stands
+
+
+def test_a_standing_foot_that_rolls_onto_its_ball_is_held_by_the_ball():
+    """The same stance with the heel truly up (the ankle rolling 4 cm over the ball) is
+    held by its ball while it is up."""
+    held = hold.hold_foot(*_standing_foot(3.0, bob=0.07, roll=0.04), noise=0.001, fps=30.0)
+    assert held.span.all() and not held.flat.all()

@@ -38,6 +38,8 @@ REACH = 0.10  # m: a held point dragged farther than this from its spot is slidi
 HEEL_UP = 0.005  # m: a heel this far above where it stands over the ball (and 3x its
 # own jitter, over HEEL_SHAKE seconds) is up
 HEEL_SHAKE = 0.05
+STANDING = 1.0  # s: a stance longer than this is someone standing, not a step
+ROLL = 0.015  # m: a standing foot whose ankle stays this near its spot is flat throughout
 TURN = np.radians(10.0)  # a foot turned farther than this from its held heading is pivoting
 SINK = 0.005  # m: a held foot's lowest point is kept no lower than this below the floor
 BLEND = STILL.blend  # s: the correction eases in and out over this outside a stance
@@ -147,6 +149,13 @@ def _stance(path_a, path_b, facing, contact, noise, fps, start, stop):
     rise = path_a[:, 1] - path_b[:, 1]
     shake = wobble(rise[start:stop, None], HEEL_SHAKE * fps)
     heel_down = rise[start:stop] <= np.percentile(rise[core], 10) + HEEL_UP + 3 * shake
+    # a long stance whose ankle never leaves its spot never rolled onto the ball: its ankle
+    # only bobbed up and down over a still foot (a Kinect's wobble 7 cm on a person standing)
+    stands = np.median(path_a[core][:, [0, 2]], axis=0)
+    roll = np.linalg.norm(path_a[start:stop][:, [0, 2]] - stands, axis=-1)
+    standing = stop - start > STANDING * fps
+    if standing and roll.max() < ROLL:
+        heel_down = np.ones(stop - start, dtype=bool)
     ahead = (path_b - path_a)[start:stop][:, [0, 2]]
     facing = facing[start:stop]
     settled = heel_down & contact[start:stop]
