@@ -15,6 +15,7 @@ import motionconv
 from motionconv.body.roles import match_roles
 from motionconv.commands.main import main
 
+from ...monocular import planted_slides
 from ...support import MIXAMO_NAMED, ROOT, feet, read, threejs_positions, world_positions
 
 DATA = ROOT / "tests" / "data" / "video"
@@ -40,6 +41,9 @@ def test_a_video_file_converts_and_plays(tmp_path, name):
     assert 1.4 < height < 2.0, height
     lowest = np.minimum(*(f["lowest"] for f in feet(ours).values()))
     assert abs(np.median(lowest)) < 0.015  # grounded: a one-camera take stands on y = 0
+    if name != "digigait_demo_data.npz":  # (its lifted feet drift apart: 1.8 cm, see notes)
+        slides = planted_slides(ours)  # issue 41's measure of the real takes
+        assert len(slides) and np.percentile(slides, 95) < 0.015, slides
     names, played, _ = threejs_positions(bvh)
     assert played.shape[0] == ours.frame_count
     where = [names.index(n) for n in ours.skeleton.names]
