@@ -88,6 +88,8 @@ def load_landmark_json(path: Path) -> np.ndarray:
     if people:
         warn(f"frames hold up to {people + 1} people: the first of each is read", path)
     width = max((len(p) for p in points), default=0)
+    if not width:
+        raise ReadError(path, "holds no landmarks in any frame (the person was never found)")
     out = np.full((len(points), width, 3), np.nan)
     for k, frame in enumerate(points):
         if not frame:

@@ -52,7 +52,7 @@ def prepare(
     assumed: list[str] = []
     columns = repaired(columns, path, assumed)
     joints = layout.joints_of(columns)
-    if times is not None:
+    if times is not None and len(times) > 1:
         joints, fps = _on_grid(joints, times, path, assumed)
     joints = joints * _metres(joints, layout, units, path, assumed)
     joints = _upright(joints, layout, up, path, assumed)

@@ -119,3 +119,13 @@ def test_bad_video_files_say_what_is_wrong(tmp_path):
         motionconv.read(short)
     assert "line 6" in str(caught.value)
     assert main(["info", str(short)]) == 1
+    # a pose file where the person was never found, and a Kinect take of one row
+    empty = tmp_path / "empty.json"
+    empty.write_text(json.dumps({"keypoints3D": []}))
+    with pytest.raises(motionconv.ReadError, match="no landmarks"):
+        motionconv.read(empty)
+    one = tmp_path / "one.csv"
+    one.write_text(rows[0] + "\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert motionconv.read(one).frame_count == 1
