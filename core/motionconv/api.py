@@ -29,9 +29,7 @@ def read(path: os.PathLike | str, /, format: str | None = None, **options: Any) 
     path = Path(path)
     if not path.exists():
         raise ReadError(path, "no such file")
-    if path.is_dir() and not any(
-        (path / inner).is_file() for f in registry().all() for inner in f.folder_files
-    ):
+    if path.is_dir() and registry().folder_reader(path) is None:
         raise ReadError(path, "is a folder, not a file")
     spec = registry().for_reading(path, format)
     opts = spec.check_options(options, "read")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motionconv.plugin_api import ReadError, path_from_feet, root_never_moves, warn
+from motionconv.plugin_api import ReadError, path_from_feet, root_never_moves, rotations, warn
 from motionconv.plugin_api import smooth_frames as smooth
 
 from .layout import Layout
@@ -154,7 +154,8 @@ def _upright(joints, layout, up: str, path: Path, assumed: list[str]) -> np.ndar
                 _say(f"up is {up} (the head above the feet)", path, assumed)
         else:
             _say("up is tilted from every axis: the head's direction above the feet", path, assumed)
-            return joints @ _arc(direction, np.array([0.0, 1.0, 0.0])).T
+            turn = rotations.shortest_arc(direction, np.array([0.0, 1.0, 0.0]))
+            return rotations.quat_apply(turn, joints)
     up = up if up[0] in "+-" else "+" + up
     turn = {
         "+Y": np.eye(3),
@@ -165,17 +166,6 @@ def _upright(joints, layout, up: str, path: Path, assumed: list[str]) -> np.ndar
         "-X": np.array([[0, -1.0, 0], [1.0, 0, 0], [0, 0, 1.0]]),
     }[up.upper()]
     return joints @ turn.T
-
-
-def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The rotation matrix of the shortest turn from unit ``u`` to unit ``v``."""
-    axis = np.cross(u, v)
-    s, c = float(np.linalg.norm(axis)), float(np.dot(u, v))
-    if s < 1e-12:
-        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = axis / s
-    cross = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + s * cross + (1 - c) * cross @ cross
 
 
 def _unmirrored(joints, layout, path: Path, assumed: list[str]) -> np.ndarray:

@@ -224,7 +224,7 @@ class Registry:
             return self._require(self.get(name), "read", path)
         readers = [f for f in self.all() if f.can_read]
         if Path(path).is_dir():
-            return self._for_folder(Path(path), readers)
+            return self._for_folder(Path(path))
         head = read_head(path)
         sniffed = [f for f in readers if f.sniff is not None and head and _safe_sniff(f, head)]
         if sniffed:
@@ -246,11 +246,18 @@ class Registry:
             [f.name for f in readers],
         )
 
-    def _for_folder(self, folder: Path, readers: list[FormatSpec]) -> FormatSpec:
-        for spec in readers:
-            if any((folder / inner).is_file() for inner in spec.folder_files):
+    def folder_reader(self, folder: Path) -> FormatSpec | None:
+        """The format that reads ``folder`` (one of its ``folder_files`` is in it), if any."""
+        for spec in self.all():
+            if spec.can_read and any((folder / inner).is_file() for inner in spec.folder_files):
                 return spec
-        raise UnknownFormatError(f"{folder}: is a folder no format reads", [])
+        return None
+
+    def _for_folder(self, folder: Path) -> FormatSpec:
+        spec = self.folder_reader(folder)
+        if spec is None:
+            raise UnknownFormatError(f"{folder}: is a folder no format reads", [])
+        return spec
 
     def target(self, name_or_extension: str) -> tuple[FormatSpec, str | None]:
         """A writable format named by its name (``usd``) or one of its extensions (``glb``,

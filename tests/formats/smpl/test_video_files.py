@@ -129,3 +129,19 @@ def test_bad_video_files_say_what_is_wrong(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         assert motionconv.read(one).frame_count == 1
+
+
+def test_a_take_tilted_off_every_axis_is_stood_up(tmp_path):
+    """A camera looking down at 40 degrees: no axis is up. The head's direction above the
+    feet is taken as up, and said."""
+    pose = np.load(DATA / "digigait_demo_data.npz")["pose_3d"].astype(np.float64)  # Z up
+    c, s = np.cos(np.radians(40.0)), np.sin(np.radians(40.0))
+    tilted = tmp_path / "tilted.npy"
+    np.save(tilted, pose @ np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]]).T)
+    with pytest.warns(motionconv.MotionConvWarning, match="tilted from every axis"):
+        motion = motionconv.read(tilted, path="off")
+    pos = world_positions(motion)
+    roles = match_roles(motion.skeleton).roles
+    rising = pos[:, roles["head"]] - 0.5 * (pos[:, roles["leftFoot"]] + pos[:, roles["rightFoot"]])
+    rising /= np.linalg.norm(rising, axis=-1, keepdims=True)
+    assert np.degrees(np.arccos(np.median(rising[:, 1]))) < 5.0
