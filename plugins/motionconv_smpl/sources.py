@@ -30,7 +30,8 @@ def load_source(path: Path) -> Source:
         inner = video_files.freemocap_file(path)
         return Source(containers.load_any(inner), None, inner)
     head = read_head(path)
-    if video_files.is_landmark_json(head):
+    if video_files.is_landmark_json(head) or head.lstrip()[:1] in (b"[", b"{"):
+        # (a JSON the sniffer did not know, read as one when named: it says what is wrong)
         return Source(video_files.load_landmark_json(path))
     if video_files.is_kinect_csv(head):
         positions, times = video_files.load_kinect_csv(path)

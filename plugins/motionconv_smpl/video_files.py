@@ -64,13 +64,27 @@ def is_landmark_json(head: bytes) -> bool:
     return end > 0 and squeezed[2 : end + 1].count(b"[") in BARE_COUNTS
 
 
+def _loads(data: bytes) -> Any:
+    """JSON parsed by orjson (a core dependency: 5x the stdlib's speed on landmark
+    files); the stdlib where orjson refuses, for the NaN that Python's json writes for a
+    landmark MediaPipe lost (orjson reads no NaN), or where it is missing."""
+    try:
+        import orjson
+    except ImportError:  # pragma: no cover - orjson is a dependency
+        return json.loads(data)
+    try:
+        return orjson.loads(data)
+    except orjson.JSONDecodeError:
+        return json.loads(data)
+
+
 def load_landmark_json(path: Path) -> np.ndarray:
     """(F, J, 3) landmarks from a MediaPipe or tfjs JSON file (NaN for lost frames)."""
     if path.stat().st_size > LARGEST_JSON:
         raise ReadError(path, f"is larger than {LARGEST_JSON >> 20} MB: not a landmark file")
     try:
-        data = json.loads(path.read_bytes())
-    except (ValueError, RecursionError) as exc:
+        data = _loads(path.read_bytes())
+    except (ValueError, RecursionError) as exc:  # orjson's JSONDecodeError is a ValueError
         raise ReadError(path, f"is not valid JSON: {exc}") from None
     frames = _frame_list(data)
     if frames is None or not frames:
@@ -90,6 +104,9 @@ def load_landmark_json(path: Path) -> np.ndarray:
     width = max((len(p) for p in points), default=0)
     if not width:
         raise ReadError(path, "holds no landmarks in any frame (the person was never found)")
+    whole = _as_array(points, width)
+    if whole is not None:  # every frame [x, y, z, ...] numbers: one conversion, no loop
+        return whole
     out = np.full((len(points), width, 3), np.nan)
     for k, frame in enumerate(points):
         if not frame:
@@ -98,6 +115,19 @@ def load_landmark_json(path: Path) -> np.ndarray:
             raise ReadError(path, f"has {len(frame)} landmarks, not {width}", frame=k)
         out[k] = [_xyz(p, path, k) for p in frame]
     return out
+
+
+def _as_array(points: list, width: int) -> np.ndarray | None:
+    """(F, J, 3) at once when every frame holds ``width`` lists of 3 or 4 numbers (tfjs's
+    bare arrays, a list-of-lists dump); None otherwise (dicts, lost frames, damage), for
+    the frame-by-frame read that names what is wrong where."""
+    try:
+        array = np.asarray(points, dtype=np.float64)
+    except (ValueError, TypeError):
+        return None
+    if array.ndim != 3 or array.shape[1] != width or array.shape[2] not in (3, 4):
+        return None
+    return np.ascontiguousarray(array[..., :3])
 
 
 def _frame_list(data: Any) -> list | None:
